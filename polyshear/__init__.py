@@ -1,0 +1,18 @@
+"""polyshear: sheared dense polydisperse 2D disk packings and size-resolved nonaffine motion.
+
+Simulate with ``python -m polyshear simulate`` (or `polyshear.simulate.run_simulation`),
+analyse with ``python -m polyshear analyze`` (or the ``ds.polyshear`` accessor), and
+regenerate the paper with ``python -m polyshear.paper``.
+"""
+
+from importlib.metadata import PackageNotFoundError, version
+
+try:
+    __version__ = version("polyshear")
+except PackageNotFoundError:  # running from a source tree that is not installed
+    __version__ = "0.0.0+unknown"
+
+from polyshear.errors import InputError  # noqa: E402
+from polyshear.spec import SimulationSpec  # noqa: E402
+
+__all__ = ["InputError", "SimulationSpec", "__version__"]

@@ -1,0 +1,3 @@
+from polyshear.cli import main
+
+raise SystemExit(main())

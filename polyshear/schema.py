@@ -1,0 +1,75 @@
+"""Machine-readable file schemas (``data_schema/*.json``) and the validator that enforces them.
+
+xarray never interprets attributes, so this module does: `validate(ds, "trajectory")`
+checks dimensions, variables (dims, dtype kind, required attrs) and global attributes,
+and raises `InputError` naming the first problem.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+from pathlib import Path
+
+import numpy as np
+
+from polyshear.errors import InputError
+
+SCHEMA_DIR = Path(__file__).resolve().parent.parent / "data_schema"
+
+_DTYPE_KINDS = {"float": "f", "int": "iu", "str": "UOS", "bool": "b"}
+_ATTR_TYPES = {"float": (float, int, np.floating, np.integer), "int": (int, np.integer), "str": (str,)}
+
+
+@functools.cache
+def load(name: str) -> dict:
+    """The schema ``data_schema/<name>.json`` as a dict."""
+    path = SCHEMA_DIR / f"{name}.json"
+    if not path.exists():
+        raise InputError(f"no schema named {name!r} in {SCHEMA_DIR}")
+    return json.loads(path.read_text())
+
+
+def schema_tag(name: str) -> str:
+    """The value of the ``schema`` global attribute, e.g. ``polyshear-trajectory/1``."""
+    s = load(name)
+    return f"{s['name']}/{s['version']}"
+
+
+def validate(ds, name: str = "trajectory", source: str = "dataset") -> None:
+    """Raise `InputError` unless ``ds`` follows schema ``name``."""
+    s = load(name)
+    where = f"{source} is not a valid {s['name']} file"
+    tag = ds.attrs.get("schema")
+    if tag != schema_tag(name):
+        raise InputError(f"{where}: global attribute 'schema' is {tag!r}, expected {schema_tag(name)!r}")
+    for dim, size in s.get("dimensions", {}).items():
+        if dim not in ds.sizes:
+            raise InputError(f"{where}: missing dimension {dim!r}")
+        if size is not None and ds.sizes[dim] != size:
+            raise InputError(f"{where}: dimension {dim!r} has size {ds.sizes[dim]}, expected {size}")
+    required = s.get("variables", {})
+    optional = s.get("optional_variables", {})
+    for var, rule in [*required.items(), *((v, r) for v, r in optional.items() if v in ds.variables)]:
+        if var not in ds.variables:
+            raise InputError(f"{where}: missing variable {var!r}")
+        _check_variable(ds[var], var, rule, where)
+    for attr, kind in s.get("attributes", {}).items():
+        if attr not in ds.attrs:
+            raise InputError(f"{where}: missing global attribute {attr!r}")
+        if not isinstance(ds.attrs[attr], _ATTR_TYPES[kind]):
+            raise InputError(f"{where}: global attribute {attr!r} should be {kind}, got {ds.attrs[attr]!r}")
+
+
+def _check_variable(da, var: str, rule: dict, where: str) -> None:
+    if list(da.dims) != rule["dims"]:
+        raise InputError(f"{where}: variable {var!r} has dims {da.dims}, expected {tuple(rule['dims'])}")
+    if da.dtype.kind not in _DTYPE_KINDS[rule["dtype"]]:
+        raise InputError(f"{where}: variable {var!r} has dtype {da.dtype}, expected {rule['dtype']}")
+    if "values" in rule and [str(v) for v in da.values] != rule["values"]:
+        raise InputError(f"{where}: variable {var!r} should hold {rule['values']}")
+    for attr, value in rule.get("attrs", {}).items():
+        if attr == "units" and da.attrs.get(attr) != value:
+            raise InputError(f"{where}: variable {var!r} needs attribute units={value!r}")
+        if attr not in da.attrs:
+            raise InputError(f"{where}: variable {var!r} is missing attribute {attr!r}")
