@@ -62,6 +62,29 @@ class SimulationSpec:
         """Frames at strain transient, transient + record_every, ... <= strain."""
         return int(math.floor((self.strain - self.transient) / self.record_every + 1e-9)) + 1
 
+    @property
+    def steps_per_frame(self) -> int:
+        """Integration steps between frames: the fewest with a step no longer than ``dt``."""
+        return max(1, math.ceil(self.record_every / (self.strain_rate * self.dt) - 1e-9))
+
+    @property
+    def dt_used(self) -> float:
+        """The step actually taken (<= dt) so that a whole number of steps spans a frame."""
+        return self.record_every / (self.strain_rate * self.steps_per_frame)
+
+    @property
+    def strain_per_step(self) -> float:
+        return self.strain_rate * self.dt_used
+
+    @property
+    def transient_steps(self) -> int:
+        """Steps from the start of shear (strain 0) to the first frame."""
+        return round(self.transient / self.strain_per_step)
+
+    def frame_step(self, k: int) -> int:
+        """Step count (from the start of shear) of frame k; its strain is step × strain_per_step."""
+        return self.transient_steps + k * self.steps_per_frame
+
     def box_length(self, radii) -> float:
         """Square box side L with Σ π R² / L² = φ for these radii."""
         import numpy as np
