@@ -1,4 +1,88 @@
-import sys
+"""``python -m polyshear.paper``: regenerate every figure and quoted number of the paper.
 
-print("python -m polyshear.paper: not available yet (the figure pipeline has not landed)", file=sys.stderr)
-raise SystemExit(1)
+    python -m polyshear.paper [--preset quick|paper] [--figure NAME ...] [--out DIR]
+                              [--set KEY=VALUE ...] [--scheduler ADDRESS] [--list]
+
+Simulations and analyses run on a dask.distributed cluster (``--scheduler ADDRESS``) or
+on a local one (2 worker processes, 1 thread each); every step is cached under
+``<out>/cache`` by its parameters, so a second run recomputes nothing. Bad input (an
+unknown figure, preset or key, a bad value, an unwritable folder) is one line on stderr,
+exit status 2, and nothing written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+from polyshear.cli import run_guarded
+from polyshear.errors import InputError
+
+PROG = "python -m polyshear.paper"
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, status 2
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog=PROG, description=__doc__.splitlines()[0].strip("` :"))
+    p.add_argument("--preset", default="quick", help="quick (default, minutes) or paper (the paper's parameters)")
+    p.add_argument("--figure", nargs="+", metavar="NAME", help="only these figures/tables (see --list)")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default paper/out)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one preset parameter (repeatable; see --list for the keys)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="address of a running dask scheduler")
+    p.add_argument("--list", action="store_true", help="print figures, their requirements and the settings, then exit")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def writable_folder(out: Path) -> Path:
+    """Create ``out`` if needed and check that files can be written in it."""
+    out = out.expanduser().resolve()
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out} exists and is not a folder")
+    existing = out
+    while not existing.exists():
+        existing = existing.parent
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise InputError(f"--out {out} is not writable")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError as exc:
+        raise InputError(f"--out {out} is not writable ({exc.strerror})") from None
+    return out
+
+
+def run(args) -> int:
+    from polyshear.paper import make, paths, pipeline, presets, scenes, steps
+
+    settings = presets.resolve(args.preset, args.overrides)
+    selected = scenes.select(args.figure)
+    plans = make.plan(selected, settings)  # builds and validates every step before anything runs
+    if args.list:
+        print(steps.describe(selected, plans, settings))
+        return 0
+    layout = paths.Layout(writable_folder(args.out or paths.default_out()))
+    with pipeline.open_client(args.scheduler) as client:
+        summary = make.make(settings, selected, layout, client=client, progress=not args.no_progress)
+    r = summary.report
+    print(f"{PROG}: preset {settings.preset}: {len(r.computed)} step(s) computed, {len(r.hits)} from cache, "
+          f"{len(summary.outputs)} file(s) written to {layout.out} in {summary.seconds:.1f} s")
+    return 0
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    return run_guarded(run, args, PROG)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

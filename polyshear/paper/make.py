@@ -1,0 +1,73 @@
+"""Plan, compute and draw: the Python entry point behind ``python -m polyshear.paper``.
+
+``make(settings, scenes, layout, client)`` turns the scenes' requirements into steps,
+runs the missing ones (`pipeline.run`), then draws every scene from the cached results
+and writes it atomically. Returns a `Summary` (cache hits, computed steps, outputs).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import xarray as xr
+
+from polyshear import __version__
+from polyshear.paper import cache, pipeline, steps, style
+from polyshear.paper.paths import Layout
+from polyshear.paper.presets import Settings
+from polyshear.paper.scenes import Scene
+
+
+@dataclass(frozen=True)
+class Result:
+    """One cached step as a figure sees it: its data and its record (parameters, wall time)."""
+
+    data: object  # xarray Dataset (NetCDF steps) or dict (JSON steps)
+    record: dict
+    step: pipeline.Step
+
+
+@dataclass
+class Summary:
+    report: pipeline.Report
+    outputs: list[Path] = field(default_factory=list)
+    seconds: float = 0.0
+
+
+def plan(scenes: list[Scene], settings: Settings) -> dict[str, dict[str, pipeline.Step]]:
+    """For each scene, its named steps."""
+    return {scene.name: steps.steps_for(scene, settings) for scene in scenes}
+
+
+def open_result(step: pipeline.Step, layout: Layout, record: dict) -> Result:
+    path = step.data(layout)
+    if path.suffix == ".nc":
+        with xr.open_dataset(path) as ds:
+            data = ds.load()
+    else:
+        data = cache.read_json(path)
+    return Result(data, record, step)
+
+
+def make(settings: Settings, scenes: list[Scene], layout: Layout, client=None, progress: bool = True) -> Summary:
+    start = time.perf_counter()
+    plans = plan(scenes, settings)
+    targets = [s for named in plans.values() for s in named.values()]
+    report = pipeline.run(targets, layout, client=client, progress=progress)
+    summary = Summary(report)
+    for scene in scenes:
+        results = {name: open_result(step, layout, report.records[step.key]) for name, step in plans[scene.name].items()}
+        provenance = dict(figure=scene.name, preset=settings.preset, polyshear_version=__version__,
+                          settings=settings.to_dict(), steps={n: r.step.key for n, r in results.items()})
+        if scene.kind == "figure":
+            with style.paper_style():
+                fig = scene.draw(results, settings)
+                png, pdf = layout.figure(scene.name, "png"), layout.figure(scene.name, "pdf")
+                style.save(fig, png, pdf, provenance)
+            summary.outputs += [png, pdf]
+        else:
+            summary.outputs += scene.draw(results, settings, layout, provenance)
+    summary.seconds = time.perf_counter() - start
+    return summary

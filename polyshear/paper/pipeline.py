@@ -1,0 +1,241 @@
+"""Run a graph of cached steps on dask.distributed (or inline), computing only what is missing.
+
+A `Step` is (kind, parameters, input steps). Its key (see `cache.step_key`) names its
+cache entry: ``<out>/cache/<kind>/<key>.<ext>`` plus ``<key>.record.json``. `run` walks
+the graph from the requested steps, skips every step whose record exists (a cache hit),
+and submits the rest to a dask client with their inputs as dependencies, so independent
+simulations and analyses run side by side on the workers. Each step function runs on a
+worker with dask's synchronous scheduler (one thread per worker; the parallelism is
+across steps), writes its data file atomically, and the record is written after it.
+
+Step functions are registered with `register(kind, ext)` and called as
+``fn(params: dict, inputs: list[Path], out: Path) -> dict | None``; the returned dict is
+stored in the record (the wall time is added). The functions must be importable on the
+workers (they live in `polyshear.paper.steps`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime
+import importlib
+import json
+import logging
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from polyshear import __version__
+from polyshear.paper import cache
+from polyshear.paper.paths import Layout
+
+STEP_MODULE = "polyshear.paper.steps"
+
+
+@dataclass(frozen=True)
+class Kind:
+    name: str
+    ext: str
+    fn: Callable
+
+
+KINDS: dict[str, Kind] = {}
+
+
+def register(name: str, ext: str):
+    """Decorator: make ``fn`` the step function of ``name``, writing ``<key>.<ext>``."""
+
+    def decorate(fn):
+        KINDS[name] = Kind(name, ext, fn)
+        return fn
+
+    return decorate
+
+
+def kind(name: str) -> Kind:
+    if name not in KINDS:
+        importlib.import_module(STEP_MODULE)
+    return KINDS[name]
+
+
+@dataclass(frozen=True)
+class Step:
+    """One cached computation: ``kind`` applied to ``params`` and the outputs of ``inputs``."""
+
+    kind: str
+    params_json: str
+    inputs: tuple["Step", ...] = ()
+    label: str = field(default="", compare=False)
+
+    @classmethod
+    def make(cls, kind: str, params: dict, inputs=(), label: str = "") -> "Step":
+        return cls(kind, cache.canonical_json(params), tuple(inputs), label)
+
+    @property
+    def params(self) -> dict:
+        return json.loads(self.params_json)
+
+    @property
+    def key(self) -> str:
+        return cache.step_key(self.kind, self.params, tuple(s.key for s in self.inputs))
+
+    def data(self, layout: Layout) -> Path:
+        return layout.step_data(self.kind, self.key, kind(self.kind).ext)
+
+    def record(self, layout: Layout) -> Path:
+        return layout.step_record(self.kind, self.key)
+
+    def done(self, layout: Layout) -> bool:
+        return self.record(layout).is_file() and self.data(layout).is_file()
+
+    def describe(self) -> str:
+        return f"{self.kind} {self.label}".strip()
+
+
+def closure(targets) -> list[Step]:
+    """Every step the targets need, inputs before the steps that read them, no repeats."""
+    order: list[Step] = []
+    seen: set[str] = set()
+
+    def visit(step: Step):
+        if step.key in seen:
+            return
+        for s in step.inputs:
+            visit(s)
+        seen.add(step.key)
+        order.append(step)
+
+    for t in targets:
+        visit(t)
+    return order
+
+
+def execute(fn: Callable, kind_name: str, params: dict, inputs: list[str], data: str, record: str,
+            input_keys: list[str], *_deps) -> dict:
+    """Run one step (on a worker): data file first, then its record. Returns the record.
+
+    ``_deps`` are the results of the input steps, passed only so that dask runs them first.
+    """
+    import dask
+
+    Path(data).parent.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    with dask.config.set(scheduler="synchronous"):
+        extra = fn(params, [Path(p) for p in inputs], Path(data)) or {}
+    rec = dict(
+        kind=kind_name, params=params, inputs=input_keys, polyshear_version=__version__,
+        wall_seconds=time.perf_counter() - start,
+        finished=datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+    )
+    rec.update(extra)
+    cache.write_json(Path(record), rec)
+    return rec
+
+
+@dataclass
+class Report:
+    """What a run did: keys found in the cache and keys computed, by kind."""
+
+    hits: list[Step] = field(default_factory=list)
+    computed: list[Step] = field(default_factory=list)
+    records: dict[str, dict] = field(default_factory=dict)
+
+    def count(self, which: str, kind_name: str | None = None) -> int:
+        steps = self.hits if which == "hits" else self.computed
+        return sum(1 for s in steps if kind_name is None or s.kind == kind_name)
+
+
+class StepFailed(RuntimeError):
+    pass
+
+
+def _args(step: Step, layout: Layout) -> tuple:
+    return (
+        kind(step.kind).fn, step.kind, step.params, [str(s.data(layout)) for s in step.inputs], str(step.data(layout)),
+        str(step.record(layout)), [s.key for s in step.inputs],
+    )
+
+
+def run(targets, layout: Layout, client=None, progress: bool = True) -> Report:
+    """Compute every missing step that ``targets`` need; ``client=None`` runs inline."""
+    report = Report()
+    pending = []
+    for step in closure(targets):
+        if step.done(layout):
+            report.hits.append(step)
+            report.records[step.key] = cache.read_json(step.record(layout))
+        else:
+            pending.append(step)
+    if not pending:
+        return report
+    bar = _bar(len(pending), progress)
+    try:
+        if client is None:
+            for step in pending:
+                bar.set_postfix_str(step.describe())
+                report.records[step.key] = execute(*_args(step, layout))
+                report.computed.append(step)
+                bar.update()
+        else:
+            _run_distributed(pending, layout, client, report, bar)
+    finally:
+        bar.close()
+    return report
+
+
+def _run_distributed(pending: list[Step], layout: Layout, client, report: Report, bar) -> None:
+    from distributed import as_completed
+
+    futures = {}
+    by_future = {}
+    for step in pending:
+        deps = [futures[s.key] for s in step.inputs if s.key in futures]
+        fut = client.submit(execute, *_args(step, layout), *deps, key=f"{step.kind}-{step.key}", pure=False,
+                            priority=1 if step.kind == "simulate" else 0)
+        futures[step.key] = fut
+        by_future[fut.key] = step
+    failures = []
+    for fut in as_completed(list(futures.values())):
+        step = by_future[fut.key]
+        if fut.status == "error":
+            exc = fut.exception()
+            failures.append((step, exc))
+            continue
+        report.records[step.key] = fut.result()
+        report.computed.append(step)
+        bar.set_postfix_str(step.describe())
+        bar.update()
+    if failures:
+        step, exc = failures[0]
+        from polyshear.errors import InputError
+
+        if isinstance(exc, InputError):
+            raise exc
+        raise StepFailed(f"{len(failures)} step(s) failed; first: {step.describe()}: {type(exc).__name__}: {exc}") from exc
+
+
+def _bar(total: int, progress: bool):
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc="steps", unit="step", disable=not progress, dynamic_ncols=True)
+
+
+@contextlib.contextmanager
+def open_client(scheduler: str | None):
+    """A dask client: on ``scheduler`` (an address) if given, else a local 2-process cluster."""
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        from polyshear.errors import InputError
+
+        try:
+            client = Client(scheduler, timeout=10)
+        except (OSError, ValueError, TimeoutError) as exc:
+            raise InputError(f"cannot reach dask scheduler {scheduler!r} ({type(exc).__name__})") from None
+        with client:
+            yield client
+        return
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+        yield client

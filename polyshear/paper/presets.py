@@ -1,0 +1,181 @@
+"""Presets (``quick``, ``paper``) and ``--set key=value`` overrides: one validated `Settings`.
+
+`Settings` is flat: simulation keys (the `SimulationSpec` fields shared by every system,
+plus ``n_bidisperse``), analysis keys and trade-study keys. ``resolve(preset, ["n=1000"])``
+parses each value with the type of its default, refuses unknown keys and bad values with
+`InputError`, and validates the result by building every `SimulationSpec` it implies.
+
+Setting ``n`` without ``n_bidisperse`` scales the bidisperse system with it
+(N_bi = round(N × 3098 / 2500), the paper's ratio, which keeps the two boxes the same size).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+from polyshear.errors import InputError
+from polyshear.spec import SimulationSpec
+
+BIDISPERSE_PER_EXPONENTIAL = 3098 / 2500
+
+
+@dataclass(frozen=True)
+class System:
+    """One size distribution of the paper."""
+
+    name: str
+    distribution: str
+    alpha: float
+
+    @property
+    def label(self) -> str:
+        return "bidisperse" if self.distribution == "bidisperse" else f"α = {self.alpha:g}"
+
+
+SYSTEMS = {
+    s.name: s
+    for s in [
+        *(System(f"alpha{a}", "exponential", float(a)) for a in (2, 3, 4, 5, 10)),
+        System("bidisperse", "bidisperse", 10.0),
+    ]
+}
+BROADEST = "alpha10"
+
+# keys of SimulationSpec that a preset sets for every system (distribution and alpha
+# belong to the system)
+_SPEC_KEYS = tuple(f.name for f in dataclasses.fields(SimulationSpec) if f.name not in ("distribution", "alpha"))
+
+
+@dataclass(frozen=True)
+class Settings:
+    preset: str
+    # simulation (defaults: the paper's)
+    n: int = 2500
+    n_bidisperse: int = 3098
+    phi: float = 0.93
+    strain_rate: float = 1e-4
+    strain: float = 10.0
+    record_every: float = 0.005
+    transient: float = 0.2
+    dt: float = 0.1
+    dissipation: str = "contact"
+    contact_law: str = "durian"
+    seed: int = 0
+    background_drag: float = 0.01
+    solver_tolerance: float = 1e-6
+    # analysis
+    window: float = 0.005           # strain window Δγ of the nonaffine displacement
+    r_max: float = 40.0             # largest distance from a reference disk
+    far_offset: float = 6.0         # far field starts at r = R_i + far_offset
+    field_bin: float = 0.5          # Cartesian bin side of the flow fields
+    radial_bin: float = 0.5         # radial bin width of the polar fields
+    angular_bins: int = 36          # angular bins of the polar fields
+    size_bins: int = 12             # radius bins of the per-size curves
+    # trade study (α = 10): one knob at a time around the preset's own setting
+    trade_dt: tuple = (0.05, 0.1, 0.2)
+    trade_n: tuple = (625, 1250, 2500)
+    trade_strain: tuple = (2.5, 5.0, 10.0)
+    trade_tolerance: tuple = (1e-8, 1e-6, 1e-4)
+    trade_seeds: int = 4            # independent runs pooled (seeds 0 .. trade_seeds-1)
+
+    def spec(self, system: System | str, **changes) -> SimulationSpec:
+        """The `SimulationSpec` of ``system`` under these settings (``changes`` override)."""
+        system = SYSTEMS[system] if isinstance(system, str) else system
+        kwargs = {k: getattr(self, k) for k in _SPEC_KEYS}
+        if system.distribution == "bidisperse":
+            kwargs["n"] = self.n_bidisperse
+        kwargs.update(changes)
+        return SimulationSpec(distribution=system.distribution, alpha=system.alpha, **kwargs)
+
+    def to_dict(self) -> dict:
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(self).items()}
+
+
+PRESETS = {
+    "paper": Settings(preset="paper"),
+    # all figures in a few minutes on 2 cores: small boxes, a faster (still slow) rate,
+    # short runs; r_max limited by the half box side
+    "quick": Settings(
+        preset="quick", n=500, n_bidisperse=620, strain_rate=1e-3, strain=1.2, transient=0.2,
+        r_max=14.0, far_offset=4.0, size_bins=8,
+        trade_dt=(0.1, 0.2, 0.4), trade_n=(250, 500, 1000), trade_strain=(0.6, 1.2, 2.4),
+        trade_tolerance=(1e-8, 1e-6, 1e-4), trade_seeds=3,
+    ),
+}
+
+
+def _parse(name: str, text: str, default):
+    """``text`` read with the type of ``default`` (tuples: comma-separated)."""
+    try:
+        if isinstance(default, tuple):
+            kind = type(default[0]) if default else float
+            items = tuple(_parse(name, part.strip(), kind()) for part in text.split(",") if part.strip())
+            if not items:
+                raise ValueError
+            return items
+        if isinstance(default, bool):
+            raise ValueError
+        if isinstance(default, int):
+            value = float(text)
+            if value != int(value):
+                raise ValueError
+            return int(value)
+        if isinstance(default, float):
+            value = float(text)
+            if not math.isfinite(value):
+                raise ValueError
+            return value
+        return text
+    except ValueError:
+        raise InputError(f"--set {name}={text!r}: expected {type(default).__name__}") from None
+
+
+def resolve(preset: str, overrides: list[str] | tuple[str, ...] = ()) -> Settings:
+    """The settings of ``preset`` with ``key=value`` overrides applied and validated."""
+    if preset not in PRESETS:
+        raise InputError(f"unknown preset {preset!r} (choose from {', '.join(PRESETS)})")
+    base = PRESETS[preset]
+    fields = {f.name for f in dataclasses.fields(Settings)} - {"preset"}
+    changes = {}
+    for item in overrides:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep:
+            raise InputError(f"--set {item!r}: expected key=value")
+        if key not in fields:
+            raise InputError(f"--set {key}: unknown key (known: {', '.join(sorted(fields))})")
+        changes[key] = _parse(key, text.strip(), getattr(base, key))
+    if "n" in changes and "n_bidisperse" not in changes:
+        changes["n_bidisperse"] = round(changes["n"] * BIDISPERSE_PER_EXPONENTIAL)
+    settings = dataclasses.replace(base, **changes)
+    validate(settings)
+    return settings
+
+
+def validate(s: Settings) -> None:
+    """Raise `InputError` naming the first bad value."""
+    for system in SYSTEMS.values():
+        s.spec(system)  # SimulationSpec validates the simulation keys
+    for name in ("window", "r_max", "far_offset", "field_bin", "radial_bin"):
+        if getattr(s, name) <= 0:
+            raise InputError(f"{name} must be > 0 (got {getattr(s, name)})")
+    for name in ("angular_bins", "size_bins", "trade_seeds"):
+        if getattr(s, name) < 1:
+            raise InputError(f"{name} must be >= 1 (got {getattr(s, name)})")
+    if s.angular_bins < 4:
+        raise InputError(f"angular_bins must be >= 4 to resolve cos 2θ (got {s.angular_bins})")
+    ratio = s.window / s.record_every
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        raise InputError(f"window {s.window} must be a whole multiple of record_every {s.record_every}")
+    if s.r_max <= s.far_offset:
+        raise InputError(f"r_max {s.r_max} must exceed far_offset {s.far_offset}")
+    for dt in s.trade_dt:
+        s.spec(BROADEST, dt=dt)
+    for n in s.trade_n:
+        s.spec(BROADEST, n=n)
+    for strain in s.trade_strain:
+        s.spec(BROADEST, strain=strain)
+    for tol in s.trade_tolerance:
+        s.spec(BROADEST, solver_tolerance=tol)

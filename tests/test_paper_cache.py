@@ -1,0 +1,63 @@
+"""Cache keys, canonical JSON and atomic writes of the paper pipeline."""
+
+import json
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from polyshear.paper import cache
+
+json_values = st.recursive(
+    st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False, allow_infinity=False) | st.text(max_size=5),
+    lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=4), inner, max_size=3),
+    max_leaves=10,
+)
+
+
+@given(st.dictionaries(st.text(max_size=6), json_values, max_size=6))
+def test_key_ignores_key_order_and_round_trips(params):
+    reordered = dict(reversed(list(params.items())))
+    assert cache.step_key("k", params) == cache.step_key("k", reordered)
+    assert json.loads(cache.canonical_json(params)) == params
+
+
+@given(st.dictionaries(st.text(min_size=1, max_size=6), st.integers(), min_size=1, max_size=5), st.integers())
+def test_changed_value_changes_key(params, delta):
+    name = sorted(params)[0]
+    changed = dict(params, **{name: params[name] + (delta or 1)})
+    assert cache.step_key("k", params) != cache.step_key("k", changed)
+
+
+def test_key_depends_on_kind_inputs_and_version(monkeypatch):
+    base = cache.step_key("a", {"x": 1}, ("k1",))
+    assert base != cache.step_key("b", {"x": 1}, ("k1",))
+    assert base != cache.step_key("a", {"x": 1}, ("k2",))
+    monkeypatch.setattr(cache, "__version__", "9.9.9")
+    assert base != cache.step_key("a", {"x": 1}, ("k1",))
+
+
+def test_nan_is_refused():
+    with pytest.raises(ValueError):
+        cache.canonical_json({"x": float("nan")})
+
+
+def test_atomic_path_leaves_nothing_on_failure(tmp_path):
+    target = tmp_path / "sub" / "out.png"
+    target.parent.mkdir()
+    target.write_text("old")
+    with pytest.raises(RuntimeError):
+        with cache.atomic_path(target) as tmp:
+            assert tmp.suffix == ".png" and tmp.parent == target.parent
+            tmp.write_text("half")
+            raise RuntimeError("interrupted")
+    assert target.read_text() == "old"
+    assert sorted(p.name for p in target.parent.iterdir()) == ["out.png"]
+
+
+def test_write_json_replaces_whole_file(tmp_path):
+    path = tmp_path / "a.json"
+    cache.write_json(path, {"a": 1})
+    cache.write_json(path, {"b": [1, 2]})
+    assert cache.read_json(path) == {"b": [1, 2]}
+    assert [p.name for p in tmp_path.iterdir()] == ["a.json"]

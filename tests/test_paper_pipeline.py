@@ -1,0 +1,83 @@
+"""The step graph: cache hits, recomputing only dependents, interruptions (inline runs)."""
+
+import json
+
+import pytest
+
+from polyshear.paper import cache, pipeline
+from polyshear.paper.paths import Layout
+
+CALLS = []
+
+
+@pipeline.register("toy_source", "json")
+def _source(params, inputs, out):
+    CALLS.append(("toy_source", params["value"]))
+    cache.write_json(out, {"value": params["value"]})
+
+
+@pipeline.register("toy_scale", "json")
+def _scale(params, inputs, out):
+    CALLS.append(("toy_scale", params["factor"]))
+    if params.get("fail"):
+        out.write_text("half")  # a crash after a partial, non-atomic write
+        raise KeyboardInterrupt
+    total = sum(cache.read_json(p)["value"] for p in inputs) * params["factor"]
+    cache.write_json(out, {"value": total})
+    return {"note": "scaled"}
+
+
+def graph(value=1, factor=2, other=5, fail=False):
+    a = pipeline.Step.make("toy_source", {"value": value})
+    b = pipeline.Step.make("toy_source", {"value": other})
+    c = pipeline.Step.make("toy_scale", {"factor": factor, "fail": fail}, [a, b])
+    d = pipeline.Step.make("toy_scale", {"factor": 10, "fail": False}, [b])
+    return a, b, c, d
+
+
+def test_second_run_recomputes_nothing(tmp_path):
+    layout = Layout(tmp_path)
+    CALLS.clear()
+    a, b, c, d = graph()
+    first = pipeline.run([c, d], layout, progress=False)
+    assert first.count("computed") == 4 and first.count("hits") == 0
+    assert cache.read_json(c.data(layout)) == {"value": 12}
+    assert first.records[c.key]["note"] == "scaled" and first.records[c.key]["wall_seconds"] >= 0
+    CALLS.clear()
+    second = pipeline.run([c, d], layout, progress=False)
+    assert CALLS == [] and second.count("hits") == 4 and second.count("computed") == 0
+
+
+def test_changed_parameter_recomputes_only_dependents(tmp_path):
+    layout = Layout(tmp_path)
+    pipeline.run(list(graph()[2:]), layout, progress=False)
+    CALLS.clear()
+    _, _, c, d = graph(value=3)
+    report = pipeline.run([c, d], layout, progress=False)
+    assert sorted(CALLS) == [("toy_scale", 2), ("toy_source", 3)]  # b and d untouched
+    assert {s.key for s in report.hits} == {graph()[1].key, d.key}
+    assert cache.read_json(c.data(layout)) == {"value": 16}
+
+
+def test_interrupted_step_leaves_no_entry_and_is_redone(tmp_path):
+    layout = Layout(tmp_path)
+    a, b, c, d = graph(fail=True)
+    with pytest.raises(KeyboardInterrupt):
+        pipeline.run([a, b, c], layout, progress=False)
+    assert a.done(layout) and b.done(layout) and not c.done(layout)
+    assert not c.record(layout).exists()
+    CALLS.clear()
+    c_ok = pipeline.Step.make("toy_scale", {"factor": 2, "fail": False}, [a, b])
+    pipeline.run([c_ok], layout, progress=False)
+    assert CALLS == [("toy_scale", 2)]
+    record = json.loads(c_ok.record(layout).read_text())
+    assert record["inputs"] == [a.key, b.key] and record["params"]["factor"] == 2
+
+
+def test_closure_orders_inputs_first_without_repeats():
+    a, b, c, d = graph()
+    order = pipeline.closure([d, c, c])
+    keys = [s.key for s in order]
+    assert len(keys) == len(set(keys)) == 4
+    for step in order:
+        assert all(keys.index(i.key) < keys.index(step.key) for i in step.inputs)

@@ -1,0 +1,58 @@
+"""Presets and ``--set`` overrides."""
+
+import dataclasses
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from polyshear.errors import InputError
+from polyshear.paper import presets
+
+
+def test_paper_preset_is_the_papers_parameters():
+    s = presets.resolve("paper")
+    spec = s.spec("alpha10")
+    assert (spec.n, spec.phi, spec.strain_rate, spec.strain, spec.dissipation) == (2500, 0.93, 1e-4, 10.0, "contact")
+    assert s.spec("bidisperse").n == 3098
+    assert set(presets.SYSTEMS) == {"alpha2", "alpha3", "alpha4", "alpha5", "alpha10", "bidisperse"}
+
+
+@given(st.integers(2, 100_000))
+def test_n_scales_bidisperse_unless_set(n):
+    s = presets.resolve("quick", [f"n={n}"])
+    assert s.n == n and s.n_bidisperse == round(n * 3098 / 2500)
+    s = presets.resolve("quick", [f"n={n}", "n_bidisperse=77"])
+    assert s.n_bidisperse == 77
+
+
+def test_values_take_the_type_of_the_default():
+    s = presets.resolve("quick", ["strain=2", "seed=3", "dissipation=mean-field", "trade_dt=0.05, 0.1"])
+    assert s.strain == 2.0 and isinstance(s.strain, float)
+    assert s.seed == 3 and isinstance(s.seed, int)
+    assert s.dissipation == "mean-field" and s.trade_dt == (0.05, 0.1)
+    assert presets.resolve("quick") == presets.PRESETS["quick"]
+
+
+@pytest.mark.parametrize("item", [
+    "nope=1", "n", "n=1.5", "n=abc", "n=1", "phi=1.2", "dt=nan", "dt=-0.1", "dissipation=magic",
+    "trade_n=", "trade_dt=0.1,x", "window=0.0031", "r_max=2", "angular_bins=2", "strain=0.1",
+])
+def test_bad_overrides_are_input_errors(item):
+    with pytest.raises(InputError):
+        presets.resolve("quick", [item])
+
+
+def test_unknown_preset():
+    with pytest.raises(InputError, match="unknown preset"):
+        presets.resolve("fast")
+
+
+def test_every_key_is_overridable():
+    s = presets.PRESETS["quick"]
+    for f in dataclasses.fields(presets.Settings):
+        if f.name == "preset":
+            continue
+        value = getattr(s, f.name)
+        text = ",".join(map(str, value)) if isinstance(value, tuple) else str(value)
+        assert getattr(presets.resolve("quick", [f"{f.name}={text}"]), f.name) == value
