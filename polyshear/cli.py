@@ -30,7 +30,12 @@ def build_parser() -> argparse.ArgumentParser:
     for name, (module, help_text) in SUBCOMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
         p.set_defaults(_module=module)
-        importlib.import_module(module).add_arguments(p)
+        try:
+            importlib.import_module(module).add_arguments(p)
+        except ModuleNotFoundError as exc:  # a subcommand not written yet must not break the others
+            if exc.name != module:
+                raise
+            p.set_defaults(_module=None)
     return parser
 
 
@@ -49,5 +54,8 @@ def run_guarded(run, args, prog: str) -> int:
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args._module is None:
+        print(f"python -m polyshear {args.command}: error: not available in this version", file=sys.stderr)
+        return 2
     module = importlib.import_module(args._module)
     return run_guarded(module.run, args, f"python -m polyshear {args.command}")

@@ -1,21 +1,55 @@
-"""Trajectory files: global attributes, opening with validation.
+"""Trajectory files: global attributes, opening with validation, writing, and the
+crash-safe partial run that a simulation appends to and resumes from.
 
-The layout is ``data_schema/trajectory.json`` (described in ``data_schema/README.md``).
-Writing, appending and resuming live here too (see `TrajectoryWriter`).
+The finished file's layout is ``data_schema/trajectory.json`` (described in
+``data_schema/README.md``); the variables' ``units``/``long_name`` attributes are taken
+from that schema, so the file and its schema cannot drift apart.
+
+Arrays: ``radius`` (N,), ``position`` (frames, N, 2) float64 wrapped into [0, L)²,
+``image`` (frames, N, 2) int64, per-frame ``step`` int64, ``potential_energy`` and
+``shear_stress`` float64; ``strain``, ``time`` and ``le_offset`` are derived from
+``step`` exactly (strain = step × strain_per_step).
+
+Crash safety (a run may be killed with SIGKILL at any instant):
+
+- A run in progress lives in the directory ``PATH.partial`` beside the target ``PATH``
+  (`PartialRun`). Every file in it is written to a temporary name, flushed with fsync
+  and moved into place with ``os.replace``, so each file is either absent or complete.
+- ``packing.npz`` (radii, box side, initial positions) is written first, then
+  ``spec.json`` (the parameters and polyshear version); a directory without
+  ``spec.json`` holds nothing of value and is started afresh.
+- Each sample of the schedule is committed as ``sample-NNNNNN.npz`` and only then is
+  ``checkpoint.npz`` (the dynamical state and the index of the next sample) replaced.
+  A kill between the two leaves a sample beyond the checkpoint; the resumed run
+  recomputes it bit for bit and overwrites it.
+- The finished NetCDF4 file is written inside the partial directory, fsynced and
+  renamed onto ``PATH`` in one step; only then is the partial directory removed. A
+  target ``PATH`` therefore only ever exists complete.
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
+import json
+import os
+import re
+import shutil
+import tempfile
 from pathlib import Path
 
+import netCDF4
+import numpy as np
 import xarray as xr
 
-from polyshear import __version__, schema
+from polyshear import __version__, box, schema
 from polyshear.errors import InputError
 from polyshear.spec import SimulationSpec
 
 LENGTH_UNIT = "mean disk radius <R>"
 TIME_UNIT = "tau = b <R> / k"
+PARTIAL_SUFFIX = ".partial"
+CHUNK_BYTES = 4 * 2**20  # target size of one compressed chunk of position/image
 
 
 def global_attrs(spec: SimulationSpec, box_length: float) -> dict:
@@ -54,3 +88,265 @@ def open_trajectory(path, chunks: dict | None = None) -> xr.Dataset:
         raise InputError(f"{path} is not a readable NetCDF file ({type(exc).__name__})") from None
     schema.validate(ds, "trajectory", source=str(path))
     return ds
+
+
+def first_difference(a: SimulationSpec, b: SimulationSpec) -> str | None:
+    """``"name a vs b"`` for the first parameter where two specs differ, else None."""
+    for name, value in a.to_attrs().items():
+        other = getattr(b, name)
+        if value != other:
+            return f"{name} {value!r} vs {other!r}"
+    return None
+
+
+# --- the finished file -------------------------------------------------------------
+
+
+def frames_per_chunk(n_particles: int, n_frames: int) -> int:
+    """Frames per chunk of ``position``/``image`` in a written file (about 4 MB each)."""
+    return int(min(max(n_frames, 1), max(1, CHUNK_BYTES // (16 * max(n_particles, 1)))))
+
+
+def write_trajectory(path, spec: SimulationSpec, box_length: float, radii, frame_blocks, n_frames: int,
+                     log: dict | None = None) -> Path:
+    """Write a finished trajectory (NetCDF4, chunked by frame, zlib-compressed) to ``path``.
+
+    ``frame_blocks`` yields dicts of consecutive frames with ``step`` (b,), ``position``
+    (b, N, 2), ``image`` (b, N, 2), ``potential_energy`` (b,), ``shear_stress`` (b,);
+    together exactly ``n_frames``. ``log`` optionally holds 1-D ``step``,
+    ``potential_energy`` and ``shear_stress`` of the energy/stress log (transient
+    included). Writes ``path`` directly; `PartialRun.finish` makes it atomic.
+    """
+    path = Path(path)
+    radii = np.asarray(radii, dtype=np.float64)
+    n = radii.shape[0]
+    rules = {**schema.load("trajectory")["variables"], **schema.load("trajectory")["optional_variables"]}
+    per_chunk = frames_per_chunk(n, n_frames)
+    with netCDF4.Dataset(path, "w", format="NETCDF4") as nc:
+        nc.setncatts(global_attrs(spec, box_length) | derived_attrs(spec))
+        nc.createDimension("frame", n_frames)
+        nc.createDimension("particle", n)
+        nc.createDimension("spatial", 2)
+
+        def variable(name, dtype, dims, chunks=None, compress=False):
+            var = nc.createVariable(name, dtype, dims, fill_value=False, chunksizes=chunks,
+                                    zlib=compress, complevel=1, shuffle=compress)
+            var.setncatts(rules[name]["attrs"])
+            return var
+
+        variable("spatial", str, ("spatial",))[:] = np.array(["x", "y"], dtype=object)
+        variable("particle", "i8", ("particle",))[:] = np.arange(n)
+        variable("frame", "i8", ("frame",))[:] = np.arange(n_frames)
+        variable("radius", "f8", ("particle",))[:] = radii
+        per_frame = {name: variable(name, dtype, ("frame",), (max(n_frames, 1),))
+                     for name, dtype in [("step", "i8"), ("strain", "f8"), ("time", "f8"), ("le_offset", "f8"),
+                                         ("potential_energy", "f8"), ("shear_stress", "f8")]}
+        frame_vars = {name: variable(name, dtype, ("frame", "particle", "spatial"), (per_chunk, n, 2), compress=True)
+                      for name, dtype in [("position", "f8"), ("image", "i8")]}
+        start = 0
+        for block in frame_blocks:
+            step = np.asarray(block["step"], dtype=np.int64)
+            stop = start + step.shape[0]
+            if stop > n_frames:
+                raise InputError(f"more than the {n_frames} frames announced were written to {path}")
+            sl = slice(start, stop)
+            derived = derived_columns(spec, box_length, step)
+            for name in per_frame:
+                per_frame[name][sl] = derived[name] if name in derived else np.asarray(block[name], dtype=np.float64)
+            for name, var in frame_vars.items():
+                var[sl] = np.asarray(block[name])
+            start = stop
+        if start != n_frames:
+            raise InputError(f"only {start} of {n_frames} frames were written to {path}")
+        if log is not None:
+            nc.createDimension("log", len(log["step"]))
+            log_strain = derived_columns(spec, box_length, np.asarray(log["step"], dtype=np.int64))["strain"]
+            variable("log_strain", "f8", ("log",))[:] = log_strain
+            for name in ("potential_energy", "shear_stress"):
+                variable(f"log_{name}", "f8", ("log",))[:] = np.asarray(log[name], dtype=np.float64)
+    return path
+
+
+def derived_attrs(spec: SimulationSpec) -> dict:
+    """Schedule quantities that follow from the parameters, recorded for convenience."""
+    return dict(dt_used=spec.dt_used, steps_per_frame=spec.steps_per_frame, transient_steps=spec.transient_steps,
+                strain_per_step=spec.strain_per_step)
+
+
+def derived_columns(spec: SimulationSpec, box_length: float, step: np.ndarray) -> dict:
+    """``step``, ``strain``, ``time`` and ``le_offset`` for integration step counts ``step``."""
+    step = np.asarray(step, dtype=np.int64)
+    strain = step * spec.strain_per_step
+    return dict(step=step, strain=strain, time=step * spec.dt_used,
+                le_offset=np.array([box.offset(g, box_length) for g in strain], dtype=np.float64))
+
+
+# --- crash-safe files ---------------------------------------------------------------
+
+
+def _fsync_dir(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def atomic_write(path: Path, write) -> None:
+    """Call ``write(file)`` on a temporary file beside ``path``, fsync, then rename it onto ``path``."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    _fsync_dir(path.parent)
+
+
+def _save_npz(path: Path, arrays: dict) -> None:
+    atomic_write(path, lambda f: np.savez(f, **arrays))
+
+
+def _load_npz(path: Path) -> dict:
+    with np.load(path, allow_pickle=False) as data:
+        return {k: data[k] for k in data.files}
+
+
+def check_writable_folder(path) -> Path:
+    """Raise `InputError` unless a file can be created in the folder that will hold ``path``.
+
+    Tries for real (a temporary file, removed at once), so a read-only filesystem or a
+    folder like /proc fails here even for root.
+    """
+    path = Path(path)
+    parent = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise InputError(f"--out {path} is a directory; give a file name such as {path / 'trajectory.nc'}")
+    if not parent.is_dir():
+        raise InputError(f"folder {parent} of --out {path} does not exist")
+    try:
+        fd, probe = tempfile.mkstemp(dir=parent, prefix=f".{path.name}.", suffix=".probe")
+    except OSError as exc:
+        raise InputError(f"folder {parent} of --out {path} is not writable ({exc.strerror})") from None
+    os.close(fd)
+    os.unlink(probe)
+    return path
+
+
+_PARTIAL_ENTRY = re.compile(r"(spec\.json|packing\.npz|checkpoint\.npz|sample-\d{6}\.npz|final\.nc|\..*\.tmp)$")
+
+
+class PartialRun:
+    """The directory ``PATH.partial`` holding a run in progress (see the module docstring).
+
+    Samples are numbered 0, 1, ... in schedule order; each is a dict of arrays. The
+    checkpoint is a dict of arrays plus ``next_sample``, the number of samples committed.
+    """
+
+    def __init__(self, target) -> None:
+        self.target = Path(target)
+        self.dir = self.target.with_name(self.target.name + PARTIAL_SUFFIX)
+        self._lock_fd: int | None = None
+
+    # inspection
+    def exists(self) -> bool:
+        return self.dir.exists()
+
+    def is_ours(self) -> bool:
+        """A directory whose entries are all of the kinds this class writes."""
+        return self.dir.is_dir() and all(_PARTIAL_ENTRY.match(p.name) for p in self.dir.iterdir())
+
+    def has_spec(self) -> bool:
+        return (self.dir / "spec.json").is_file()
+
+    def recorded(self) -> tuple[SimulationSpec, str]:
+        """The parameters and polyshear version the partial run was started with."""
+        meta = json.loads((self.dir / "spec.json").read_text())
+        return SimulationSpec.from_attrs(meta["spec"]), meta["polyshear_version"]
+
+    def packing(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """``(radii, positions, box_length)`` of the initial packing."""
+        data = _load_npz(self.dir / "packing.npz")
+        return data["radii"], data["positions"], float(data["box_length"])
+
+    def checkpoint(self) -> dict | None:
+        path = self.dir / "checkpoint.npz"
+        return _load_npz(path) if path.is_file() else None
+
+    def sample(self, index: int) -> dict:
+        return _load_npz(self._sample_path(index))
+
+    def _sample_path(self, index: int) -> Path:
+        return self.dir / f"sample-{index:06d}.npz"
+
+    # writing
+    def lock(self) -> None:
+        """Hold an exclusive lock on the directory (released when the process ends, even by SIGKILL)."""
+        self.dir.mkdir(exist_ok=True)
+        fd = os.open(self.dir, os.O_RDONLY)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise InputError(f"another process is writing {self.target} (lock on {self.dir})") from None
+        self._lock_fd = fd
+
+    def unlock(self) -> None:
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)
+            self._lock_fd = None
+
+    def start(self, spec: SimulationSpec, radii, positions, box_length: float) -> None:
+        """Empty the directory and record the packing, then the parameters (in that order)."""
+        for p in self.dir.iterdir():
+            p.unlink()
+        _save_npz(self.dir / "packing.npz", dict(radii=np.asarray(radii, dtype=np.float64),
+                                                 positions=np.asarray(positions, dtype=np.float64),
+                                                 box_length=np.float64(box_length)))
+        meta = dict(spec=spec.to_attrs(), polyshear_version=__version__, schema=schema.schema_tag("trajectory"))
+        atomic_write(self.dir / "spec.json", lambda f: f.write(json.dumps(meta, indent=1).encode()))
+
+    def commit(self, index: int, sample: dict, checkpoint: dict) -> None:
+        """Store sample ``index``, then the checkpoint from which sample ``index + 1`` follows."""
+        _save_npz(self._sample_path(index), sample)
+        _save_npz(self.dir / "checkpoint.npz", {**checkpoint, "next_sample": np.int64(index + 1)})
+
+    def finish(self, spec: SimulationSpec, frame_samples: list[int], log_samples: list[int]) -> Path:
+        """Write the finished trajectory from the committed samples, rename it onto the target, clean up.
+
+        ``frame_samples`` are the sample indices that are frames (holding ``position`` and
+        ``image``); ``log_samples`` those that enter the energy/stress log.
+        """
+        radii, _, box_length = self.packing()
+        blocks = self._frame_blocks(frame_samples, frames_per_chunk(radii.shape[0], len(frame_samples)))
+        logs = [self.sample(i) for i in log_samples]
+        log = {k: np.array([s[k] for s in logs]) for k in ("step", "potential_energy", "shear_stress")}
+        final = self.dir / "final.nc"
+        write_trajectory(final, spec, box_length, radii, blocks, len(frame_samples), log=log)
+        with open(final, "rb+") as f:
+            os.fsync(f.fileno())
+        os.replace(final, self.target)
+        _fsync_dir(self.target.parent)
+        self.remove()
+        return self.target
+
+    def _frame_blocks(self, indices: list[int], size: int):
+        for start in range(0, len(indices), size):
+            samples = [self.sample(i) for i in indices[start:start + size]]
+            yield {k: np.stack([s[k] for s in samples]) for k in samples[0]}
+
+    def remove(self) -> None:
+        self.unlock()
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+
+def is_finished(path, spec: SimulationSpec) -> bool:
+    """True when ``path`` is a trajectory with exactly these parameters and all its frames."""
+    with open_trajectory(path) as ds:
+        return spec_of(ds) == spec and ds.sizes["frame"] == spec.n_frames

@@ -1,0 +1,188 @@
+"""Trajectory files: write → read round trip, lazy chunked opening, and the crash-safe partial run."""
+
+import json
+
+import numpy as np
+import pytest
+import xarray as xr
+from hypothesis import given, strategies as st
+from hypothesis.extra import numpy as hnp
+
+from polyshear import box, schema, trajectory
+from polyshear.errors import InputError
+from polyshear.spec import SimulationSpec
+
+SPEC = SimulationSpec(alpha=2.0, n=5, strain_rate=1e-2, strain=0.5, record_every=0.01, transient=0.1, dt=0.1)
+
+
+@st.composite
+def frames(draw):
+    n_frames = draw(st.integers(1, 6))
+    n = draw(st.integers(2, 7))
+    floats = st.floats(0.0, 1e3, allow_nan=False, width=64, exclude_max=True)
+    position = draw(hnp.arrays(np.float64, (n_frames, n, 2), elements=floats))
+    image = draw(hnp.arrays(np.int64, (n_frames, n, 2), elements=st.integers(-(2**40), 2**40)))
+    step = np.cumsum(draw(hnp.arrays(np.int64, n_frames, elements=st.integers(0, 10**9))))
+    scalars = st.floats(-1e300, 1e300, allow_nan=False)
+    energy = draw(hnp.arrays(np.float64, n_frames, elements=scalars))
+    stress = draw(hnp.arrays(np.float64, n_frames, elements=scalars))
+    radius = draw(hnp.arrays(np.float64, n, elements=st.floats(0.1, 10.0)))
+    split = draw(st.integers(0, n_frames))
+    return dict(step=step, position=position, image=image, potential_energy=energy, shear_stress=stress), radius, split
+
+
+@given(frames(), st.floats(1.0, 1e4))
+def test_write_read_round_trip_is_identical_and_validates(tmp_path_factory, data, box_length):
+    columns, radius, split = data
+    spec = SPEC.replace(n=radius.size)
+    path = tmp_path_factory.mktemp("rt") / "t.nc"
+    blocks = [{k: v[:split] for k, v in columns.items()}, {k: v[split:] for k, v in columns.items()}]
+    log = dict(step=columns["step"][::-1].copy(), potential_energy=columns["potential_energy"],
+               shear_stress=columns["shear_stress"])
+    trajectory.write_trajectory(path, spec, box_length, radius, blocks, len(columns["step"]), log=log)
+    with trajectory.open_trajectory(path) as ds:
+        schema.validate(ds, "trajectory")
+        for name in ("step", "position", "image", "potential_energy", "shear_stress"):
+            assert ds[name].dtype == columns[name].dtype
+            np.testing.assert_array_equal(ds[name].values, columns[name], strict=True)
+        np.testing.assert_array_equal(ds.radius.values, radius)
+        assert trajectory.spec_of(ds) == spec
+        assert ds.attrs["box_length"] == box_length
+        strain = columns["step"] * spec.strain_per_step
+        np.testing.assert_array_equal(ds.strain.values, strain)
+        np.testing.assert_array_equal(ds.time.values, columns["step"] * spec.dt_used)
+        np.testing.assert_array_equal(ds.le_offset.values, [box.offset(g, box_length) for g in strain])
+        np.testing.assert_array_equal(ds.log_strain.values, log["step"] * spec.strain_per_step)
+        np.testing.assert_array_equal(ds.log_potential_energy.values, log["potential_energy"])
+        assert list(ds.spatial.values) == ["x", "y"]
+
+
+def test_open_is_lazy_and_chunked_by_frame(tmp_path):
+    n, n_frames = 3000, 300
+    rng = np.random.default_rng(1)
+    columns = dict(step=np.arange(n_frames), position=rng.random((n_frames, n, 2)),
+                   image=np.zeros((n_frames, n, 2), dtype=np.int64),
+                   potential_energy=np.zeros(n_frames), shear_stress=np.zeros(n_frames))
+    path = tmp_path / "t.nc"
+    trajectory.write_trajectory(path, SPEC.replace(n=n), 100.0, np.ones(n), [columns], n_frames)
+    per_chunk = trajectory.frames_per_chunk(n, n_frames)
+    assert 1 < per_chunk < n_frames  # several frames per chunk, several chunks
+    with xr.open_dataset(path, chunks={}) as ds:
+        assert ds.position.chunks == (tuple(per_chunk for _ in range(n_frames // per_chunk))
+                                      + ((n_frames % per_chunk,) if n_frames % per_chunk else ()), (n,), (2,))
+        assert ds.position.encoding["zlib"]
+        assert ds.position.attrs["long_name"] == schema.load("trajectory")["variables"]["position"]["attrs"]["long_name"]
+
+
+def test_every_variable_carries_units_and_long_name(tmp_path):
+    columns = dict(step=np.arange(2), position=np.zeros((2, 5, 2)), image=np.zeros((2, 5, 2), dtype=np.int64),
+                   potential_energy=np.zeros(2), shear_stress=np.zeros(2))
+    path = tmp_path / "t.nc"
+    log = dict(step=np.arange(3), potential_energy=np.zeros(3), shear_stress=np.zeros(3))
+    trajectory.write_trajectory(path, SPEC, 10.0, np.ones(5), [columns], 2, log=log)
+    with xr.open_dataset(path) as ds:
+        for name, var in ds.variables.items():
+            assert "long_name" in var.attrs, name
+            if name not in ("spatial", "particle", "frame"):
+                assert var.attrs["units"] == "1", name
+        for field, value in SPEC.to_attrs().items():
+            assert ds.attrs[field] == value
+        assert ds.attrs["polyshear_version"] and ds.attrs["schema"] == schema.schema_tag("trajectory")
+
+
+def test_wrong_number_of_frames_is_refused(tmp_path):
+    columns = dict(step=np.arange(2), position=np.zeros((2, 5, 2)), image=np.zeros((2, 5, 2), dtype=np.int64),
+                   potential_energy=np.zeros(2), shear_stress=np.zeros(2))
+    with pytest.raises(InputError, match="only 2 of 3"):
+        trajectory.write_trajectory(tmp_path / "a.nc", SPEC, 10.0, np.ones(5), [columns], 3)
+    with pytest.raises(InputError, match="more than the 1"):
+        trajectory.write_trajectory(tmp_path / "b.nc", SPEC, 10.0, np.ones(5), [columns], 1)
+
+
+def test_open_refuses_files_that_are_not_trajectories(tmp_path):
+    text = tmp_path / "notes.nc"
+    text.write_text("hello\n")
+    with pytest.raises(InputError, match="not a readable NetCDF"):
+        trajectory.open_trajectory(text)
+    other = tmp_path / "other.nc"
+    xr.Dataset({"a": ("x", [1.0])}).to_netcdf(other)
+    with pytest.raises(InputError, match="schema"):
+        trajectory.open_trajectory(other)
+    with pytest.raises(InputError, match="no such"):
+        trajectory.open_trajectory(tmp_path / "missing.nc")
+
+
+@given(st.binary(max_size=200), st.binary(max_size=200))
+def test_atomic_write_leaves_old_or_new_content(tmp_path_factory, old, new):
+    path = tmp_path_factory.mktemp("aw") / "f.bin"
+    trajectory.atomic_write(path, lambda f: f.write(old))
+
+    def failing(f):
+        f.write(new)
+        raise RuntimeError("disk full")
+
+    with pytest.raises(RuntimeError):
+        trajectory.atomic_write(path, failing)
+    assert path.read_bytes() == old
+    trajectory.atomic_write(path, lambda f: f.write(new))
+    assert path.read_bytes() == new
+    assert [p.name for p in path.parent.iterdir()] == ["f.bin"]  # no temporary files left
+
+
+def test_partial_run_commits_checkpoints_and_finishes(tmp_path):
+    target = tmp_path / "t.nc"
+    run = trajectory.PartialRun(target)
+    assert not run.exists()
+    run.lock()
+    radii, positions = np.ones(5), np.arange(10.0).reshape(5, 2)
+    run.start(SPEC, radii, positions, 7.5)
+    assert run.recorded() == (SPEC, trajectory.__version__)
+    assert json.loads((run.dir / "spec.json").read_text())["spec"]["alpha"] == 2.0
+    r, p, L = run.packing()
+    np.testing.assert_array_equal(r, radii)
+    np.testing.assert_array_equal(p, positions)
+    assert L == 7.5 and run.checkpoint() is None
+    steps = [0, 10, 20]
+    for i, step in enumerate(steps):
+        sample = dict(step=np.int64(step), potential_energy=np.float64(i), shear_stress=np.float64(-i))
+        if i:
+            sample.update(position=positions + i, image=np.full((5, 2), i, dtype=np.int64))
+        run.commit(i, sample, dict(positions=positions + i, step=np.int64(step)))
+        assert int(run.checkpoint()["next_sample"]) == i + 1
+    np.testing.assert_array_equal(run.checkpoint()["positions"], positions + 2)
+    assert run.is_ours()
+    run.finish(SPEC, [1, 2], [0, 1, 2])
+    assert not run.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["t.nc"]
+    with trajectory.open_trajectory(target) as ds:
+        np.testing.assert_array_equal(ds.step.values, [10, 20])
+        np.testing.assert_array_equal(ds.position.values, [positions + 1, positions + 2])
+        np.testing.assert_array_equal(ds.log_potential_energy.values, [0.0, 1.0, 2.0])
+
+
+def test_partial_run_lock_is_exclusive(tmp_path):
+    first, second = trajectory.PartialRun(tmp_path / "t.nc"), trajectory.PartialRun(tmp_path / "t.nc")
+    first.lock()
+    with pytest.raises(InputError, match="another process"):
+        second.lock()
+    first.unlock()
+    second.lock()
+    second.remove()
+
+
+def test_foreign_entries_make_a_partial_directory_not_ours(tmp_path):
+    run = trajectory.PartialRun(tmp_path / "t.nc")
+    run.dir.mkdir()
+    assert run.is_ours()  # empty: a kill right after mkdir
+    (run.dir / "thesis.tex").write_text("x")
+    assert not run.is_ours()
+
+
+def test_writable_folder_check(tmp_path):
+    assert trajectory.check_writable_folder(tmp_path / "a.nc") == tmp_path / "a.nc"
+    assert list(tmp_path.iterdir()) == []  # the probe is gone
+    with pytest.raises(InputError, match="does not exist"):
+        trajectory.check_writable_folder(tmp_path / "missing" / "a.nc")
+    with pytest.raises(InputError, match="is a directory"):
+        trajectory.check_writable_folder(tmp_path)
+    with pytest.raises(InputError, match="not writable"):
+        trajectory.check_writable_folder("/sys/a.nc")  # refuses even root
