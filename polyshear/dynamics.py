@@ -1,0 +1,405 @@
+"""Overdamped Durian dynamics under Lees–Edwards shear: the state and its integrator.
+
+Imposed flow u(y) = γ̇ y x̂ (box.py conventions); each disk moves with v_i = u(y_i) + w_i
+and the integrator solves for the nonaffine velocity w_i (units: lengths <R>, k = b = 1,
+time τ = b<R>/k). Explicit (forward Euler) steps of ``spec.dt_used``:
+
+- ``mean-field``: b (v_i - u(y_i)) = F_i, so w_i = F_i / b.
+- ``contact`` (the paper's): every overlapping pair adds a drag b (v_j - v_i), and a
+  background drag b0 (u(y_i) - v_i) with b0 = spec.background_drag·b keeps disks
+  without contacts defined. Force balance on every disk, written for w, is the sparse
+  symmetric positive-definite system
+      (b0 + b z_i) w_i - b Σ_j w_j = F_i + b γ̇ Σ_j Δy_ji x̂ ,
+  z_i the number of contacts of i and Δy_ji = y_j - y_i the minimum-image separation,
+  which carries the velocity jump γ̇L of images across the y boundary. It is solved by
+  conjugate gradients with a Jacobi (diagonal) preconditioner, warm-started from the
+  previous step's w (``State.velocities``), to relative residual
+  ``spec.solver_tolerance`` (‖r‖ <= tol·‖rhs‖).
+
+Step n (strain γ_n = n·spec.strain_per_step, offset s_n): forces at (positions, s_n),
+then r_i += dt (u(y_i) + w_i), then the strain becomes γ_{n+1} (n_x += n_y when it
+crosses an integer, see `box.advance_strain`) and positions are wrapped with s_{n+1}.
+
+Neighbours: a half Verlet list (`polyshear.neighbors`) rebuilt at the start of every
+``advance`` call and whenever the rebuild bound (affine + nonaffine motion since the
+build) reaches the skin. Forces and the solve only use the overlapping pairs, summed in
+the list's sorted order, so the bits do not depend on when the list was built:
+``advance(s, a); advance(s, b)`` equals ``advance(s, a + b)`` bit for bit.
+
+Failure: on non-finite velocities, a step that moves a disk more than
+``MAX_STEP_DISPLACEMENT``, an overlap beyond ``MAX_OVERLAP``·σ_ij or a solve that does
+not converge, `advance` stops *before* that step (the state stays finite, at the last
+good step) and raises `UnstableError` naming dt.
+
+Arrays: positions (N, 2) float64 in [0, L)², images (N, 2) int64, velocities (N, 2)
+float64 (w of the last step).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from polyshear import box, neighbors
+from polyshear.errors import InputError
+from polyshear.forces import law_code, pair_forces
+from polyshear.spec import SimulationSpec
+
+MAX_STEP_DISPLACEMENT = 0.25  # <R> per step: far beyond quasi-static motion (~γ̇ dt <R>)
+MAX_OVERLAP = 0.5  # overlap / σ_ij: no stable packing at φ < 1 comes close
+MAX_SOLVER_ITERATIONS = 20000
+
+_REASONS = {
+    1: "non-finite velocities",
+    2: "a disk moved more than {:g} <R> in one step".format(MAX_STEP_DISPLACEMENT),
+    3: "overlaps above {:g} of the contact distance".format(MAX_OVERLAP),
+    4: "the contact velocity solve did not converge",
+}
+
+
+class UnstableError(InputError):
+    """The explicit integration diverged: the step dt is too large."""
+
+
+@dataclass
+class State:
+    positions: np.ndarray  # (N, 2) float64, wrapped into [0, L)^2
+    images: np.ndarray  # (N, 2) int64 image counts (box.py)
+    velocities: np.ndarray  # (N, 2) float64 nonaffine velocity w = v - u(y) of the last step
+    step: int  # steps since the start of shear; strain = step * spec.strain_per_step
+
+    def copy(self) -> "State":
+        return State(self.positions.copy(), self.images.copy(), self.velocities.copy(), int(self.step))
+
+    @classmethod
+    def at_rest(cls, positions: np.ndarray, step: int = 0) -> "State":
+        """A state with zero image counts and velocities (e.g. a fresh packing)."""
+        positions = np.array(positions, dtype=np.float64)
+        return cls(positions, np.zeros(positions.shape, dtype=np.int64), np.zeros_like(positions), int(step))
+
+
+def _dt_text(spec: SimulationSpec) -> str:
+    used = "" if spec.dt_used == spec.dt else f" (step taken {spec.dt_used:g})"
+    return f"dt={spec.dt:g}{used}"
+
+
+def strain(spec: SimulationSpec, state: State) -> float:
+    """Total strain of a state: exactly ``state.step * spec.strain_per_step``."""
+    return state.step * spec.strain_per_step
+
+
+class Integrator:
+    """Advances a `State` of these disks (radii (N,), box side L) under ``spec``'s shear."""
+
+    def __init__(self, spec: SimulationSpec, radii: np.ndarray, box_length: float, *, skin: float = neighbors.DEFAULT_SKIN):
+        radii = np.ascontiguousarray(radii, dtype=np.float64)
+        if radii.ndim != 1 or len(radii) != spec.n:
+            raise InputError(f"radii must have shape ({spec.n},) (got {radii.shape})")
+        if not (np.all(np.isfinite(radii)) and np.all(radii > 0)):
+            raise InputError("radii must be finite and > 0")
+        box_length = float(box_length)
+        if not (math.isfinite(box_length) and box_length > 0):
+            raise InputError(f"box_length must be finite and > 0 (got {box_length})")
+        neighbors.check_box(radii, box_length, skin)
+        self.spec = spec
+        self.radii = radii
+        self.box_length = box_length
+        self.skin = float(skin)
+        self.law = law_code(spec.contact_law)
+        self.contact_model = spec.dissipation == "contact"
+        self._rank = neighbors.size_rank(radii)
+        self._work = np.zeros((6, len(radii), 2))  # forces, rhs/residual, ... (no per-step allocation)
+        self._zdiag = np.zeros(len(radii))
+        self.solver_iterations = 0  # total CG iterations of the last advance call (contact model)
+        self.rebuilds = 0  # neighbour-list builds in the last advance call
+
+    # -- the step loop -------------------------------------------------------------------
+    def advance(self, state: State, n_steps: int) -> None:
+        """Advance ``state`` in place by ``n_steps`` steps of ``spec.dt_used`` (see module doc)."""
+        self._check(state)
+        n_steps = int(n_steps)
+        if n_steps < 0:
+            raise InputError(f"n_steps must be >= 0 (got {n_steps})")
+        if n_steps == 0:
+            return
+        spec = self.spec
+        status, done, iterations, rebuilds = _advance_kernel(
+            state.positions, state.images, state.velocities, int(state.step), n_steps,
+            self.radii, self._rank, self.box_length, spec.strain_per_step, spec.dt_used, spec.strain_rate,
+            self.law, self.skin, float(self.radii.max()), self.contact_model, spec.background_drag,
+            spec.solver_tolerance, MAX_SOLVER_ITERATIONS, self._work, self._zdiag,
+        )
+        state.step = int(state.step) + int(done)
+        self.solver_iterations = int(iterations)
+        self.rebuilds = int(rebuilds)
+        if status:
+            raise UnstableError(
+                f"the run went unstable at strain {strain(spec, state):.6g} with {_dt_text(spec)}"
+                f" ({_REASONS[status]}): use a smaller --dt"
+            )
+
+    # -- observables -----------------------------------------------------------------------
+    def forces(self, state: State) -> np.ndarray:
+        """Contact forces F_i (N, 2) at this state."""
+        return self._observe(state)[0]
+
+    def potential_energy(self, state: State) -> float:
+        """Elastic energy per particle, Σ_pairs U / N (forces module docstring)."""
+        return self._observe(state)[1]
+
+    def shear_stress(self, state: State) -> float:
+        """Contact part of the Cauchy shear stress σ_xy = -(1/L²) Σ x_ij F_ij,y (> 0 in steady shear)."""
+        return self._observe(state)[2]
+
+    def nonaffine_velocity(self, state: State) -> tuple[np.ndarray, int]:
+        """(w (N, 2), CG iterations) of the contact model at this state, warm-started from
+        ``state.velocities``; the mean-field w = F/b with 0 iterations."""
+        self._check(state)
+        s = box.offset(strain(self.spec, state), self.box_length)
+        row_start, partners = neighbors.build_kernel(state.positions, self.radii, self._rank, self.box_length, s,
+                                                     self.skin)
+        forces = np.empty_like(state.positions)
+        m = max(len(partners), 1)
+        ci, cj, cdy = np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64), np.empty(m)
+        n_contacts, _, _, _ = pair_forces(state.positions, self.radii, self.box_length, s, row_start, partners,
+                                          self.law, forces, True, ci, cj, cdy)
+        if not self.contact_model:
+            return forces, 0
+        diag, rhs = contact_system(n_contacts, ci, cj, cdy, forces, self.spec.background_drag, self.spec.strain_rate)
+        w = state.velocities.copy()
+        scratch = [np.empty_like(w) for _ in range(4)]
+        it = solve_nonaffine(n_contacts, ci, cj, diag, rhs, w, *scratch, self.spec.solver_tolerance,
+                             MAX_SOLVER_ITERATIONS)
+        if it < 0:
+            raise UnstableError(f"the contact velocity solve did not converge with {_dt_text(self.spec)}")
+        return w, it
+
+    def _observe(self, state: State):
+        self._check(state)
+        s = box.offset(strain(self.spec, state), self.box_length)
+        pairs = neighbors.build_kernel(state.positions, self.radii, self._rank, self.box_length, s, self.skin)
+        forces = np.empty_like(state.positions)
+        empty_i, empty_f = np.zeros(0, dtype=np.int64), np.zeros(0)
+        _, energy, virial_xy, _ = pair_forces(
+            state.positions, self.radii, self.box_length, s, pairs[0], pairs[1], self.law, forces,
+            False, empty_i, empty_i, empty_f,
+        )
+        return forces, energy / len(self.radii), -virial_xy / self.box_length**2
+
+    def _check(self, state: State) -> None:
+        n = len(self.radii)
+        for name, dtype in (("positions", np.float64), ("images", np.int64), ("velocities", np.float64)):
+            a = getattr(state, name)
+            if not (isinstance(a, np.ndarray) and a.shape == (n, 2) and a.dtype == dtype and a.flags.c_contiguous):
+                raise InputError(f"state.{name} must be a C-contiguous ({n}, 2) {np.dtype(dtype).name} array")
+        if not np.all(np.isfinite(state.positions)):
+            raise InputError("state.positions must be finite")
+        if int(state.step) < 0:
+            raise InputError(f"state.step must be >= 0 (got {state.step})")
+
+
+@numba.njit(cache=True, inline="always")
+def _offset(gamma, box_length):
+    """`box.offset` for kernels (same formula)."""
+    s = box_length * (gamma - math.floor(gamma))
+    return s if s < box_length else 0.0
+
+
+@numba.njit(cache=True)
+def contact_system(n_contacts, contact_i, contact_j, contact_dy, forces, b0, rate):
+    """Diagonal b0 + z_i (N,) and right-hand side F_i + γ̇ Σ_j Δy_ji x̂ (N, 2) of the solve (b = 1)."""
+    n = forces.shape[0]
+    diag = np.full(n, b0)
+    rhs = forces.copy()
+    _fill_system(n_contacts, contact_i, contact_j, contact_dy, forces, b0, rate, diag, rhs)
+    return diag, rhs
+
+
+@numba.njit(cache=True, inline="always")
+def _fill_system(n_contacts, contact_i, contact_j, contact_dy, forces, b0, rate, diag, rhs):
+    for i in range(forces.shape[0]):
+        diag[i] = b0
+        rhs[i, 0] = forces[i, 0]
+        rhs[i, 1] = forces[i, 1]
+    for c in range(n_contacts):
+        i = contact_i[c]
+        j = contact_j[c]
+        diag[i] += 1.0
+        diag[j] += 1.0
+        rhs[i, 0] += rate * contact_dy[c]  # b γ̇ (y_j - y_i)
+        rhs[j, 0] -= rate * contact_dy[c]
+
+
+@numba.njit(cache=True)
+def solve_nonaffine(n_contacts, contact_i, contact_j, diag, rhs, w, residual, direction, product, precond,
+                    tol, max_iter):
+    """Jacobi-preconditioned CG for (b0 + z_i) w_i - Σ_j w_j = rhs_i (b = 1), from w in place.
+
+    ``diag`` holds b0 + z_i. Returns the iteration count, or -1 if it did not converge.
+    """
+    n = w.shape[0]
+    norm_rhs2 = 0.0
+    for i in range(n):
+        norm_rhs2 += rhs[i, 0] * rhs[i, 0] + rhs[i, 1] * rhs[i, 1]
+    if norm_rhs2 == 0.0:
+        w[:, :] = 0.0
+        return 0
+    goal2 = tol * tol * norm_rhs2
+    _apply(n_contacts, contact_i, contact_j, diag, w, product)
+    r2 = 0.0
+    for i in range(n):
+        for a in range(2):
+            residual[i, a] = rhs[i, a] - product[i, a]
+            r2 += residual[i, a] * residual[i, a]
+    if r2 <= goal2:
+        return 0
+    rz = 0.0
+    for i in range(n):
+        for a in range(2):
+            precond[i, a] = residual[i, a] / diag[i]
+            direction[i, a] = precond[i, a]
+            rz += residual[i, a] * precond[i, a]
+    for it in range(1, max_iter + 1):
+        _apply(n_contacts, contact_i, contact_j, diag, direction, product)
+        pap = 0.0
+        for i in range(n):
+            pap += direction[i, 0] * product[i, 0] + direction[i, 1] * product[i, 1]
+        step = rz / pap
+        r2 = 0.0
+        for i in range(n):
+            for a in range(2):
+                w[i, a] += step * direction[i, a]
+                residual[i, a] -= step * product[i, a]
+                r2 += residual[i, a] * residual[i, a]
+        if r2 <= goal2:
+            return it
+        if not math.isfinite(r2):
+            return -1
+        rz_new = 0.0
+        for i in range(n):
+            for a in range(2):
+                precond[i, a] = residual[i, a] / diag[i]
+                rz_new += residual[i, a] * precond[i, a]
+        beta = rz_new / rz
+        rz = rz_new
+        for i in range(n):
+            for a in range(2):
+                direction[i, a] = precond[i, a] + beta * direction[i, a]
+    return -1
+
+
+@numba.njit(cache=True, inline="always")
+def _apply(n_contacts, contact_i, contact_j, diag, v, out):
+    """out = (diag - contact adjacency) v."""
+    for i in range(v.shape[0]):
+        out[i, 0] = diag[i] * v[i, 0]
+        out[i, 1] = diag[i] * v[i, 1]
+    for c in range(n_contacts):
+        i = contact_i[c]
+        j = contact_j[c]
+        out[i, 0] -= v[j, 0]
+        out[i, 1] -= v[j, 1]
+        out[j, 0] -= v[i, 0]
+        out[j, 1] -= v[i, 1]
+
+
+@numba.njit(cache=True)
+def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, box_length, strain_per_step, dt,
+                    rate, law, skin, r_max, contact_model, b0, tol, max_iter, work, diag):
+    """The whole step loop. Returns (status, steps done, CG iterations, list builds)."""
+    n = positions.shape[0]
+    forces = work[0]
+    rhs = work[1]
+    residual = work[2]
+    direction = work[3]
+    product = work[4]
+    precond = work[5]
+    drift_x = np.zeros(n)
+    drift_y = np.zeros(n)
+    row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length,
+                                                 _offset(step0 * strain_per_step, box_length), skin)
+    capacity = max(partners.shape[0], 1)
+    contact_i = np.empty(capacity, dtype=np.int64)
+    contact_j = np.empty(capacity, dtype=np.int64)
+    contact_dy = np.empty(capacity)
+    build_step = step0
+    builds = 1
+    max_drift = 0.0  # largest |nonaffine displacement| since the build
+    max_drift2 = 0.0
+    iterations = 0
+    max_step2 = MAX_STEP_DISPLACEMENT * MAX_STEP_DISPLACEMENT
+    for k in range(n_steps):
+        step = step0 + k
+        gamma = step * strain_per_step
+        shift = _offset(gamma, box_length)
+        # rebuild when affine + nonaffine motion since the build could reach the skin
+        sheared = (step - build_step) * strain_per_step
+        if sheared * (2.0 * r_max + 2.0 * max_drift) + 2.0 * max_drift >= skin:
+            row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length, shift, skin)
+            if partners.shape[0] > capacity:
+                capacity = partners.shape[0]
+                contact_i = np.empty(capacity, dtype=np.int64)
+                contact_j = np.empty(capacity, dtype=np.int64)
+                contact_dy = np.empty(capacity)
+            build_step = step
+            builds += 1
+            max_drift = 0.0
+            max_drift2 = 0.0
+            for i in range(n):
+                drift_x[i] = 0.0
+                drift_y[i] = 0.0
+        n_contacts, energy, virial, worst = pair_forces(
+            positions, radii, box_length, shift, row_start, partners, law, forces,
+            contact_model, contact_i, contact_j, contact_dy)
+        if worst > MAX_OVERLAP:
+            return 3, k, iterations, builds
+        if contact_model:
+            _fill_system(n_contacts, contact_i, contact_j, contact_dy, forces, b0, rate, diag, rhs)
+            # the forces are in rhs now: reuse their buffer for w, warm-started from the last step
+            # (a failed solve thus leaves the state untouched)
+            w = forces
+            for i in range(n):
+                w[i, 0] = velocities[i, 0]
+                w[i, 1] = velocities[i, 1]
+            it = solve_nonaffine(n_contacts, contact_i, contact_j, diag, rhs, w, residual, direction, product,
+                                 precond, tol, max_iter)
+            if it < 0:
+                return 4, k, iterations, builds
+            iterations += it
+        else:
+            w = forces  # b = 1: w = F
+        # check the whole step before moving anything
+        fastest = 0.0
+        for i in range(n):
+            wx = w[i, 0]
+            wy = w[i, 1]
+            if not (math.isfinite(wx) and math.isfinite(wy)):
+                return 1, k, iterations, builds
+            v2 = wx * wx + wy * wy
+            if v2 > fastest:
+                fastest = v2
+        if fastest * dt * dt > max_step2:
+            return 2, k, iterations, builds
+        for i in range(n):
+            wx = w[i, 0]
+            wy = w[i, 1]
+            velocities[i, 0] = wx
+            velocities[i, 1] = wy
+            positions[i, 0] += dt * (rate * positions[i, 1] + wx)
+            positions[i, 1] += dt * wy
+            drift_x[i] += dt * wx
+            drift_y[i] += dt * wy
+            d2 = drift_x[i] * drift_x[i] + drift_y[i] * drift_y[i]
+            if d2 > max_drift2:
+                max_drift2 = d2
+        max_drift = math.sqrt(max_drift2)
+        new_gamma = (step + 1) * strain_per_step
+        crossed = math.floor(new_gamma) - math.floor(gamma)
+        if crossed != 0:
+            for i in range(n):
+                images[i, 0] += int(crossed) * images[i, 1]
+        box.wrap(positions, images, box_length, _offset(new_gamma, box_length))
+    return 0, n_steps, iterations, builds

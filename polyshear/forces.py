@@ -1,0 +1,145 @@
+"""Contact laws: the pair formula, then the whole system over a half pair list.
+
+Two disks i, j overlap when d_ij < σ_ij = R_i + R_j; with r_ij = r_i - r_j (minimum
+image) the force on i is along r_ij with magnitude
+
+- ``durian``   (law code 0): k·(σ_ij - d_ij)/σ_ij, i.e. F_ij = k [1/d_ij - 1/σ_ij] r_ij,
+  pair energy k (σ - d)² / (2 σ);
+- ``harmonic`` (law code 1): k·(σ_ij - d_ij), pair energy k (σ - d)² / 2.
+
+Units: k = 1, lengths in <R>.
+
+Shear stress sign and normalisation: ``shear_stress`` is the contact part of the
+Cauchy shear stress σ_xy = -(1/L²) Σ_{i<j} x_ij F_ij,y (tension positive; in units of
+k/<R> for the durian law). Under u = γ̇ y x̂ contacts along the compressive direction
+(x_ij y_ij < 0) carry the larger forces, so σ_xy > 0 in steady shear.
+
+Arrays: positions (N, 2) float64 wrapped into [0, L)², radii (N,), forces (N, 2)
+(written, not accumulated). Pair lists are the CSR half lists of `polyshear.neighbors`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from polyshear import neighbors
+from polyshear.errors import InputError
+
+LAWS = {"durian": 0, "harmonic": 1}
+
+
+def law_code(contact_law: str) -> int:
+    if contact_law not in LAWS:
+        raise InputError(f"unknown contact_law {contact_law!r} (choose from {', '.join(LAWS)})")
+    return LAWS[contact_law]
+
+
+@numba.njit(cache=True, inline="always")
+def pair_magnitude(overlap, sigma, law):
+    """Repulsive force magnitude of a pair with this overlap (> 0) and contact distance σ."""
+    if law == 0:
+        return overlap / sigma
+    return overlap
+
+
+@numba.njit(cache=True, inline="always")
+def pair_energy(overlap, sigma, law):
+    if law == 0:
+        return 0.5 * overlap * overlap / sigma
+    return 0.5 * overlap * overlap
+
+
+@numba.njit(cache=True, inline="always")
+def separation(xi, yi, xj, yj, box_length, half, shift):
+    """r_i - r_j for wrapped positions (|Δ| < L): branches instead of floor, same image."""
+    dx = xi - xj
+    dy = yi - yj
+    if dy > half:
+        dy -= box_length
+        dx -= shift
+    elif dy < -half:
+        dy += box_length
+        dx += shift
+    while dx > half:
+        dx -= box_length
+    while dx < -half:
+        dx += box_length
+    return dx, dy
+
+
+@numba.njit(cache=True)
+def pair_forces(positions, radii, box_length, shift, row_start, partners, law, forces,
+                record, contact_i, contact_j, contact_dy):
+    """Contact forces into ``forces``; returns (n_contacts, energy, Σ x_ij F_ij,y, max overlap/σ).
+
+    With ``record`` the contacts are also written, in list order, to ``contact_i``,
+    ``contact_j`` (int64) and ``contact_dy`` (y_j - y_i, minimum image).
+    """
+    n = positions.shape[0]
+    half = 0.5 * box_length
+    for i in range(n):
+        forces[i, 0] = 0.0
+        forces[i, 1] = 0.0
+    n_contacts = 0
+    energy = 0.0
+    virial_xy = 0.0
+    worst = 0.0
+    for i in range(n):
+        xi = positions[i, 0]
+        yi = positions[i, 1]
+        ri = radii[i]
+        fxi = 0.0
+        fyi = 0.0
+        for p in range(row_start[i], row_start[i + 1]):
+            j = partners[p]
+            dx, dy = separation(xi, yi, positions[j, 0], positions[j, 1], box_length, half, shift)
+            sigma = ri + radii[j]
+            d2 = dx * dx + dy * dy
+            if d2 >= sigma * sigma:
+                continue
+            d = math.sqrt(d2)
+            overlap = sigma - d
+            scale = pair_magnitude(overlap, sigma, law) / d
+            fx = scale * dx
+            fy = scale * dy
+            fxi += fx
+            fyi += fy
+            forces[j, 0] -= fx
+            forces[j, 1] -= fy
+            energy += pair_energy(overlap, sigma, law)
+            virial_xy += dx * fy
+            if overlap > worst * sigma:
+                worst = overlap / sigma
+            if record:
+                contact_i[n_contacts] = i
+                contact_j[n_contacts] = j
+                contact_dy[n_contacts] = -dy
+            n_contacts += 1
+        forces[i, 0] += fxi
+        forces[i, 1] += fyi
+    return n_contacts, energy, virial_xy, worst
+
+
+_EMPTY_I = np.zeros(0, dtype=np.int64)
+_EMPTY_F = np.zeros(0, dtype=np.float64)
+
+
+def system_forces(positions, radii, box_length, shift, contact_law="durian", pairs=None):
+    """Forces (N, 2), energy per particle and shear stress σ_xy of a configuration.
+
+    ``pairs`` is a `neighbors.build` result (built here with the default skin if None).
+    """
+    positions = np.ascontiguousarray(positions, dtype=np.float64)
+    radii = np.ascontiguousarray(radii, dtype=np.float64)
+    if pairs is None:
+        pairs = neighbors.build(positions, radii, box_length, shift)
+    forces = np.empty_like(positions)
+    _, energy, virial_xy, _ = pair_forces(
+        positions, radii, float(box_length), float(shift), pairs[0], pairs[1], law_code(contact_law),
+        forces, False, _EMPTY_I, _EMPTY_I, _EMPTY_F,
+    )
+    n = len(radii)
+    return forces, energy / n, -virial_xy / box_length**2

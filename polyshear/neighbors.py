@@ -1,0 +1,163 @@
+"""Verlet (pair) lists for wide size ratios under Lees–Edwards shear.
+
+Method: a half Verlet list built from one uniform cell list, searched "large finds
+small". Particles are ranked by radius; particle i looks for partners j of lower rank
+(R_j <= R_i) only, within the square of half-width 2 R_i + skin around it, and keeps
+the pair when its minimum-image distance is below R_i + R_j + skin. Cells are about a
+mean diameter wide, so a small disk scans a handful of cells and each of the few
+large disks scans a larger block: the work is Σ_i (2 R_i + skin)² ∝ N <R²>, O(N) at
+any size ratio, and no pair is found twice. (A single cell list sized for the largest
+pair would make every small disk scan ~(2 R_max)² / <R>² times too many candidates.)
+
+Lees–Edwards: a cell row reached across the y boundary belongs to an image displaced
+by n_y·s in x, so its search window is shifted by -n_y·s before the columns are
+wrapped; the pair test itself uses `box.minimum_image`, so a window that is too wide
+can add nothing wrong. When the window would wrap onto itself (a box not much larger
+than the search range) every cell is scanned instead, which stays correct.
+
+Output (sorted, hence deterministic): CSR arrays ``row_start`` (N + 1,) int64 and
+``partners`` (P,) int32; the partners j > i of particle i are
+``partners[row_start[i]:row_start[i + 1]]`` in increasing order.
+
+Validity and rebuild rule (used by `polyshear.dynamics`): the list holds every pair
+with d < R_i + R_j + skin at build time. Later, a pair's separation has changed by at
+most Δγ·(2 R_max + 2 M) + 2 M, with Δγ the strain since the build (affine flow: at
+most Δγ·|Δy| for a pair in contact) and M the largest nonaffine displacement of any
+particle since the build. While that bound stays below the skin, every contact is in
+the list.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from polyshear.box import minimum_image
+from polyshear.errors import InputError
+
+DEFAULT_SKIN = 0.5  # in <R>; see benchmarks/bench_simulate.py for the measured trade-off
+
+
+def check_box(radii: np.ndarray, box_length: float, skin: float) -> None:
+    """Raise `InputError` unless the box is wide enough for a unique nearest image."""
+    reach = 2.0 * float(np.max(radii)) + 2.0 * skin
+    if not box_length > 2.0 * reach:
+        raise InputError(
+            f"box side {box_length:.3g} is too small for the largest disks (needs > {2 * reach:.3g},"
+            f" 4 R_max + 4 skin): use a larger n"
+        )
+
+
+def size_rank(radii: np.ndarray) -> np.ndarray:
+    """Rank of each particle by (radius, index): the order in which pairs are searched."""
+    order = np.argsort(radii, kind="stable")
+    rank = np.empty(len(radii), dtype=np.int64)
+    rank[order] = np.arange(len(radii))
+    return rank
+
+
+def build(positions, radii, box_length, shift, skin=DEFAULT_SKIN):
+    """Half Verlet list ``(row_start, partners)`` of all pairs with d < R_i + R_j + skin.
+
+    ``positions`` (N, 2) wrapped into [0, L)², ``radii`` (N,), ``shift`` the reduced
+    Lees–Edwards offset s.
+    """
+    positions = np.ascontiguousarray(positions, dtype=np.float64)
+    radii = np.ascontiguousarray(radii, dtype=np.float64)
+    if positions.ndim != 2 or positions.shape[1] != 2 or positions.shape[0] != radii.shape[0]:
+        raise InputError(f"positions must have shape (N, 2) with N = len(radii) (got {positions.shape})")
+    check_box(radii, box_length, skin)
+    return build_kernel(positions, radii, size_rank(radii), float(box_length), float(shift), float(skin))
+
+
+@numba.njit(cache=True)
+def build_kernel(positions, radii, rank, box_length, shift, skin):
+    """Numba body of `build` (``rank`` from `size_rank`); also called inside step loops."""
+    n = positions.shape[0]
+    ncell = max(1, int(box_length / (2.0 + skin)))
+    cell = box_length / ncell
+    # counting sort of particles into cells (row-major), deterministic
+    cell_of = np.empty(n, dtype=np.int64)
+    cell_start = np.zeros(ncell * ncell + 1, dtype=np.int64)
+    for i in range(n):
+        cx = min(int(positions[i, 0] / cell), ncell - 1)
+        cy = min(int(positions[i, 1] / cell), ncell - 1)
+        cell_of[i] = cy * ncell + cx
+        cell_start[cell_of[i] + 1] += 1
+    for c in range(ncell * ncell):
+        cell_start[c + 1] += cell_start[c]
+    fill = cell_start[:-1].copy()
+    items = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        items[fill[cell_of[i]]] = i
+        fill[cell_of[i]] += 1
+
+    capacity = 8 * n + 16
+    first = np.empty(capacity, dtype=np.int64)
+    second = np.empty(capacity, dtype=np.int64)
+    count = 0
+    for i in range(n):
+        xi, yi, ri = positions[i, 0], positions[i, 1], radii[i]
+        reach = 2.0 * ri + skin
+        cy_lo = int(math.floor((yi - reach) / cell))
+        cy_hi = int(math.floor((yi + reach) / cell))
+        span_x = int(math.floor(2.0 * reach / cell)) + 2
+        scan_all = cy_hi - cy_lo + 1 >= ncell or span_x >= ncell
+        n_rows = ncell if scan_all else cy_hi - cy_lo + 1
+        for row in range(n_rows):
+            if scan_all:
+                cyw = row
+                cx_lo = 0
+                cx_hi = ncell - 1
+            else:
+                cyu = cy_lo + row
+                ny = cyu // ncell
+                cyw = cyu - ny * ncell
+                xc = xi - ny * shift  # this row's image is displaced by ny·s
+                cx_lo = int(math.floor((xc - reach) / cell))
+                cx_hi = int(math.floor((xc + reach) / cell))
+            for cxu in range(cx_lo, cx_hi + 1):
+                cxw = cxu % ncell
+                c = cyw * ncell + cxw
+                for t in range(cell_start[c], cell_start[c + 1]):
+                    j = items[t]
+                    if rank[j] >= rank[i]:
+                        continue
+                    dx, dy = minimum_image(xi - positions[j, 0], yi - positions[j, 1], box_length, shift)
+                    cut = ri + radii[j] + skin
+                    if dx * dx + dy * dy < cut * cut:
+                        if count == capacity:
+                            capacity *= 2
+                            grown = np.empty(capacity, dtype=np.int64)
+                            grown[:count] = first[:count]
+                            first = grown
+                            grown = np.empty(capacity, dtype=np.int64)
+                            grown[:count] = second[:count]
+                            second = grown
+                        first[count] = min(i, j)
+                        second[count] = max(i, j)
+                        count += 1
+
+    # CSR by the lower index, each row sorted
+    row_start = np.zeros(n + 1, dtype=np.int64)
+    for p in range(count):
+        row_start[first[p] + 1] += 1
+    for i in range(n):
+        row_start[i + 1] += row_start[i]
+    fill = row_start[:-1].copy()
+    partners = np.empty(count, dtype=np.int32)
+    for p in range(count):
+        partners[fill[first[p]]] = second[p]
+        fill[first[p]] += 1
+    for i in range(n):
+        lo, hi = row_start[i], row_start[i + 1]
+        for a in range(lo + 1, hi):  # insertion sort: rows are short
+            v = partners[a]
+            b = a - 1
+            while b >= lo and partners[b] > v:
+                partners[b + 1] = partners[b]
+                b -= 1
+            partners[b + 1] = v
+    return row_start, partners
