@@ -64,6 +64,7 @@ def global_attrs(spec: SimulationSpec, box_length: float) -> dict:
         time_unit=TIME_UNIT,
     )
     attrs.update(spec.to_attrs())
+    attrs.update(derived_attrs(spec))
     return attrs
 
 
@@ -123,7 +124,7 @@ def write_trajectory(path, spec: SimulationSpec, box_length: float, radii, frame
     rules = {**schema.load("trajectory")["variables"], **schema.load("trajectory")["optional_variables"]}
     per_chunk = frames_per_chunk(n, n_frames)
     with netCDF4.Dataset(path, "w", format="NETCDF4") as nc:
-        nc.setncatts(global_attrs(spec, box_length) | derived_attrs(spec))
+        nc.setncatts(global_attrs(spec, box_length))
         nc.createDimension("frame", n_frames)
         nc.createDimension("particle", n)
         nc.createDimension("spatial", 2)

@@ -1,0 +1,213 @@
+"""The run loop: schedule, samples, resume, progress; and ``python -m polyshear simulate``.
+
+Schedule (all in integration steps from the start of shear, strain = step ×
+``spec.strain_per_step`` exactly). Shear starts from the relaxed packing at strain 0.
+
+- *Log samples* every ``record_every`` of strain from 0 while the strain is below the
+  transient: potential energy and shear stress only, stored as ``log_*`` so that one
+  can see how long the transient lasts.
+- *Frames* at steps ``spec.frame_step(k)``, k = 0 .. ``spec.n_frames`` − 1: positions,
+  image counts, energy and stress. Frames enter the ``log_*`` variables too, so the log
+  covers the whole run from strain 0.
+
+Each sample is committed to the partial run ``PATH.partial`` together with a checkpoint
+of the dynamical state (positions, images, velocities, step), see
+`polyshear.trajectory`. Re-running the same parameters on the same ``--out`` resumes
+from the last checkpoint: the integrator's advances are deterministic and split advances
+give identical bits, so the finished file equals that of an uninterrupted run bit for
+bit. On completion the NetCDF4 file is written and renamed onto ``PATH`` atomically.
+
+Before any work, everything that can be checked is checked (parameters, the output
+folder by creating and removing a probe file, an existing target or partial run): bad
+input raises `InputError` and leaves nothing behind. A finished target with the same
+parameters is left untouched; a target or partial run with other parameters is refused
+unless ``overwrite`` (the old target is then replaced only when the new one is complete).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from polyshear import trajectory
+from polyshear.errors import InputError
+from polyshear.spec import CONTACT_LAWS, DISSIPATIONS, SimulationSpec
+from polyshear.sizes import DISTRIBUTIONS
+
+
+def schedule(spec: SimulationSpec) -> list[tuple[int, int]]:
+    """``(step, frame)`` of every sample in order; ``frame`` is -1 for transient log samples."""
+    spf, first = spec.steps_per_frame, spec.transient_steps
+    samples = [(m * spf, -1) for m in range(-(-first // spf))]
+    samples += [(spec.frame_step(k), k) for k in range(spec.n_frames)]
+    return samples
+
+
+def _physics():
+    """The integrator, state type, packing builder and instability error (imported late: numba)."""
+    from polyshear.dynamics import Integrator, State, UnstableError
+    from polyshear.packing import jammed_packing
+
+    return Integrator, State, jammed_packing, UnstableError
+
+
+def check_output(spec: SimulationSpec, out, overwrite: bool = False) -> bool:
+    """Check ``out`` before any work; True when it already holds this finished run.
+
+    Raises `InputError` for an unwritable or missing folder, a file that is not a
+    trajectory, or a target/partial run with other parameters (unless ``overwrite``).
+    """
+    out = trajectory.check_writable_folder(out)
+    finished = False
+    if out.exists():
+        try:
+            finished = trajectory.is_finished(out, spec)
+        except InputError as exc:
+            raise InputError(f"--out {out} exists and is not a polyshear trajectory ({exc}); "
+                             "remove it or choose another --out") from None
+        if not finished and not overwrite:
+            with trajectory.open_trajectory(out) as ds:
+                diff = trajectory.first_difference(trajectory.spec_of(ds), spec) or "fewer frames"
+            raise InputError(f"--out {out} holds a trajectory with other parameters (file vs asked: {diff}); "
+                             "pass --overwrite to replace it")
+    partial = trajectory.PartialRun(out)
+    if partial.exists():
+        if not partial.is_ours():
+            raise InputError(f"{partial.dir} exists and was not written by polyshear; remove it or choose another --out")
+        if partial.has_spec() and not overwrite and not finished:
+            try:
+                recorded, version = partial.recorded()
+            except (OSError, ValueError, KeyError) as exc:
+                raise InputError(f"cannot read the partial run {partial.dir} ({exc}); "
+                                 "pass --overwrite to discard it") from None
+            diff = trajectory.first_difference(recorded, spec)
+            if diff is None and version != trajectory.__version__:
+                diff = f"polyshear_version {version!r} vs {trajectory.__version__!r}"
+            if diff:
+                raise InputError(f"{partial.dir} is a partial run with other parameters (file vs asked: {diff}); "
+                                 "pass --overwrite to discard it")
+    return finished
+
+
+def run_simulation(spec: SimulationSpec, out, overwrite: bool = False, progress: bool = True) -> Path:
+    """Run (or resume) the simulation ``spec`` and write its trajectory to ``out``; returns the path.
+
+    Raises `InputError` for bad output paths or a conflicting existing file (before any
+    work), and `polyshear.dynamics.UnstableError` (an `InputError`) when the run blows up
+    (the partial run is then removed: rerunning would fail identically).
+    """
+    out = Path(out)
+    if check_output(spec, out, overwrite):
+        _say(progress, f"{out} is already complete with these parameters; nothing to do")
+        leftover = trajectory.PartialRun(out)
+        if leftover.is_ours() and leftover.has_spec() and leftover.recorded()[0] == spec:
+            leftover.remove()  # a kill after the final rename left it behind
+        return out
+
+    Integrator, State, jammed_packing, UnstableError = _physics()
+    samples = schedule(spec)
+    partial = trajectory.PartialRun(out)
+    partial.lock()
+    try:
+        if not (partial.has_spec() and partial.recorded() == (spec, trajectory.__version__)):
+            _say(progress, f"building the jammed packing (n={spec.n}, phi={spec.phi})")
+            partial.start(spec, *jammed_packing(spec))
+        radii, positions, box_length = partial.packing()
+        checkpoint = partial.checkpoint()
+        if checkpoint is None:
+            first = 0
+            state = State(positions=positions.copy(), images=np.zeros(positions.shape, dtype=np.int64),
+                          velocities=np.zeros(positions.shape, dtype=np.float64), step=0)
+        else:
+            first = int(checkpoint["next_sample"])
+            state = State(positions=checkpoint["positions"], images=checkpoint["images"],
+                          velocities=checkpoint["velocities"], step=int(checkpoint["step"]))
+            _say(progress, f"resuming {out} at strain {state.step * spec.strain_per_step:.6g}")
+        integrator = Integrator(spec, radii, box_length)
+        with _progress_bar(spec, state.step, progress) as bar:
+            for index in range(first, len(samples)):
+                step, frame = samples[index]
+                integrator.advance(state, step - state.step)
+                sample = dict(step=np.int64(state.step), potential_energy=np.float64(integrator.potential_energy(state)),
+                              shear_stress=np.float64(integrator.shear_stress(state)))
+                if frame >= 0:
+                    sample.update(position=state.positions, image=state.images)
+                partial.commit(index, sample, dict(positions=state.positions, images=state.images,
+                                                   velocities=state.velocities, step=np.int64(state.step)))
+                bar.update(state.step * spec.strain_per_step - bar.n)
+        frames = [i for i, (_, frame) in enumerate(samples) if frame >= 0]
+        partial.finish(spec, frames, list(range(len(samples))))
+    except UnstableError:
+        partial.remove()
+        raise
+    finally:
+        partial.unlock()
+    _say(progress, f"wrote {out} ({spec.n_frames} frames)")
+    return out
+
+
+def _say(enabled: bool, message: str) -> None:
+    if enabled:
+        print(f"polyshear: {message}", file=sys.stderr)
+
+
+def _progress_bar(spec: SimulationSpec, step: int, enabled: bool):
+    from tqdm import tqdm
+
+    return tqdm(total=spec.strain, initial=step * spec.strain_per_step, disable=not enabled, file=sys.stderr,
+                desc="strain", bar_format="{desc} {n:.3f}/{total:.3f} |{bar}| [{elapsed}<{remaining}]",
+                dynamic_ncols=True)
+
+
+# --- command line -------------------------------------------------------------------
+
+# (flag, SimulationSpec field, type or choices, help)
+_FLAGS = [
+    ("--distribution", "distribution", DISTRIBUTIONS, "radius distribution"),
+    ("--alpha", "alpha", float, "R_max / R_min of the truncated exponential (>= 1)"),
+    ("--n", "n", int, "number of disks"),
+    ("--phi", "phi", float, "area fraction, in (0, 1); the box side follows from n and phi"),
+    ("--rate", "strain_rate", float, "strain rate in units of 1/tau"),
+    ("--strain", "strain", float, "total strain of the run"),
+    ("--record-every", "record_every", float, "strain between frames"),
+    ("--transient", "transient", float, "strain before the first frame (discarded as transient)"),
+    ("--dt", "dt", float, "largest integration step, in tau (the step used divides a frame evenly)"),
+    ("--dissipation", "dissipation", DISSIPATIONS, "dissipation model"),
+    ("--contact-law", "contact_law", CONTACT_LAWS, "contact force law"),
+    ("--seed", "seed", int, "random seed of the initial packing"),
+    ("--background-drag", "background_drag", float, "contact model: drag b0/b toward the imposed flow"),
+    ("--solver-tolerance", "solver_tolerance", float, "contact model: relative residual of the velocity solve"),
+]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    defaults = SimulationSpec()
+    for flag, field, kind, help_text in _FLAGS:
+        default = getattr(defaults, field)
+        if isinstance(kind, tuple):
+            parser.add_argument(flag, dest=field, choices=kind, default=default, help=f"{help_text} (default {default})")
+        else:
+            parser.add_argument(flag, dest=field, type=kind, default=default, metavar=kind.__name__.upper(),
+                                help=f"{help_text} (default {default})")
+    parser.add_argument("--out", type=Path, default=Path("trajectory.nc"), metavar="PATH.nc",
+                        help="trajectory file to write; rerunning resumes an interrupted run (default trajectory.nc)")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace a trajectory (or partial run) made with other parameters")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar or messages")
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        spec = SimulationSpec(**{field: getattr(args, field) for _, field, _, _ in _FLAGS})
+    except InputError as exc:  # name the flag as well as the parameter
+        flag = next((f for f, field, _, _ in sorted(_FLAGS, key=lambda x: -len(x[1])) if str(exc).startswith(field)), None)
+        raise InputError(f"{flag}: {exc}" if flag else str(exc)) from None
+    try:
+        run_simulation(spec, args.out, overwrite=args.overwrite, progress=not args.quiet)
+    except KeyboardInterrupt:
+        print(f"polyshear: interrupted; rerun the same command to resume {args.out}", file=sys.stderr)
+        raise
+    return 0

@@ -1,0 +1,143 @@
+"""``python -m polyshear simulate``: defaults, a real run, and every kind of bad input.
+
+Bad input must give one line naming the problem, exit status 2, no traceback, and
+leave the folder exactly as it was.
+"""
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from polyshear import simulate, trajectory
+from polyshear.cli import build_parser, main
+from polyshear.spec import SimulationSpec
+
+TINY = ["--alpha", "2", "--n", "40", "--rate", "1e-2", "--strain", "0.08", "--record-every", "0.01",
+        "--transient", "0.02"]
+
+
+def cli(argv, capsys):
+    try:
+        code = main(["simulate", *argv])
+    except SystemExit as exc:  # argparse
+        code = exc.code
+    return code, capsys.readouterr().err
+
+
+def listing(folder):
+    return sorted((p.name, p.stat().st_size, p.stat().st_mtime_ns) for p in folder.iterdir())
+
+
+def test_defaults_are_the_papers():
+    args = build_parser().parse_args(["simulate"])
+    spec = SimulationSpec(**{field: getattr(args, field) for _, field, _, _ in simulate._FLAGS})
+    assert spec == SimulationSpec()
+    assert not args.overwrite and str(args.out) == "trajectory.nc"
+
+
+def test_a_run_writes_a_valid_file_with_progress_then_does_nothing(tmp_path, capsys):
+    out = tmp_path / "t.nc"
+    code, err = cli([*TINY, "--out", str(out), "--dissipation", "mean-field", "--contact-law", "harmonic",
+                     "--seed", "3"], capsys)
+    assert code == 0, err
+    assert "strain 0.080/0.080" in err and "wrote" in err  # the progress bar counts strain
+    with trajectory.open_trajectory(out) as ds:
+        assert ds.attrs["seed"] == 3 and ds.attrs["dissipation"] == "mean-field" and ds.attrs["alpha"] == 2.0
+        assert ds.sizes["frame"] == 7
+    before = listing(tmp_path)
+    code, err = cli([*TINY, "--out", str(out), "--dissipation", "mean-field", "--contact-law", "harmonic",
+                     "--seed", "3"], capsys)
+    assert code == 0 and "nothing to do" in err and listing(tmp_path) == before
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    out = tmp_path_factory.mktemp("done") / "done.nc"
+    assert main(["simulate", *TINY, "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+def read_only_folder(tmp_path):
+    """A folder where creating a file fails, also for root (chmod does not stop root)."""
+    if os.geteuid() != 0:
+        folder = tmp_path / "ro"
+        folder.mkdir(mode=0o555)
+        return folder
+    return "/sys"
+
+
+BAD = [
+    (["--alpha", "0.5"], "alpha"), (["--alpha", "nan"], "alpha"),
+    (["--phi", "0"], "phi"), (["--phi", "1"], "phi"), (["--phi", "-0.2"], "phi"), (["--phi", "1.5"], "phi"),
+    (["--phi", "nan"], "phi"), (["--phi", "inf"], "phi"),
+    (["--n", "1"], "n must"), (["--n", "0"], "n must"), (["--n", "2.5"], "--n"), (["--n", "nan"], "--n"),
+    (["--dt", "0"], "dt"), (["--dt", "-0.1"], "dt"), (["--dt", "nan"], "dt"),
+    (["--rate", "0"], "strain_rate"), (["--rate=-1e-4"], "strain_rate"), (["--rate", "-0.001"], "strain_rate"), (["--rate", "nan"], "strain_rate"),
+    (["--strain", "0.2"], "strain must exceed"), (["--strain", "0.1"], "strain must exceed"),
+    (["--strain", "nan"], "strain"), (["--transient", "nan"], "transient"), (["--transient", "-1"], "transient"),
+    (["--record-every", "0"], "record_every"), (["--record-every", "nan"], "record_every"),
+    (["--background-drag", "nan"], "background_drag"), (["--background-drag", "0"], "background_drag"),
+    (["--solver-tolerance", "nan"], "solver_tolerance"), (["--solver-tolerance", "2"], "solver_tolerance"),
+    (["--seed", "-1"], "seed"), (["--seed", "nan"], "--seed"),
+    (["--dissipation", "viscous"], "--dissipation"), (["--contact-law", "hertz"], "--contact-law"),
+    (["--distribution", "gaussian"], "--distribution"), (["--alpah", "3"], "unrecognized"),
+]
+
+
+@pytest.mark.parametrize("argv, word", BAD, ids=[" ".join(a) for a, _ in BAD])
+def test_bad_parameters(argv, word, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(simulate, "_physics", lambda: pytest.fail("simulation work before validation"))
+    code, err = cli([*argv, "--out", str(tmp_path / "t.nc")], capsys)
+    assert code == 2
+    assert err.count("\n") == 1 and "Traceback" not in err and word in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_bad_output_paths(tmp_path, capsys, monkeypatch, finished):
+    monkeypatch.setattr(simulate, "_physics", lambda: pytest.fail("simulation work before validation"))
+    text = tmp_path / "notes.nc"
+    text.write_text("not a trajectory\n")
+    other = tmp_path / "other.nc"
+    other.write_bytes(finished.read_bytes())
+    (tmp_path / "folder.nc").mkdir()
+    cases = [
+        (tmp_path / "missing" / "t.nc", "does not exist"),
+        (f"{read_only_folder(tmp_path)}/t.nc", "not writable"),
+        ("/proc/polyshear-test.nc", "not writable"),
+        (text, "not a polyshear trajectory"),
+        (other, "other parameters (file vs asked: seed 0 vs 5)"),
+        (tmp_path / "folder.nc", "is a directory"),
+    ]
+    for out, word in cases:
+        before = listing(tmp_path)
+        code, err = cli([*TINY, "--seed", "5", "--out", str(out)], capsys)
+        assert code == 2, (out, err)
+        assert err.count("\n") == 1 and "Traceback" not in err and word in err, err
+        assert listing(tmp_path) == before, out
+
+
+def test_refusal_of_other_parameters_names_overwrite_and_overwrite_replaces(tmp_path, capsys, finished):
+    out = tmp_path / "t.nc"
+    out.write_bytes(finished.read_bytes())
+    code, err = cli([*TINY, "--phi", "0.9", "--out", str(out)], capsys)
+    assert code == 2 and "phi 0.93 vs 0.9" in err and "--overwrite" in err
+    code, err = cli([*TINY, "--phi", "0.9", "--out", str(out), "--overwrite", "--quiet"], capsys)
+    assert code == 0 and err == ""
+    with trajectory.open_trajectory(out) as ds:
+        assert ds.attrs["phi"] == 0.9
+
+
+@pytest.mark.parametrize("argv, word", [
+    (["--phi", "nan"], "phi must be finite (got nan)"),
+    (["--dissipation", "viscous"], "invalid choice: 'viscous'"),
+    (["--out", "/sys/t.nc"], "not writable"),
+])
+def test_real_command_line_bad_input(argv, word, tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "polyshear", "simulate", *argv], capture_output=True, text=True,
+                          cwd=tmp_path, timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr and word in proc.stderr, proc.stderr
+    assert proc.stdout == "" and list(tmp_path.iterdir()) == []

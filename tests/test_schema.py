@@ -1,0 +1,95 @@
+"""The trajectory schema (data_schema/trajectory.json), its validator and its README."""
+
+import re
+
+import numpy as np
+import pytest
+import xarray as xr
+from hypothesis import given, strategies as st
+
+from polyshear import schema, trajectory
+from polyshear.errors import InputError
+from polyshear.spec import SimulationSpec
+
+SPEC = SimulationSpec(alpha=2.0, n=4, strain_rate=1e-2, strain=0.5, record_every=0.01, transient=0.1, dt=0.1)
+S = schema.load("trajectory")
+
+
+@pytest.fixture(scope="module")
+def valid(tmp_path_factory):
+    path = tmp_path_factory.mktemp("schema") / "t.nc"
+    columns = dict(step=np.array([10, 20]), position=np.full((2, 4, 2), 0.5), image=np.zeros((2, 4, 2), dtype=np.int64),
+                   potential_energy=np.ones(2), shear_stress=np.ones(2))
+    log = dict(step=np.arange(3), potential_energy=np.ones(3), shear_stress=np.ones(3))
+    trajectory.write_trajectory(path, SPEC, 5.0, np.ones(4), [columns], 2, log=log)
+    with xr.open_dataset(path) as ds:
+        return ds.load()
+
+
+def test_a_written_file_validates(valid):
+    schema.validate(valid, "trajectory")
+
+
+@given(st.sampled_from(sorted(S["variables"])))
+def test_every_required_variable_is_required(valid, name):
+    with pytest.raises(InputError, match=f"missing (variable|dimension) '{name}'"):
+        schema.validate(valid.drop_vars(name), "trajectory")
+
+
+@given(st.sampled_from(sorted(S["attributes"])))
+def test_every_global_attribute_is_required(valid, name):
+    ds = valid.copy()
+    del ds.attrs[name]
+    with pytest.raises(InputError, match=f"'{name}'"):
+        schema.validate(ds, "trajectory")
+
+
+@given(st.sampled_from(sorted(n for n, k in S["attributes"].items() if k != "str")))
+def test_numeric_attributes_must_be_numbers(valid, name):
+    ds = valid.copy()
+    ds.attrs[name] = "ten"
+    with pytest.raises(InputError, match=f"global attribute '{name}' should be"):
+        schema.validate(ds, "trajectory")
+
+
+@given(st.sampled_from(sorted(n for n, r in {**S["variables"], **S["optional_variables"]}.items() if "units" in r["attrs"])))
+def test_units_are_checked(valid, name):
+    ds = valid.copy()
+    ds[name] = ds[name].copy()
+    ds[name].attrs["units"] = "m"
+    with pytest.raises(InputError, match=f"'{name}' needs attribute units"):
+        schema.validate(ds, "trajectory")
+
+
+def test_dims_dtypes_values_and_tag_are_checked(valid):
+    cases = [
+        (lambda ds: ds.assign(radius=("frame", np.ones(2))), "'radius' has dims"),
+        (lambda ds: ds.assign(image=ds.image.astype(float)), "'image' has dtype"),
+        (lambda ds: ds.assign(log_strain=("frame", np.ones(2), ds.log_strain.attrs)), "'log_strain' has dims"),
+        (lambda ds: ds.assign_coords(spatial=["y", "x"]), "'spatial' should hold"),
+        (lambda ds: ds.assign_attrs(schema="polyshear-trajectory/0"), "global attribute 'schema'"),
+    ]
+    for change, message in cases:
+        with pytest.raises(InputError, match=message):
+            schema.validate(change(valid.copy()), "trajectory")
+
+
+def test_the_schema_is_self_consistent():
+    known = {"float", "int", "str", "bool"}
+    dims = set(S["dimensions"]) | {"log"}
+    for name, rule in {**S["variables"], **S["optional_variables"]}.items():
+        assert set(rule["dims"]) <= dims and rule["dtype"] in known, name
+        assert "long_name" in rule["attrs"], name
+    assert set(S["attributes"].values()) <= known
+    # every parameter of a run is a required attribute, with the right kind
+    kinds = {float: "float", int: "int", str: "str"}
+    for field, value in SimulationSpec().to_attrs().items():
+        assert S["attributes"][field] == kinds[type(value)], field
+
+
+def test_the_readme_explains_every_variable_and_attribute():
+    text = (schema.SCHEMA_DIR / "README.md").read_text()
+    documented = set(re.findall(r"`([a-z_A-Z]+)`", text))
+    names = {*S["dimensions"], *S["variables"], *S["optional_variables"], *S["attributes"],
+             *trajectory.derived_attrs(SPEC)}
+    assert names - documented == set()
