@@ -78,11 +78,7 @@ def check_output(spec: SimulationSpec, out, overwrite: bool = False) -> bool:
         if not partial.is_ours():
             raise InputError(f"{partial.dir} exists and was not written by polyshear; remove it or choose another --out")
         if partial.has_spec() and not overwrite and not finished:
-            try:
-                recorded, version = partial.recorded()
-            except (OSError, ValueError, KeyError) as exc:
-                raise InputError(f"cannot read the partial run {partial.dir} ({exc}); "
-                                 "pass --overwrite to discard it") from None
+            recorded, version = partial.recorded()
             diff = trajectory.first_difference(recorded, spec)
             if diff is None and version != trajectory.__version__:
                 diff = f"polyshear_version {version!r} vs {trajectory.__version__!r}"
@@ -209,5 +205,8 @@ def run(args: argparse.Namespace) -> int:
         run_simulation(spec, args.out, overwrite=args.overwrite, progress=not args.quiet)
     except KeyboardInterrupt:
         print(f"polyshear: interrupted; rerun the same command to resume {args.out}", file=sys.stderr)
-        raise
+        return 130
+    except OSError as exc:  # e.g. the disk filled up: what is committed stays resumable
+        print(f"python -m polyshear simulate: error: {exc}; rerun the same command to resume", file=sys.stderr)
+        return 1
     return 0

@@ -36,6 +36,7 @@ import os
 import re
 import shutil
 import tempfile
+import zipfile
 from pathlib import Path
 
 import netCDF4
@@ -215,8 +216,11 @@ def _save_npz(path: Path, arrays: dict) -> None:
 
 
 def _load_npz(path: Path) -> dict:
-    with np.load(path, allow_pickle=False) as data:
-        return {k: data[k] for k in data.files}
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {k: data[k] for k in data.files}
+    except (OSError, EOFError, ValueError, zipfile.BadZipFile) as exc:  # only a disk fault or a foreign hand gets here
+        raise InputError(f"{path} is damaged ({type(exc).__name__}); remove {path.parent} to start the run again") from None
 
 
 def check_writable_folder(path) -> Path:
@@ -268,8 +272,12 @@ class PartialRun:
 
     def recorded(self) -> tuple[SimulationSpec, str]:
         """The parameters and polyshear version the partial run was started with."""
-        meta = json.loads((self.dir / "spec.json").read_text())
-        return SimulationSpec.from_attrs(meta["spec"]), meta["polyshear_version"]
+        path = self.dir / "spec.json"
+        try:
+            meta = json.loads(path.read_text())
+            return SimulationSpec.from_attrs(meta["spec"]), meta["polyshear_version"]
+        except (OSError, ValueError, KeyError, TypeError) as exc:  # InputError is a ValueError too
+            raise InputError(f"{path} is damaged ({exc}); remove {self.dir} to start the run again") from None
 
     def packing(self) -> tuple[np.ndarray, np.ndarray, float]:
         """``(radii, positions, box_length)`` of the initial packing."""

@@ -141,3 +141,23 @@ def test_real_command_line_bad_input(argv, word, tmp_path):
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr and word in proc.stderr, proc.stderr
     assert proc.stdout == "" and list(tmp_path.iterdir()) == []
+
+
+def test_a_full_disk_is_one_line_and_the_run_resumes(tmp_path, capsys, monkeypatch, finished):
+    out = tmp_path / "t.nc"
+    original, calls = trajectory._save_npz, []
+
+    def full_disk(path, arrays):
+        calls.append(path)
+        if len(calls) == 6:
+            raise OSError(28, "No space left on device")
+        return original(path, arrays)
+
+    monkeypatch.setattr(trajectory, "_save_npz", full_disk)
+    code, err = cli([*TINY, "--out", str(out), "--quiet"], capsys)
+    assert code == 1 and err.count("\n") == 1 and "No space left" in err and "resume" in err, err
+    monkeypatch.setattr(trajectory, "_save_npz", original)
+    code, err = cli([*TINY, "--out", str(out), "--quiet"], capsys)
+    assert code == 0
+    with trajectory.open_trajectory(out) as a, trajectory.open_trajectory(finished) as b:
+        assert a.identical(b.load().assign_attrs(a.attrs)) and a.attrs == b.attrs

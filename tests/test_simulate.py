@@ -181,7 +181,8 @@ def test_sigkill_at_many_moments_then_resume_equals_uninterrupted(tmp_path, refe
 def test_sigkill_at_unplanned_moments_then_resume(tmp_path, reference):
     out = tmp_path / "t.nc"
     for samples_on_disk in (1, 9, 20):
-        run_driver(out, SPEC, "none:0", wait_for_samples=samples_on_disk)
+        assert run_driver(out, SPEC, "none:0", wait_for_samples=samples_on_disk).returncode == -signal.SIGKILL
+        assert not out.exists()
     assert run_driver(out, SPEC, "none:0").returncode == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["t.nc"]
     assert_same_trajectory(out, reference)
@@ -264,3 +265,27 @@ def test_not_a_trajectory_is_refused_even_with_overwrite(tmp_path):
         with pytest.raises(InputError, match="not a polyshear trajectory"):
             simulate.run_simulation(SPEC, out, overwrite=overwrite, progress=False)
     assert out.read_text() == "my thesis\n" and sorted(p.name for p in tmp_path.iterdir()) == ["thesis.nc"]
+
+
+def test_damaged_partial_run_is_reported_in_one_line(tmp_path, monkeypatch):
+    out = tmp_path / "t.nc"
+    original = dynamics.Integrator.advance
+    calls = []
+
+    def interrupted(self, state, n):
+        calls.append(n)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return original(self, state, n)
+
+    monkeypatch.setattr(dynamics.Integrator, "advance", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        simulate.run_simulation(SPEC, out, progress=False)
+    monkeypatch.setattr(dynamics.Integrator, "advance", original)
+    checkpoint = trajectory.PartialRun(out).dir / "checkpoint.npz"
+    checkpoint.write_bytes(checkpoint.read_bytes()[:100])  # a disk fault
+    with pytest.raises(InputError, match=r"checkpoint.npz is damaged .*remove .*t.nc.partial"):
+        simulate.run_simulation(SPEC, out, progress=False)
+    (trajectory.PartialRun(out).dir / "spec.json").write_text("{")
+    with pytest.raises(InputError, match=r"spec.json is damaged"):
+        simulate.run_simulation(SPEC, out, progress=False)
