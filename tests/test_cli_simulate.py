@@ -161,3 +161,11 @@ def test_a_full_disk_is_one_line_and_the_run_resumes(tmp_path, capsys, monkeypat
     assert code == 0
     with trajectory.open_trajectory(out) as a, trajectory.open_trajectory(finished) as b:
         assert a.identical(b.load().assign_attrs(a.attrs)) and a.attrs == b.attrs
+
+
+def test_an_unstable_step_is_one_line_naming_dt_and_leaves_nothing(tmp_path, capsys):
+    argv = ["--alpha", "2", "--n", "40", "--rate", "1e-3", "--strain", "0.2", "--record-every", "0.05",
+            "--transient", "0.05", "--dt", "50", "--quiet", "--out", str(tmp_path / "t.nc")]
+    code, err = cli(argv, capsys)
+    assert code == 2 and err.count("\n") == 1 and "dt=50" in err and "Traceback" not in err, err
+    assert list(tmp_path.iterdir()) == []
