@@ -27,6 +27,7 @@ unless ``overwrite`` (the old target is then replaced only when the new one is c
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 from pathlib import Path
 
@@ -99,8 +100,9 @@ def run_simulation(spec: SimulationSpec, out, overwrite: bool = False, progress:
     if check_output(spec, out, overwrite):
         _say(progress, f"{out} is already complete with these parameters; nothing to do")
         leftover = trajectory.PartialRun(out)
-        if leftover.is_ours() and leftover.has_spec() and leftover.recorded()[0] == spec:
-            leftover.remove()  # a kill after the final rename left it behind
+        with contextlib.suppress(InputError):  # a damaged leftover is left alone
+            if leftover.is_ours() and leftover.has_spec() and leftover.recorded()[0] == spec:
+                leftover.remove()  # a kill after the final rename left it behind
         return out
 
     Integrator, State, jammed_packing, UnstableError = _physics()
@@ -115,8 +117,7 @@ def run_simulation(spec: SimulationSpec, out, overwrite: bool = False, progress:
         checkpoint = partial.checkpoint()
         if checkpoint is None:
             first = 0
-            state = State(positions=positions.copy(), images=np.zeros(positions.shape, dtype=np.int64),
-                          velocities=np.zeros(positions.shape, dtype=np.float64), step=0)
+            state = State.at_rest(positions)  # the relaxed packing at strain 0
         else:
             first = int(checkpoint["next_sample"])
             state = State(positions=checkpoint["positions"], images=checkpoint["images"],

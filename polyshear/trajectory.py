@@ -215,10 +215,10 @@ def _save_npz(path: Path, arrays: dict) -> None:
     atomic_write(path, lambda f: np.savez(f, **arrays))
 
 
-def _load_npz(path: Path) -> dict:
+def _load_npz(path: Path, keys=None) -> dict:
     try:
-        with np.load(path, allow_pickle=False) as data:
-            return {k: data[k] for k in data.files}
+        with np.load(path, allow_pickle=False) as data:  # an npz member is read only when asked for
+            return {k: data[k] for k in (data.files if keys is None else keys)}
     except (OSError, EOFError, ValueError, zipfile.BadZipFile) as exc:  # only a disk fault or a foreign hand gets here
         raise InputError(f"{path} is damaged ({type(exc).__name__}); remove {path.parent} to start the run again") from None
 
@@ -288,8 +288,9 @@ class PartialRun:
         path = self.dir / "checkpoint.npz"
         return _load_npz(path) if path.is_file() else None
 
-    def sample(self, index: int) -> dict:
-        return _load_npz(self._sample_path(index))
+    def sample(self, index: int, keys=None) -> dict:
+        """Sample ``index`` (only ``keys`` if given)."""
+        return _load_npz(self._sample_path(index), keys)
 
     def _sample_path(self, index: int) -> Path:
         return self.dir / f"sample-{index:06d}.npz"
@@ -313,6 +314,7 @@ class PartialRun:
 
     def start(self, spec: SimulationSpec, radii, positions, box_length: float) -> None:
         """Empty the directory and record the packing, then the parameters (in that order)."""
+        (self.dir / "spec.json").unlink(missing_ok=True)  # first: a kill while emptying leaves a fresh start
         for p in self.dir.iterdir():
             p.unlink()
         _save_npz(self.dir / "packing.npz", dict(radii=np.asarray(radii, dtype=np.float64),
@@ -334,8 +336,9 @@ class PartialRun:
         """
         radii, _, box_length = self.packing()
         blocks = self._frame_blocks(frame_samples, frames_per_chunk(radii.shape[0], len(frame_samples)))
-        logs = [self.sample(i) for i in log_samples]
-        log = {k: np.array([s[k] for s in logs]) for k in ("step", "potential_energy", "shear_stress")}
+        scalars = ("step", "potential_energy", "shear_stress")
+        logs = [self.sample(i, scalars) for i in log_samples]
+        log = {k: np.array([s[k] for s in logs]) for k in scalars}
         final = self.dir / "final.nc"
         write_trajectory(final, spec, box_length, radii, blocks, len(frame_samples), log=log)
         with open(final, "rb+") as f:
