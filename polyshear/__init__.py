@@ -14,5 +14,7 @@ except PackageNotFoundError:  # running from a source tree that is not installed
 
 from polyshear.errors import InputError  # noqa: E402
 from polyshear.spec import SimulationSpec  # noqa: E402
+from polyshear.trajectory import open_trajectory  # noqa: E402
+from polyshear.analysis import accessor as _accessor  # noqa: E402,F401  (registers ds.polyshear)
 
-__all__ = ["InputError", "SimulationSpec", "__version__"]
+__all__ = ["InputError", "SimulationSpec", "__version__", "open_trajectory"]

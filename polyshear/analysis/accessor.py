@@ -1,0 +1,37 @@
+"""The ``ds.polyshear`` accessor: one-line forwards to the plain functions (no state).
+
+    import polyshear
+    ds = polyshear.open_trajectory("run.nc")
+    na = ds.polyshear.nonaffine(window=0.01)
+    res = ds.polyshear.analyze(reference_ranges=((2.0, 2.8),))
+"""
+
+from __future__ import annotations
+
+import xarray as xr
+
+from polyshear.analysis import analyze as _analyze
+from polyshear.analysis import d2min as _d2min
+from polyshear.analysis import nonaffine as _nonaffine
+
+
+@xr.register_dataset_accessor("polyshear")
+class PolyshearAccessor:
+    def __init__(self, ds: xr.Dataset):
+        self._ds = ds
+
+    def unwrapped(self) -> xr.DataArray:
+        """`polyshear.analysis.nonaffine.unwrapped_positions`."""
+        return _nonaffine.unwrapped_positions(self._ds)
+
+    def nonaffine(self, window=_nonaffine.DEFAULT_WINDOW, affine_y="start", stride=None) -> xr.DataArray:
+        """`polyshear.analysis.nonaffine.nonaffine_displacement`."""
+        return _nonaffine.nonaffine_displacement(self._ds, window, affine_y, stride)
+
+    def d2min(self, window=_nonaffine.DEFAULT_WINDOW, factor=_d2min.DEFAULT_FACTOR, stride=None) -> xr.DataArray:
+        """`polyshear.analysis.d2min.d2min`."""
+        return _d2min.d2min(self._ds, window, factor, stride)
+
+    def analyze(self, options=None, progress=False, num_workers=None, **changes) -> xr.Dataset:
+        """`polyshear.analysis.analyze.analyze`."""
+        return _analyze.analyze(self._ds, options, progress=progress, num_workers=num_workers, **changes)

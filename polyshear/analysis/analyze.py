@@ -1,0 +1,388 @@
+"""Every analysis of one trajectory in one streaming pass, as one labelled results Dataset.
+
+The windows are cut into ``n_blocks`` contiguous blocks of strain, and each block into
+chunks of at most ``chunk_windows`` windows. One dask task per chunk reads only its
+frames, computes the nonaffine displacements, and returns sums and counts (⟨Δr²_NA⟩ and
+D²_min per radius bin, the pair binning of the flow field per reference class); sums
+are added per block. Memory therefore stays at a few chunks of frames, whatever the
+trajectory's length, and tasks run in parallel (the Numba kernels release the GIL).
+
+Every error bar is a block jackknife over the strain blocks (leave one block out,
+σ² = (B−1)/B Σ (θ_b − θ̄)²), which keeps the time correlations between windows.
+
+The layout of the result is ``data_schema/results.json`` (described in
+``data_schema/README.md``); `results_dataset` builds it from the block sums.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+import xarray as xr
+
+from polyshear import __version__, schema, sizes
+from polyshear.analysis import d2min as d2min_mod
+from polyshear.analysis import fields, fits, kernels, nonaffine
+from polyshear.errors import InputError
+
+PAPER_RANGES = ((0.80, 0.84), (2.0, 2.8))
+
+
+@dataclass(frozen=True)
+class AnalysisOptions:
+    """Parameters of `analyze` (defaults: the paper's)."""
+
+    window: float = nonaffine.DEFAULT_WINDOW
+    stride: int | None = None
+    affine_y: str = "start"
+    relative: bool = False
+    radius_bins: int | tuple = 10
+    reference_ranges: tuple | None = None
+    grid: fields.FieldGrid = field(default_factory=fields.FieldGrid)
+    far_offset: float = 6.0
+    far_max: float = 40.0
+    d2min_factor: float = d2min_mod.DEFAULT_FACTOR
+    n_blocks: int = 10
+    chunk_windows: int = 50
+    rstar_degree: int = 2
+
+    def check(self) -> None:
+        nonaffine.check_affine_y(self.affine_y)
+        d2min_mod.check_factor(self.d2min_factor)
+        for name in ("n_blocks", "chunk_windows", "rstar_degree"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or int(v) != v or v < 1:
+                raise InputError(f"{name} must be a whole number >= 1 (got {v!r})")
+        if not (math.isfinite(self.far_offset) and math.isfinite(self.far_max) and self.far_max > 0):
+            raise InputError(f"far-field limits must be finite, far_max > 0 (got {self.far_offset}, {self.far_max})")
+
+
+def default_radius_edges(radius: np.ndarray, n_bins: int) -> np.ndarray:
+    """Log-spaced edges over the radii; a discrete distribution (≤ n_bins sizes) gets one bin per size."""
+    radius = np.asarray(radius, dtype=float)
+    values = np.unique(radius)
+    if values.size <= n_bins:
+        mids = 0.5 * (values[1:] + values[:-1])
+        return np.concatenate([[values[0] * 0.99], mids, [values[-1] * 1.01]])
+    return np.geomspace(radius.min(), radius.max(), int(n_bins) + 1)
+
+
+def default_ranges(radius: np.ndarray, distribution: str) -> tuple:
+    """The paper's reference ranges: 0.80–0.84 and 2.0–2.8 (those that hold disks); bidisperse: each size ±1 %."""
+    if distribution == "bidisperse":
+        return tuple((v * 0.99, v * 1.01) for v in np.unique(np.round(radius, 12)))
+    return tuple((lo, hi) for lo, hi in PAPER_RANGES if np.any((radius >= lo) & (radius <= hi)))
+
+
+def plan_chunks(n_windows: int, n_blocks: int, chunk_windows: int) -> list[tuple[int, int, int]]:
+    """(block, first window, end window) for every chunk; chunks never straddle blocks."""
+    n_blocks = min(n_blocks, n_windows)
+    bounds = np.linspace(0, n_windows, n_blocks + 1).round().astype(int)
+    out = []
+    for b in range(n_blocks):
+        for w0 in range(bounds[b], bounds[b + 1], chunk_windows):
+            out.append((b, w0, min(w0 + chunk_windows, bounds[b + 1])))
+    return out
+
+
+def _chunk_sums(position, image, le_offset, strain, starts, ends, radius, bin_of, n_bins, box_length,
+                classes, grid, affine_y, relative, d2min_factor):
+    """Sums and counts of one chunk; frame arrays start at the chunk's first frame."""
+    u = nonaffine.unwrap_frames(position, image, le_offset, box_length)
+    dstrain = strain[ends] - strain[starts]
+    na_start = nonaffine.nonaffine_from_unwrapped(u[starts], u[ends], dstrain, "start")
+    na = na_start if affine_y == "start" else nonaffine.nonaffine_from_unwrapped(u[starts], u[ends], dstrain, affine_y)
+    sq = (na**2).sum(axis=-1)  # (W, N)
+    inside = bin_of >= 0
+    nb = n_bins
+    msd = np.stack([np.bincount(bin_of[inside], weights=row[inside], minlength=nb) for row in sq]).sum(axis=0)
+    count = np.bincount(bin_of[inside], minlength=nb) * len(starts)
+    # x-shift between the two affine conventions: Δγ Δy / 2 (recorded, whichever is used)
+    dy = u[ends, :, 1] - u[starts, :, 1]
+    mid_shift_sq = float(((0.5 * dstrain[:, None] * dy) ** 2).sum())
+    d2 = np.zeros(nb)
+    d2_count = np.zeros(nb)
+    pos0 = np.ascontiguousarray(position[starts], dtype=float)
+    shifts = np.ascontiguousarray(le_offset[starts], dtype=float)
+    for w in range(len(starts)):
+        val, _ = d2min_mod.d2min_frame(pos0[w], na_start[w], radius, box_length, shifts[w], d2min_factor)
+        good = inside & np.isfinite(val)
+        d2 += np.bincount(bin_of[good], weights=val[good], minlength=nb)
+        d2_count += np.bincount(bin_of[good], minlength=nb)
+    pair = fields.bin_pairs(pos0, na, box_length, shifts, classes, grid, relative)
+    return dict(msd=np.stack([count, msd], axis=-1), d2min=np.stack([d2_count, d2], axis=-1),
+                mid_shift_sq=np.array([sq.size / 1.0, mid_shift_sq, float(sq.sum())]),
+                polar=pair["polar"], xy=pair["xy"])
+
+
+def accumulate(ds: xr.Dataset, options: AnalysisOptions = AnalysisOptions(), progress: bool = False,
+               num_workers: int | None = None) -> dict:
+    """Per-block sums of every analysis (see the module docstring), computed with dask."""
+    import dask
+
+    options.check()
+    L = float(ds.attrs["box_length"])
+    options.grid.check(L)
+    record_every = float(ds.attrs["record_every"])
+    strain = np.asarray(ds["strain"].values, dtype=float)
+    if strain.size > 1 and not np.allclose(np.diff(strain), record_every, rtol=1e-6, atol=1e-12):
+        raise InputError(f"frames are not spaced by record_every = {record_every:g} in strain")
+    starts, ends = nonaffine.window_frames(ds.sizes["frame"], record_every, options.window, options.stride)
+    radius = np.asarray(ds["radius"].values, dtype=float)
+    distribution = str(ds.attrs.get("distribution", "exponential"))
+    bins = options.radius_bins
+    edges = default_radius_edges(radius, int(bins)) if np.ndim(bins) == 0 else np.asarray(bins, dtype=float)
+    ranges = tuple(tuple(map(float, r)) for r in (default_ranges(radius, distribution)
+                                                   if options.reference_ranges is None else options.reference_ranges))
+    classes = fields.reference_classes(radius, ranges, edges)
+    bin_of = np.searchsorted(edges, radius, side="right") - 1
+    bin_of[radius == edges[-1]] = edges.size - 2
+    bin_of[(bin_of < 0) | (bin_of >= edges.size - 1)] = -1
+    n_bins = edges.size - 1
+    plan = plan_chunks(starts.size, options.n_blocks, options.chunk_windows)
+    n_blocks = plan[-1][0] + 1
+    pos_a, img_a, off_a = ds["position"].data, ds["image"].data, ds["le_offset"].data
+    token = dask.base.tokenize(str(ds.attrs), ds.sizes["frame"], asdict(options))
+    tasks = []
+    for k, (b, w0, w1) in enumerate(plan):
+        f0, f1 = int(starts[w0]), int(ends[w1 - 1]) + 1
+        call = dask.delayed(_chunk_sums, pure=True)
+        tasks.append(call(pos_a[f0:f1], img_a[f0:f1], off_a[f0:f1], strain[f0:f1], starts[w0:w1] - f0,
+                          ends[w0:w1] - f0, radius, bin_of, n_bins, L, classes, options.grid,
+                          options.affine_y, options.relative, options.d2min_factor,
+                          dask_key_name=f"polyshear-chunk-{k}-{token}"))
+    kwargs = {} if num_workers is None else dict(scheduler="threads", num_workers=num_workers)
+    with _progress_bar(len(tasks), progress):
+        parts = dask.compute(*tasks, **kwargs)
+    sums = {}
+    for (b, _, _), part in zip(plan, parts):
+        for key, val in part.items():
+            if key not in sums:
+                sums[key] = np.zeros((n_blocks, *np.shape(val)))
+            sums[key][b] += val
+    block_windows = np.bincount([b for b, _, _ in plan], weights=[w1 - w0 for _, w0, w1 in plan], minlength=n_blocks)
+    return dict(sums=sums, edges=edges, ranges=ranges, radius=radius, n_windows=int(starts.size),
+                block_windows=block_windows, starts=starts, ends=ends, strain=strain)
+
+
+class _progress_bar:
+    """tqdm bar ticking on every finished chunk task of the local dask schedulers."""
+
+    def __init__(self, total: int, enabled: bool):
+        self.total, self.enabled = total, enabled
+
+    def __enter__(self):
+        if not self.enabled:
+            return self
+        from dask.callbacks import Callback
+        from tqdm import tqdm
+
+        bar = tqdm(total=self.total, desc="analyze", unit="chunk")
+
+        class _Tick(Callback):
+            def _posttask(self, key, result, dsk, state, worker_id):
+                if str(key).startswith("polyshear-chunk"):
+                    bar.update(1)
+
+        self.bar, self.cb = bar, _Tick()
+        self.cb.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        if self.enabled:
+            self.cb.__exit__(*exc)
+            self.bar.close()
+        return False
+
+
+def _jackknife(stat, total, blocks):
+    """(statistic of the total, jackknife standard error) for stat(sums) over leave-one-block-out sums."""
+    value = stat(total)
+    b = blocks.shape[0]
+    if b < 2:
+        return value, np.full_like(np.asarray(value, dtype=float), np.nan)
+    loo = np.stack([np.asarray(stat(total - blocks[k]), dtype=float) for k in range(b)])
+    finite = np.all(np.isfinite(loo), axis=0)
+    filled = np.where(finite, loo, 0.0)
+    err = np.sqrt((b - 1) / b * ((filled - filled.mean(axis=0)) ** 2).sum(axis=0))
+    err = np.where(finite, err, np.nan)
+    return value, err
+
+
+def results_dataset(acc: dict, options: AnalysisOptions, attrs: dict, source: str = "") -> xr.Dataset:
+    """The results Dataset (``data_schema/results.json``) from `accumulate`'s block sums."""
+    s = acc["sums"]
+    grid = options.grid
+    edges, ranges, radius = acc["edges"], acc["ranges"], acc["radius"]
+    n_named, n_bins = len(ranges), edges.size - 1
+    blocks = {k: v for k, v in s.items()}
+    total = {k: v.sum(axis=0) for k, v in s.items()}
+    r_edges, t_edges, xy_edges = grid.r_edges, grid.theta_edges, grid.xy_edges
+    r_c = 0.5 * (r_edges[1:] + r_edges[:-1])
+
+    # radius bins: disks per bin, their mean radius
+    bin_of = np.searchsorted(edges, radius, side="right") - 1
+    bin_of[radius == edges[-1]] = n_bins - 1
+    ok = (bin_of >= 0) & (bin_of < n_bins)
+    disk_count = np.bincount(bin_of[ok], minlength=n_bins)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        radius_mean = np.bincount(bin_of[ok], weights=radius[ok], minlength=n_bins) / disk_count
+    range_mean = np.array([radius[(radius >= lo) & (radius <= hi)].mean() for lo, hi in ranges])
+    ref_radius = np.concatenate([range_mean, radius_mean])
+
+    msd, msd_err = _jackknife(lambda t: fits.bin_means(t)[..., 0], total["msd"], blocks["msd"])
+    d2, d2_err = _jackknife(lambda t: fits.bin_means(t)[..., 0], total["d2min"], blocks["d2min"])
+    beta, beta_err, prefactor = fits.power_law(radius_mean, msd, msd_err)
+
+    field_mean, field_err = _jackknife(lambda t: fits.bin_means(t)[..., 0], total["polar"], blocks["polar"])
+    a2, a2_se, _ = fits.fit_a2(total["polar"])
+    _, a2_jk = _jackknife(lambda t: fits.fit_a2(t)[0], total["polar"], blocks["polar"])
+
+    def far(t):
+        return fits.far_field(fits.fit_a2(t)[0], r_c, ref_radius, options.far_offset, options.far_max)[0]
+
+    a2_far, a2_far_err = _jackknife(far, total["polar"], blocks["polar"])
+    far_bins = fits.far_field(a2, r_c, ref_radius, options.far_offset, options.far_max)[1]
+    xy_mean, xy_err = _jackknife(fits.bin_means, total["xy"], blocks["xy"])
+
+    bin_far, bin_far_err = a2_far[n_named:], a2_far_err[n_named:]
+    weights_err = np.where(np.isfinite(bin_far_err) & (bin_far_err > 0), bin_far_err, np.nan)
+    use_err = weights_err if np.isfinite(weights_err).sum() >= 2 else None
+    rstar, coef, reason = fits.zero_crossing(radius_mean, bin_far, use_err, options.rstar_degree)
+
+    def rstar_of(t):
+        f = far(t)[n_named:]
+        return fits.zero_crossing(radius_mean, f, use_err, options.rstar_degree)[0]
+
+    if np.isfinite(rstar) and s["polar"].shape[0] >= 2:
+        _, rstar_err = _jackknife(rstar_of, total["polar"], blocks["polar"])
+        rstar_err = float(rstar_err)
+        if not np.isfinite(rstar_err):
+            reason = "R* found, but not in every leave-one-block-out sample: no jackknife error"
+    else:
+        rstar_err = np.nan
+    frac_s, frac_d = fits.fraction_above(radius, rstar, attrs.get("distribution", "exponential"),
+                                         float(attrs.get("alpha", 10.0)))
+
+    ms = total["mid_shift_sq"]
+    mid_rms = math.sqrt(ms[1] / ms[0]) if ms[0] else np.nan
+    na_rms = math.sqrt(ms[2] / ms[0]) if ms[0] else np.nan
+
+    one = {"units": "1"}
+    polar_dims = ("r", "theta")
+    named = "reference"
+    rb = "radius_bin"
+
+    def v(dims, data, long_name, **extra):
+        return (dims, np.asarray(data), {**one, "long_name": long_name, **extra})
+
+    data = {
+        "disk_count": v((rb,), disk_count, "number of disks in the radius bin"),
+        "radius_mean": v((rb,), radius_mean, "mean radius of the disks in the bin, in units of <R>"),
+        "msd": v((rb,), msd, "mean squared nonaffine displacement <dr_NA^2> over a window, in units of <R>^2"),
+        "msd_error": v((rb,), msd_err, "block-jackknife standard error of msd"),
+        "msd_count": v((rb,), total["msd"][:, 0].astype(np.int64), "number of (disk, window) samples in msd"),
+        "d2min": v((rb,), d2, "mean D2min per neighbour, in units of <R>^2"),
+        "d2min_error": v((rb,), d2_err, "block-jackknife standard error of d2min"),
+        "d2min_count": v((rb,), total["d2min"][:, 0].astype(np.int64), "number of (disk, window) samples with a finite D2min"),
+        "size_radial_flow": v((rb, *polar_dims), field_mean[n_named:], "mean radial nonaffine displacement of disks around references in the radius bin, in units of <R>"),
+        "size_radial_flow_error": v((rb, *polar_dims), field_err[n_named:], "block-jackknife standard error of size_radial_flow"),
+        "size_radial_flow_count": v((rb, *polar_dims), total["polar"][n_named:, ..., 0].astype(np.int64), "number of (reference, disk, window) pairs in the bin"),
+        "size_a2": v((rb, "r"), a2[n_named:], "A2 of the fit A2 cos(2 theta_p) to size_radial_flow at each r, in units of <R>"),
+        "size_a2_error": v((rb, "r"), a2_se[n_named:], "least-squares standard error of size_a2 (from the residuals over theta)"),
+        "size_a2_jackknife_error": v((rb, "r"), a2_jk[n_named:], "block-jackknife standard error of size_a2"),
+        "a2_far": v((rb,), bin_far, "far-field <A2>_r over R_i + far_offset <= r <= far_max, in units of <R>"),
+        "a2_far_error": v((rb,), bin_far_err, "block-jackknife standard error of a2_far"),
+        "a2_far_bins": v((rb,), far_bins[n_named:], "number of r bins averaged in a2_far"),
+        "reference_disk_count": v((named,), np.array([np.sum((radius >= lo) & (radius <= hi)) for lo, hi in ranges], dtype=np.int64), "number of reference disks in the range"),
+        "reference_radius_mean": v((named,), range_mean, "mean radius of the reference disks, in units of <R>"),
+        "flow_x": v((named, "x", "y"), xy_mean[..., 0], "mean nonaffine displacement (x component) of disks at (x, y) from a reference, in units of <R>"),
+        "flow_y": v((named, "x", "y"), xy_mean[..., 1], "mean nonaffine displacement (y component) of disks at (x, y) from a reference, in units of <R>"),
+        "flow_x_error": v((named, "x", "y"), xy_err[..., 0], "block-jackknife standard error of flow_x"),
+        "flow_y_error": v((named, "x", "y"), xy_err[..., 1], "block-jackknife standard error of flow_y"),
+        "flow_count": v((named, "x", "y"), total["xy"][..., 0].astype(np.int64), "number of (reference, disk, window) pairs in the (x, y) bin"),
+        "radial_flow": v((named, *polar_dims), field_mean[:n_named], "mean radial nonaffine displacement of disks around references in the range, in units of <R>"),
+        "radial_flow_error": v((named, *polar_dims), field_err[:n_named], "block-jackknife standard error of radial_flow"),
+        "radial_flow_count": v((named, *polar_dims), total["polar"][:n_named, ..., 0].astype(np.int64), "number of (reference, disk, window) pairs in the (r, theta) bin"),
+        "a2": v((named, "r"), a2[:n_named], "A2 of the fit A2 cos(2 theta_p) to radial_flow at each r, in units of <R>"),
+        "a2_error": v((named, "r"), a2_se[:n_named], "least-squares standard error of a2"),
+        "a2_jackknife_error": v((named, "r"), a2_jk[:n_named], "block-jackknife standard error of a2"),
+        "reference_a2_far": v((named,), a2_far[:n_named], "far-field <A2>_r of the reference range, in units of <R>"),
+        "reference_a2_far_error": v((named,), a2_far_err[:n_named], "block-jackknife standard error of reference_a2_far"),
+        "beta": v((), beta, "exponent of the power-law fit msd ~ R^beta over the radius bins"),
+        "beta_error": v((), beta_err, "standard error of beta (weighted least squares on log-log axes)"),
+        "msd_prefactor": v((), prefactor, "prefactor a of msd = a R^beta, in units of <R>^2"),
+        "rstar": v((), rstar, "zero crossing R* of the polynomial fit to a2_far(radius_mean), in units of <R>", reason=reason),
+        "rstar_error": v((), rstar_err, "block-jackknife standard error of rstar"),
+        "rstar_fit_coefficients": v(("power",), coef, "coefficients of the fit to a2_far(R), highest power first"),
+        "fraction_above_rstar_sampled": v((), frac_s, "fraction of the disks with R > R*"),
+        "fraction_above_rstar_distribution": v((), frac_d, "P(R > R*) of the radius distribution"),
+        "delta_sampled": v((), sizes.polydispersity(radius), "polydispersity std(R)/<R> of the disks"),
+        "delta_analytic": v((), sizes.moments(attrs.get("distribution", "exponential"), float(attrs.get("alpha", 10.0)))["delta"], "polydispersity of the radius distribution"),
+        "mid_y_shift_rms": v((), mid_rms, "rms of the x difference between the window-mid and window-start affine terms, Delta gamma Delta y / 2, in units of <R>"),
+        "nonaffine_rms": v((), na_rms, "rms nonaffine displacement (per component pair, all disks and windows), in units of <R>"),
+        "block_windows": v(("block",), acc["block_windows"].astype(np.int64), "number of windows in each jackknife block"),
+    }
+
+    def bounds(name, e, long_name):
+        return {name: (name, 0.5 * (e[1:] + e[:-1]), {**one, "long_name": long_name}),
+                f"{name}_lower": (name, e[:-1], one), f"{name}_upper": (name, e[1:], one)}
+
+    coords = {}
+    coords.update(bounds("radius_bin", edges, "radius bin centre (arithmetic), in units of <R>"))
+    coords.update(bounds("r", r_edges, "distance from the reference disk centre, in units of <R>"))
+    coords.update(bounds("theta", t_edges, "angle from the flow direction x, counter-clockwise, radians (paper's theta_p = theta - pi/4)"))
+    coords.update(bounds("x", xy_edges, "x offset from the reference disk (flow direction), in units of <R>"))
+    coords.update(bounds("y", xy_edges, "y offset from the reference disk (gradient direction), in units of <R>"))
+    coords["theta"][2]["units"] = "radian"
+    coords["theta_lower"] = ("theta", t_edges[:-1], {"units": "radian"})
+    coords["theta_upper"] = ("theta", t_edges[1:], {"units": "radian"})
+    labels = [f"{lo:g}-{hi:g}" for lo, hi in ranges]
+    coords["reference"] = ("reference", np.array(labels, dtype=str), {"long_name": "reference radius range R_lo-R_hi"})
+    coords["reference_lower"] = ("reference", np.array([r[0] for r in ranges], dtype=float), one)
+    coords["reference_upper"] = ("reference", np.array([r[1] for r in ranges], dtype=float), one)
+    coords["power"] = ("power", np.arange(options.rstar_degree, -1, -1), {"long_name": "power of R in the fit"})
+    coords["block"] = ("block", np.arange(acc["block_windows"].size), {"long_name": "jackknife block of consecutive windows"})
+
+    opts = asdict(options)
+    grid_opts = opts.pop("grid")
+    out_attrs = dict(
+        schema=schema.schema_tag("results"), polyshear_version=__version__, source=str(source),
+        title="polyshear analysis results", length_unit="mean disk radius <R>",
+        sign_convention="A2 < 0: outward along the compressive directions (upper-left/lower-right for u = rate*y*x), inward along the extensional ones",
+        affine_term="window-start unwrapped y (paper eq. 1)" if options.affine_y == "start" else "window-mid unwrapped y",
+        n_windows=int(acc["n_windows"]), n_blocks=int(acc["block_windows"].size),
+        window=float(options.window), stride=int(options.stride or round(options.window / float(attrs["record_every"]))),
+        affine_y=options.affine_y, relative=int(bool(options.relative)),
+        far_offset=float(options.far_offset), far_max=float(options.far_max),
+        d2min_factor=float(options.d2min_factor), rstar_degree=int(options.rstar_degree),
+        chunk_windows=int(options.chunk_windows),
+        r_max=float(grid_opts["r_max"]), n_r=int(grid_opts["n_r"]), n_theta=int(grid_opts["n_theta"]),
+        xy_extent=float(grid_opts["xy_extent"]), n_xy=int(grid_opts["n_xy"]),
+    )
+    for key, val in attrs.items():
+        out_attrs[f"trajectory_{key}"] = val
+    ds = xr.Dataset(data, coords=coords, attrs=out_attrs)
+    return ds
+
+
+def analyze(ds: xr.Dataset, options: AnalysisOptions | None = None, progress: bool = False,
+            num_workers: int | None = None, source: str = "", **changes) -> xr.Dataset:
+    """All analyses of a trajectory as one results Dataset. Keyword arguments override options."""
+    options = AnalysisOptions() if options is None else options
+    if changes:
+        import dataclasses
+
+        unknown = set(changes) - {f.name for f in dataclasses.fields(AnalysisOptions)}
+        if unknown:
+            raise InputError(f"unknown analysis option(s): {', '.join(sorted(unknown))}")
+        options = dataclasses.replace(options, **changes)
+    acc = accumulate(ds, options, progress=progress, num_workers=num_workers)
+    res = results_dataset(acc, options, dict(ds.attrs), source=source)
+    schema.validate(res, "results", source="analysis results")
+    return res
+
+
+__all__ = ["AnalysisOptions", "accumulate", "analyze", "results_dataset", "kernels"]

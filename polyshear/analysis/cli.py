@@ -1,0 +1,99 @@
+"""``python -m polyshear analyze TRAJ.nc --out RESULTS.nc``: every analysis, one NetCDF file.
+
+Bad input (a file that is not a trajectory, a window that is not a multiple of the
+frame spacing, an empty reference range, ...) is one line on stderr and exit status 2;
+the output is written to a temporary file beside the target and renamed into place
+only when complete, so nothing half-written is ever left under the target's name.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from polyshear.errors import InputError
+
+
+def _range(text: str) -> tuple[float, float]:
+    """``LO-HI`` or ``LO:HI`` (radii are positive, so '-' is only the separator)."""
+    try:
+        lo, hi = (float(v) for v in text.split(":" if ":" in text else "-"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"reference range {text!r} is not LO-HI or LO:HI") from None
+    return lo, hi
+
+
+def _bins(text: str):
+    parts = [p for p in text.split(",") if p.strip()]
+    try:
+        if len(parts) == 1:
+            n = int(parts[0])
+            return n
+        return tuple(float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"radius bins {text!r}: give a count (10) or edges (0.5,1,2,5)") from None
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("trajectory", help="trajectory NetCDF file (data_schema/trajectory.json)")
+    p.add_argument("--out", required=True, help="results NetCDF file to write (data_schema/results.json)")
+    p.add_argument("--window", type=float, default=0.005, help="strain window, a multiple of the frame spacing (default 0.005)")
+    p.add_argument("--stride", type=int, default=None, help="frames between window starts (default: the window, no overlap)")
+    p.add_argument("--affine-y", choices=("start", "mid"), default="start",
+                   help="y in the affine term: window-start unwrapped y (paper eq. 1, default) or window-mid")
+    p.add_argument("--relative", action="store_true", help="flow field of displacements relative to the reference disk's own")
+    p.add_argument("--radius-bins", type=_bins, default=10, help="number of log-spaced radius bins, or comma-separated edges")
+    p.add_argument("--reference-range", type=_range, action="append", default=None, metavar="LO-HI",
+                   help="reference radius range for the flow fields (repeatable; default 0.80-0.84 and 2.0-2.8, bidisperse: each size)")
+    p.add_argument("--r-max", type=float, default=40.0, help="largest distance of the polar field (default 40)")
+    p.add_argument("--n-r", type=int, default=40, help="radial bins of the polar field (default 40)")
+    p.add_argument("--n-theta", type=int, default=36, help="angular bins of the polar field (default 36)")
+    p.add_argument("--xy-extent", type=float, default=20.0, help="half width of the Cartesian field (default 20)")
+    p.add_argument("--n-xy", type=int, default=40, help="bins per side of the Cartesian field (default 40)")
+    p.add_argument("--far-offset", type=float, default=6.0, help="far field starts at R_i + this (default 6)")
+    p.add_argument("--far-max", type=float, default=40.0, help="far field ends at this r (default 40)")
+    p.add_argument("--d2min-factor", type=float, default=1.2, help="D2min neighbours within factor*(R_i+R_j) (default 1.2)")
+    p.add_argument("--blocks", type=int, default=10, help="jackknife blocks of strain windows (default 10)")
+    p.add_argument("--chunk", type=int, default=50, help="windows per dask task (default 50)")
+    p.add_argument("--workers", type=int, default=None, help="threads (default: dask's default)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    from polyshear.analysis.analyze import AnalysisOptions, analyze
+    from polyshear.analysis.fields import FieldGrid
+    from polyshear.trajectory import open_trajectory
+
+    out = Path(args.out)
+    if not out.parent.is_dir():
+        raise InputError(f"output folder {out.parent} does not exist")
+    if not os.access(out.parent, os.W_OK):
+        raise InputError(f"output folder {out.parent} is not writable")
+    chunk = max(1, int(args.chunk))
+    ds = open_trajectory(args.trajectory, chunks={"frame": chunk})
+    options = AnalysisOptions(
+        window=args.window, stride=args.stride, affine_y=args.affine_y, relative=args.relative,
+        radius_bins=args.radius_bins,
+        reference_ranges=None if args.reference_range is None else tuple(args.reference_range),
+        grid=FieldGrid(r_max=args.r_max, n_r=args.n_r, n_theta=args.n_theta, xy_extent=args.xy_extent, n_xy=args.n_xy),
+        far_offset=args.far_offset, far_max=args.far_max, d2min_factor=args.d2min_factor,
+        n_blocks=args.blocks, chunk_windows=args.chunk)
+    t0 = time.perf_counter()
+    res = analyze(ds, options, progress=not args.no_progress, num_workers=args.workers,
+                  source=str(Path(args.trajectory).resolve()))
+    res.attrs["wall_time_seconds"] = round(time.perf_counter() - t0, 3)
+    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
+    os.close(fd)
+    try:
+        res.to_netcdf(tmp)
+        os.replace(tmp, out)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    print(f"wrote {out} ({res.attrs['n_windows']} windows, R* = {float(res['rstar']):.3g}, "
+          f"beta = {float(res['beta']):.3g}, {res.attrs['wall_time_seconds']:.1f} s)", file=sys.stderr)
+    return 0

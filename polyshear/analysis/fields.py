@@ -1,0 +1,182 @@
+"""The mean nonaffine flow field around reference disks: pair binning and its grids.
+
+For every window and every reference disk i (radius in a reference class), every other
+disk j (j ≠ i; the reference's own motion is not part of its surroundings) at
+window-start separation d = (x, y) (Lees–Edwards minimum image, offset of the window's
+start frame) adds its nonaffine displacement v_j (or v_j − v_i with ``relative``) to
+
+- the polar grid (r, θ), 0 < r = |d| < r_max, θ = atan2(y, x) ∈ (−π, π] the usual
+  angle from the flow direction x̂: count, Σ v·r̂, Σ (v·r̂)², Σ sin 2θ (for the A₂ fit);
+- the Cartesian grid, the same pairs with |x|, |y| < xy_extent ≤ r_max (named
+  reference ranges only): count, Σ v.
+
+Weighting: every (reference, neighbour, window) triple counts once, and a bin's field
+is Σ / count — so references with more neighbours in a bin weigh more there, the
+natural pair average of the paper's "average over all particles j ... and over all
+reference particles i". Bins with no pairs give NaN (their count, 0, is kept).
+
+Shapes: classes C (named ranges first, then radius bins); polar sums
+(C, n_r, n_theta, 4) = [count, Σ v·r̂, Σ (v·r̂)², Σ sin 2θ]; Cartesian sums
+(C_xy, n_xy, n_xy, 3) = [count, Σ v_x, Σ v_y] with C_xy = the number of named ranges.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from polyshear.analysis import kernels
+from polyshear.errors import InputError
+
+
+@dataclass(frozen=True)
+class FieldGrid:
+    """Binning of the flow field: polar r < r_max (n_r × n_theta), Cartesian |x|,|y| < xy_extent."""
+
+    r_max: float = 40.0
+    n_r: int = 40
+    n_theta: int = 36
+    xy_extent: float = 20.0
+    n_xy: int = 40
+
+    def check(self, box_length: float) -> None:
+        for name in ("n_r", "n_theta", "n_xy"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or int(v) != v or v < 1:
+                raise InputError(f"{name} must be a whole number >= 1 (got {v!r})")
+        if self.n_theta > 360:
+            raise InputError(f"n_theta must be <= 360 (got {self.n_theta})")
+        for name in ("r_max", "xy_extent"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise InputError(f"{name} must be a positive length (got {v!r})")
+        if self.r_max > box_length / 2:
+            raise InputError(f"r_max = {self.r_max:g} exceeds half the box L/2 = {box_length / 2:g}")
+        if self.xy_extent > self.r_max:
+            raise InputError(f"xy_extent = {self.xy_extent:g} exceeds r_max = {self.r_max:g}")
+
+    @property
+    def r_edges(self) -> np.ndarray:
+        return np.linspace(0.0, self.r_max, self.n_r + 1)
+
+    @property
+    def theta_edges(self) -> np.ndarray:
+        return np.linspace(-np.pi, np.pi, self.n_theta + 1)
+
+    @property
+    def xy_edges(self) -> np.ndarray:
+        return np.linspace(-self.xy_extent, self.xy_extent, self.n_xy + 1)
+
+
+@dataclass(frozen=True)
+class ReferenceClasses:
+    """Which reference classes each disk belongs to (CSR), for C = n_named + n_bins classes."""
+
+    class_ptr: np.ndarray
+    class_idx: np.ndarray
+    n_named: int
+    n_classes: int
+
+
+def reference_classes(radius: np.ndarray, ranges=(), bin_edges=()) -> ReferenceClasses:
+    """Classes from named ranges [lo, hi] (inclusive; must hold disks) then radius bins [lo, hi).
+
+    The last radius bin is closed on the right so that the largest disk is in it.
+    """
+    radius = np.asarray(radius, dtype=float)
+    member = []
+    for lo, hi in ranges:
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+            raise InputError(f"reference range {lo:g}-{hi:g} is not an interval lo <= hi")
+        inside = (radius >= lo) & (radius <= hi)
+        if not inside.any():
+            raise InputError(f"reference range {lo:g}-{hi:g} holds no disks "
+                             f"(radii span {radius.min():.3g}-{radius.max():.3g})")
+        member.append(inside)
+    edges = np.asarray(bin_edges, dtype=float)
+    if edges.size:
+        if edges.ndim != 1 or edges.size < 2 or np.any(np.diff(edges) <= 0) or not np.all(np.isfinite(edges)):
+            raise InputError("radius bin edges must be at least two increasing finite numbers")
+        which = np.searchsorted(edges, radius, side="right") - 1
+        which[radius == edges[-1]] = edges.size - 2
+        for b in range(edges.size - 1):
+            member.append(which == b)
+    n_classes = len(member)
+    if n_classes == 0:
+        raise InputError("no reference classes: give reference ranges or radius bins")
+    m = np.stack(member, axis=1)  # (N, C)
+    counts = m.sum(axis=1)
+    class_ptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    class_idx = np.nonzero(m)[1].astype(np.int64)  # row-major: classes of disk 0, then disk 1, ...
+    return ReferenceClasses(class_ptr, class_idx, len(ranges), n_classes)
+
+
+def empty_sums(n_classes: int, n_named: int, grid: FieldGrid) -> dict[str, np.ndarray]:
+    """Zeroed accumulators: polar (C, n_r, n_theta, 4) = [count, Σ v·r̂, Σ (v·r̂)², Σ sin 2θ],
+    xy (C_xy, n_xy, n_xy, 3) = [count, Σ v_x, Σ v_y]."""
+    return dict(polar=np.zeros((n_classes, grid.n_r, grid.n_theta, 4)),
+                xy=np.zeros((n_named, grid.n_xy, grid.n_xy, 3)))
+
+
+def cell_count(box_length: float, grid: FieldGrid) -> int:
+    """Cells per side for the binning: small cells (≈ r_max/20, ≥ 1) trim the search to the circle."""
+    return kernels.cells_per_side(box_length, max(grid.r_max / 20.0, 1.0))
+
+
+def bin_pairs(pos, disp, box_length: float, shifts, classes: ReferenceClasses, grid: FieldGrid = FieldGrid(),
+              relative: bool = False, sums: dict | None = None) -> dict[str, np.ndarray]:
+    """Pair-bin the windows pos, disp (W, N, 2) with offsets shifts (W,) into ``sums`` (new if None).
+
+    ``pos`` must be wrapped into [0, L)² (window-start positions); returns the sums.
+    """
+    pos = np.ascontiguousarray(pos, dtype=float)
+    disp = np.ascontiguousarray(disp, dtype=float)
+    if pos.ndim == 2:
+        pos, disp = pos[None], disp[None]
+    shifts = np.ascontiguousarray(np.atleast_1d(shifts), dtype=float)
+    if pos.shape != disp.shape or pos.shape[-1] != 2 or shifts.shape != pos.shape[:1]:
+        raise InputError(f"positions {pos.shape}, displacements {disp.shape} and offsets {shifts.shape} do not match")
+    if pos.size and (pos.min() < 0 or pos.max() >= box_length):
+        raise InputError("positions must be wrapped into [0, L)^2")
+    grid.check(box_length)
+    if sums is None:
+        sums = empty_sums(classes.n_classes, classes.n_named, grid)
+    kernels.bin_pairs_frames(pos, disp, float(box_length), shifts, classes.class_ptr, classes.class_idx,
+                             bool(relative), float(grid.r_max), int(grid.n_r), int(grid.n_theta),
+                             float(grid.xy_extent), int(grid.n_xy), int(classes.n_named),
+                             cell_count(box_length, grid), sums["polar"], sums["xy"])
+    return sums
+
+
+def bin_pairs_reference(pos, disp, box_length: float, shift: float, classes: ReferenceClasses,
+                        grid: FieldGrid = FieldGrid(), relative: bool = False) -> dict[str, np.ndarray]:
+    """Slow, obviously right NumPy version of `bin_pairs` for one frame (all-pairs minimum image)."""
+    from polyshear.synthetic import minimum_image_array
+
+    pos = np.asarray(pos, dtype=float)
+    disp = np.asarray(disp, dtype=float)
+    sums = empty_sums(classes.n_classes, classes.n_named, grid)
+    for i in range(pos.shape[0]):
+        cls = classes.class_idx[classes.class_ptr[i]:classes.class_ptr[i + 1]]
+        if cls.size == 0:
+            continue
+        d = minimum_image_array(pos - pos[i], box_length, shift)
+        v = disp - disp[i] if relative else disp
+        r = np.hypot(d[:, 0], d[:, 1])
+        keep = (np.arange(pos.shape[0]) != i) & (r > 0)
+        pol = keep & (r < grid.r_max)
+        vr = (v[pol] * d[pol]).sum(axis=1) / r[pol]
+        ir = np.minimum((r[pol] / grid.r_max * grid.n_r).astype(int), grid.n_r - 1)
+        th = np.arctan2(d[pol, 1], d[pol, 0])
+        it = np.minimum(((th + np.pi) / (2 * np.pi) * grid.n_theta).astype(int), grid.n_theta - 1)
+        s2 = 2 * d[pol, 0] * d[pol, 1] / r[pol] ** 2
+        xy = pol & (np.abs(d[:, 0]) < grid.xy_extent) & (np.abs(d[:, 1]) < grid.xy_extent)
+        ix = np.minimum(((d[xy, 0] + grid.xy_extent) / (2 * grid.xy_extent) * grid.n_xy).astype(int), grid.n_xy - 1)
+        iy = np.minimum(((d[xy, 1] + grid.xy_extent) / (2 * grid.xy_extent) * grid.n_xy).astype(int), grid.n_xy - 1)
+        for c in cls:
+            np.add.at(sums["polar"][c], (ir, it), np.stack([np.ones_like(vr), vr, vr**2, s2], axis=1))
+            if c < classes.n_named:
+                np.add.at(sums["xy"][c], (ix, iy), np.column_stack([np.ones(ix.size), v[xy]]))
+    return sums

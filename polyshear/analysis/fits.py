@@ -1,0 +1,163 @@
+"""Fits on binned results: A₂ cos 2θ per r, far-field averages, power laws, R*, R* versus δ.
+
+Sign convention (DESIGN §1): the paper's angle is θ_p = θ − π/4 with θ the usual angle
+from the flow direction x̂, so A₂ cos 2θ_p = A₂ sin 2θ. A₂ < 0 means outward motion
+along the compressive directions (upper-left / lower-right for u = γ̇ y x̂) and inward
+along the extensional ones (upper-right / lower-left).
+
+All functions take plain arrays and return plain arrays; empty or underdetermined
+inputs give NaN (never an error), with the number of points used returned alongside.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from polyshear import sizes
+from polyshear.errors import InputError
+
+
+def bin_means(sums: np.ndarray) -> np.ndarray:
+    """Per-bin means of channels 1.. of ``sums`` (..., K) whose channel 0 is the count; NaN where empty."""
+    count = sums[..., :1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(count > 0, sums[..., 1:] / np.where(count > 0, count, 1), np.nan)
+
+
+def fit_a2(polar: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A₂ per (…, r) from polar sums (…, n_r, n_theta, 4) = [count, Σ v·r̂, Σ (v·r̂)², Σ sin 2θ].
+
+    The field of each non-empty θ bin, m_k = Σ v·r̂ / count, is fitted by least squares
+    (bins weighted equally, as for a fit to the field map) to A₂ x_k, where
+    x_k = ⟨sin 2θ⟩ over the bin's pairs (= cos 2θ_p; exact for any bin width).
+    Returns (A₂, standard error from the residuals, number of θ bins used).
+    """
+    means = bin_means(polar)
+    m, x = means[..., 0], means[..., 2]
+    ok = np.isfinite(m)
+    m0, x0 = np.where(ok, m, 0.0), np.where(ok, x, 0.0)
+    k = ok.sum(axis=-1)
+    sxx = (x0 * x0).sum(axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        a2 = np.where(sxx > 0, (m0 * x0).sum(axis=-1) / np.where(sxx > 0, sxx, 1), np.nan)
+        resid = np.where(ok, m0 - a2[..., None] * x0, 0.0)
+        var = (resid**2).sum(axis=-1) / np.where(k > 1, k - 1, 1)
+        se = np.where((k > 1) & (sxx > 0), np.sqrt(var / np.where(sxx > 0, sxx, 1)), np.nan)
+    return a2, se, k
+
+
+def far_field(a2: np.ndarray, r_centres: np.ndarray, reference_radius: np.ndarray,
+              offset: float = 6.0, r_far: float = 40.0) -> tuple[np.ndarray, np.ndarray]:
+    """⟨A₂⟩_r over R_i + offset <= r <= r_far (bin centres), per class (…, n_r) → (mean, bins used)."""
+    rr = np.asarray(reference_radius, dtype=float)[..., None]
+    inside = (r_centres >= rr + offset) & (r_centres <= r_far) & np.isfinite(a2)
+    n = inside.sum(axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.where(n > 0, np.where(inside, a2, 0.0).sum(axis=-1) / np.where(n > 0, n, 1), np.nan)
+    return mean, n
+
+
+def power_law(radius, value, error=None) -> tuple[float, float, float]:
+    """Fit value = a R^β on log–log axes (weights 1/relative error if given): (β, σ_β, a).
+
+    Points that are not finite and positive are ignored; fewer than 2 give NaN, 2 give σ NaN.
+    """
+    radius, value = np.asarray(radius, float), np.asarray(value, float)
+    err = np.ones_like(value) if error is None else np.asarray(error, float)
+    ok = np.isfinite(radius) & np.isfinite(value) & (radius > 0) & (value > 0)
+    if error is not None:
+        ok &= np.isfinite(err) & (err > 0)
+    if ok.sum() < 2:
+        return np.nan, np.nan, np.nan
+    x, y = np.log(radius[ok]), np.log(value[ok])
+    w = value[ok] / err[ok] if error is not None else np.ones(x.size)
+    a = np.column_stack([x, np.ones_like(x)]) * w[:, None]
+    coef, *_ = np.linalg.lstsq(a, y * w, rcond=None)
+    if ok.sum() == 2:
+        return float(coef[0]), np.nan, float(np.exp(coef[1]))
+    resid = (y - (coef[0] * x + coef[1])) * w
+    cov = np.linalg.inv(a.T @ a) * (resid @ resid) / (x.size - 2)
+    return float(coef[0]), float(np.sqrt(cov[0, 0])), float(np.exp(coef[1]))
+
+
+def zero_crossing(radius, value, error=None, degree: int = 2) -> tuple[float, np.ndarray, str]:
+    """R* where a polynomial fit (degree ≤ points − 1) of value(R) crosses zero inside the data.
+
+    Returns (R*, coefficients highest power first, reason). With several crossings in
+    range, the one where the fit falls from positive to negative (small disks weak,
+    large strong) nearest the data's own sign change is taken. R* is NaN and ``reason``
+    says why when there is none; ``reason`` is "" otherwise.
+    """
+    radius, value = np.asarray(radius, float), np.asarray(value, float)
+    ok = np.isfinite(radius) & np.isfinite(value)
+    if error is not None:
+        error = np.asarray(error, float)
+        ok &= np.isfinite(error) & (error > 0)
+    n = int(ok.sum())
+    if n < 2:
+        return np.nan, np.full(degree + 1, np.nan), f"only {n} radius bins with a far-field value"
+    deg = min(degree, n - 1)
+    w = 1.0 / error[ok] if error is not None else None
+    coef = np.polyfit(radius[ok], value[ok], deg, w=w)
+    coef = np.concatenate([np.zeros(degree - deg), coef])
+    lo, hi = radius[ok].min(), radius[ok].max()
+    roots = np.roots(np.trim_zeros(coef, "f")) if np.any(coef[:-1] != 0) else np.array([])
+    roots = np.real(roots[np.abs(np.imag(roots)) < 1e-12])
+    roots = roots[(roots >= lo) & (roots <= hi)]
+    if roots.size == 0:
+        sign = "positive" if np.polyval(coef, 0.5 * (lo + hi)) > 0 else "negative"
+        return np.nan, coef, f"fit stays {sign} over the data range {lo:.3g}-{hi:.3g}"
+    slope = np.polyval(np.polyder(coef), roots)
+    falling = roots[slope < 0]
+    pick = falling if falling.size else roots
+    order = np.argsort(radius[ok])
+    v = value[ok][order]
+    change = np.nonzero(np.diff(np.sign(v)) != 0)[0]
+    target = radius[ok][order][change[0]] if change.size else 0.5 * (lo + hi)
+    return float(pick[np.argmin(np.abs(pick - target))]), coef, ""
+
+
+def fraction_above(radius: np.ndarray, rstar: float, distribution: str, alpha: float) -> tuple[float, float]:
+    """(sampled fraction of disks with R > R*, the distribution's P(R > R*)); NaN for NaN R*."""
+    if not np.isfinite(rstar):
+        return np.nan, np.nan
+    return float(np.mean(np.asarray(radius) > rstar)), float(1.0 - sizes.cdf(rstar, distribution, alpha))
+
+
+def rstar_versus_delta(results) -> "xr.Dataset":
+    """R* (with error and reason), δ (sampled and analytic) and fractions above R*, per system.
+
+    ``results``: several analyze result Datasets (see `polyshear.analysis.analyze`).
+    Returns a Dataset along a ``system`` dimension, sorted by analytic δ.
+    """
+    import xarray as xr
+
+    results = list(results)
+    if not results:
+        raise InputError("rstar_versus_delta needs at least one result Dataset")
+    rows = []
+    for res in results:
+        if "rstar" not in res:
+            raise InputError("rstar_versus_delta takes analyze result Datasets (no 'rstar' variable)")
+        a = res.attrs
+        rows.append(dict(
+            label=f"{a['trajectory_distribution']}" + (f" alpha={a['trajectory_alpha']:g}" if a["trajectory_distribution"] == "exponential" else ""),
+            distribution=a["trajectory_distribution"], alpha=float(a["trajectory_alpha"]),
+            delta=float(res["delta_analytic"]), delta_sampled=float(res["delta_sampled"]),
+            rstar=float(res["rstar"]), rstar_error=float(res["rstar_error"]),
+            reason=str(res["rstar"].attrs.get("reason", "")),
+            fraction_sampled=float(res["fraction_above_rstar_sampled"]),
+            fraction_distribution=float(res["fraction_above_rstar_distribution"])))
+    rows.sort(key=lambda r: r["delta"])
+    col = {k: [r[k] for r in rows] for k in rows[0]}
+    one = {"units": "1"}
+    return xr.Dataset(
+        {"rstar": ("system", col["rstar"], {**one, "long_name": "zero crossing R* of the far-field <A2>(R), in units of <R>"}),
+         "rstar_error": ("system", col["rstar_error"], {**one, "long_name": "block-jackknife standard error of R*"}),
+         "rstar_reason": ("system", col["reason"], {"long_name": "why R* is NaN (empty when it is not)"}),
+         "delta": ("system", col["delta"], {**one, "long_name": "polydispersity std(R)/<R> of the distribution"}),
+         "delta_sampled": ("system", col["delta_sampled"], {**one, "long_name": "polydispersity of the simulated disks"}),
+         "fraction_above_rstar_sampled": ("system", col["fraction_sampled"], {**one, "long_name": "fraction of disks with R > R*"}),
+         "fraction_above_rstar_distribution": ("system", col["fraction_distribution"], {**one, "long_name": "P(R > R*) of the distribution"})},
+        coords={"system": ("system", col["label"]), "distribution": ("system", col["distribution"]),
+                "alpha": ("system", col["alpha"])})

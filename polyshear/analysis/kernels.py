@@ -1,0 +1,268 @@
+"""Numba kernels: Lees–Edwards cell lists, fused pair binning of the flow field, D²_min.
+
+Plain loops, no Python per pair. Arrays (float64 unless said):
+
+- ``pos`` (N, 2): window-start positions wrapped into [0, L)²; ``shift`` the reduced
+  Lees–Edwards offset of that frame; ``disp`` (N, 2): nonaffine displacements.
+- Reference classes in CSR form: the classes of disk i are
+  ``class_idx[class_ptr[i]:class_ptr[i + 1]]`` (int64), so one pass over the pairs fills
+  every reference range at once (a disk may belong to several ranges).
+- Accumulators are added to in place (sums over frames and pairs), interleaved so that
+  one pair touches one cache line: polar ``(C, n_r, n_theta, 4)`` = [pair count,
+  Σ v·r̂, Σ (v·r̂)², Σ sin 2θ]; Cartesian ``(C_xy, n_xy, n_xy, 3)`` = [count, Σ v_x,
+  Σ v_y], for the first ``C_xy`` classes only. Both grids take pairs with 0 < r < r_max
+  (the Cartesian one those of them with |x|, |y| < xy_extent ≤ r_max). Counts are floats (exact below 2⁵³).
+
+Cell traversal: the box is cut into nc × nc cells of side L/nc. For a disk i and a search
+radius rv (= r_max for the binning) we visit the rows of cells spanning [y_i − rv, y_i + rv] in unwrapped row
+index; a row reached across the top (bottom) boundary holds images shifted by +s (−s),
+so its x range is taken around x_i ∓ s. Every visited cell carries its own image vector,
+so the separation is computed exactly, never folded; with rv ≤ L/2 at most one image of
+each j lies within rv (every lattice vector of the sheared box is at least L long), so no
+pair is counted twice. One extra cell of margin on every side guards the cell
+assignment against rounding.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+NEIGHBOUR_CAP = 4096  # D²_min neighbours per disk kept in the kernel's buffer
+
+@numba.njit(cache=True, nogil=True)
+def build_cells(pos, box_length, nc):
+    """Counting sort of particles into nc × nc cells: (cell_start (nc²+1,), order (N,))."""
+    n = pos.shape[0]
+    cell = np.empty(n, dtype=np.int64)
+    start = np.zeros(nc * nc + 1, dtype=np.int64)
+    for i in range(n):
+        cx = min(int(pos[i, 0] * nc / box_length), nc - 1)
+        cy = min(int(pos[i, 1] * nc / box_length), nc - 1)
+        cell[i] = cy * nc + cx
+        start[cell[i] + 1] += 1
+    for c in range(nc * nc):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        order[fill[cell[i]]] = i
+        fill[cell[i]] += 1
+    return start, order
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _angle_bin(dx, dy, inv_dth, n_theta, edge_cos, edge_sin):
+    """Bin k of θ = atan2(dy, dx) among edges θ_k = −π + k·2π/n_theta, without atan2.
+
+    A polynomial arctangent (error < 1e-5 rad, below any bin width allowed) gives a
+    guess; one cross-product test against each neighbouring edge makes the bin exact.
+    Selects rather than branches (pair directions are random, branches would
+    mispredict), and computed from (dx, dy) so that it does not wait for the sqrt.
+    ``edge_cos/sin`` are padded by one edge on each side (index k + 1 is edge k).
+    """
+    ax, ay = abs(dx), abs(dy)
+    t = min(ax, ay) / max(ax, ay)
+    t2 = t * t
+    a = t * (0.9998660 + t2 * (-0.3302995 + t2 * (0.1801410 + t2 * (-0.0851330 + t2 * 0.0208351))))
+    a = 0.5 * math.pi - a if ay > ax else a
+    a = math.pi - a if dx < 0.0 else a
+    a = -a if dy < 0.0 else a
+    k = int((a + math.pi) * inv_dth)
+    k = min(max(k, 0), n_theta - 1)
+    below = edge_cos[k + 1] * dy - edge_sin[k + 1] * dx < 0.0
+    above = edge_cos[k + 2] * dy - edge_sin[k + 2] * dx >= 0.0
+    k = k - np.int64(below) + np.int64(above)
+    return min(max(k, 0), n_theta - 1)
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True)
+def _bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative,
+                   r_max, n_r, n_theta, xy_extent, n_xy, n_xy_classes, nc, edge_cos, edge_sin,
+                   polar, xy):
+    n = pos.shape[0]
+    start, order = build_cells(pos, box_length, nc)
+    # cell-ordered copies: a row of cells is one contiguous run of particles
+    spos = np.empty((n, 2))
+    sdisp = np.empty((n, 2))
+    for k in range(n):
+        spos[k, 0], spos[k, 1] = pos[order[k], 0], pos[order[k], 1]
+        sdisp[k, 0], sdisp[k, 1] = disp[order[k], 0], disp[order[k], 1]
+    cs = box_length / nc
+    r_visit = r_max
+    rv2 = rmax2 = r_max * r_max
+    inv_dr = n_r / r_max
+    inv_dth = n_theta / (2.0 * math.pi)
+    inv_dxy = n_xy / (2.0 * xy_extent)
+    for i in range(n):
+        c0, c1 = class_ptr[i], class_ptr[i + 1]
+        if c0 == c1:
+            continue
+        with_xy = class_idx[c0] < n_xy_classes  # class_idx is sorted per disk
+        xi, yi = pos[i, 0], pos[i, 1]
+        vxi = disp[i, 0] if relative else 0.0
+        vyi = disp[i, 1] if relative else 0.0
+        row_lo = int(math.floor((yi - r_visit) / cs)) - 1
+        row_hi = int(math.floor((yi + r_visit) / cs)) + 1
+        for ry_u in range(row_lo, row_hi + 1):
+            cross = ry_u // nc  # image count in y of this row
+            ry = ry_u - cross * nc
+            # nearest |dy| between disk i and this row, to trim the x range to the circle
+            band_lo = ry_u * cs - yi
+            band_hi = band_lo + cs
+            dymin = 0.0 if band_lo <= 0.0 <= band_hi else min(abs(band_lo), abs(band_hi))
+            if dymin * dymin > rv2:
+                continue
+            half = math.sqrt(rv2 - dymin * dymin)
+            xs = xi - cross * shift
+            col_lo = int(math.floor((xs - half) / cs)) - 1
+            col_hi = int(math.floor((xs + half) / cs)) + 1
+            if col_hi - col_lo + 1 > nc:  # the whole row, once
+                col_hi = col_lo + nc - 1
+            oy = cross * box_length - yi
+            for m in range(col_lo // nc, col_hi // nc + 1):
+                rx_a = max(col_lo - m * nc, 0)
+                rx_b = min(col_hi - m * nc, nc - 1)
+                ox = m * box_length + cross * shift - xi
+                for k in range(start[ry * nc + rx_a], start[ry * nc + rx_b + 1]):
+                    dx = spos[k, 0] + ox
+                    dy = spos[k, 1] + oy
+                    r2 = dx * dx + dy * dy
+                    if r2 >= rmax2 or r2 == 0.0:  # r2 == 0: the disk itself (direction undefined)
+                        continue
+                    vx = sdisp[k, 0] - vxi
+                    vy = sdisp[k, 1] - vyi
+                    r = math.sqrt(r2)
+                    inv_r = 1.0 / r
+                    ux, uy = dx * inv_r, dy * inv_r
+                    vr = vx * ux + vy * uy
+                    s2 = 2.0 * ux * uy
+                    ir = min(int(r * inv_dr), n_r - 1)
+                    it = _angle_bin(dx, dy, inv_dth, n_theta, edge_cos, edge_sin)
+                    for q in range(c0, c1):
+                        c = class_idx[q]
+                        polar[c, ir, it, 0] += 1.0
+                        polar[c, ir, it, 1] += vr
+                        polar[c, ir, it, 2] += vr * vr
+                        polar[c, ir, it, 3] += s2
+                    if with_xy and abs(dx) < xy_extent and abs(dy) < xy_extent:
+                        ix = min(int((dx + xy_extent) * inv_dxy), n_xy - 1)
+                        iy = min(int((dy + xy_extent) * inv_dxy), n_xy - 1)
+                        for q in range(c0, c1):
+                            c = class_idx[q]
+                            if c < n_xy_classes:
+                                xy[c, ix, iy, 0] += 1.0
+                                xy[c, ix, iy, 1] += vx
+                                xy[c, ix, iy, 2] += vy
+
+
+@numba.njit(cache=True, nogil=True)
+def bin_pairs_frames(pos, disp, box_length, shifts, class_ptr, class_idx, relative,
+                     r_max, n_r, n_theta, xy_extent, n_xy, n_xy_classes, nc, polar, xy):
+    """Accumulate the pair binning of every window: pos, disp (W, N, 2), shifts (W,).
+
+    polar (C, n_r, n_theta, 4) holds [count, Σ v·r̂, Σ (v·r̂)², Σ sin 2θ];
+    xy (C_xy, n_xy, n_xy, 3) holds [count, Σ v_x, Σ v_y] (counts as exact floats).
+    """
+    edges = np.empty(n_theta + 3)  # padded by one edge on each side
+    edges[1:-1] = np.linspace(-math.pi, math.pi, n_theta + 1)
+    edges[0] = edges[1] - 2.0 * math.pi / n_theta
+    edges[-1] = edges[-2] + 2.0 * math.pi / n_theta
+    edge_cos = np.cos(edges)
+    edge_sin = np.sin(edges)
+    for w in range(pos.shape[0]):
+        _bin_one_frame(pos[w], disp[w], box_length, shifts[w], class_ptr, class_idx, relative,
+                       r_max, n_r, n_theta, xy_extent, n_xy, n_xy_classes, nc, edge_cos, edge_sin,
+                       polar, xy)
+
+
+@numba.njit(cache=True, nogil=True)
+def d2min_frame(pos, disp, radius, box_length, shift, factor, nc, out, n_neigh):
+    """Falk–Langer D²_min of every disk, per neighbour; fills out (N,) and n_neigh (N,).
+
+    Neighbours j of i: window-start distance < factor·(R_i + R_j). With d0 the start
+    separation and d1 = d0 + (disp_j − disp_i) the end one (disp: nonaffine
+    displacements with the window-start y, so the affine part is absorbed by J), the
+    best local affine map J = X Y⁻¹ (X = Σ d1 d0ᵀ, Y = Σ d0 d0ᵀ) leaves
+    D²_min = Σ |d1 − J d0|² / n_i. NaN when n_i < 3 or Y is singular.
+    """
+    n = pos.shape[0]
+    start, order = build_cells(pos, box_length, nc)
+    cs = box_length / nc
+    r_big = 0.0
+    for i in range(n):
+        r_big = max(r_big, radius[i])
+    cap = NEIGHBOUR_CAP
+    nb = np.empty(cap, dtype=np.int64)
+    d0 = np.empty((cap, 2))
+    for i in range(n):
+        xi, yi = pos[i, 0], pos[i, 1]
+        rv = factor * (radius[i] + r_big)
+        cnt = 0
+        row_lo = int(math.floor((yi - rv) / cs)) - 1
+        row_hi = int(math.floor((yi + rv) / cs)) + 1
+        for ry_u in range(row_lo, row_hi + 1):
+            cross = ry_u // nc
+            ry = ry_u - cross * nc
+            xs = xi - cross * shift
+            col_lo = int(math.floor((xs - rv) / cs)) - 1
+            col_hi = int(math.floor((xs + rv) / cs)) + 1
+            for rx_u in range(col_lo, col_hi + 1):
+                m = rx_u // nc
+                cell = ry * nc + (rx_u - m * nc)
+                for k in range(start[cell], start[cell + 1]):
+                    j = order[k]
+                    if j == i:
+                        continue
+                    dx = pos[j, 0] + m * box_length + cross * shift - xi
+                    dy = pos[j, 1] + cross * box_length - yi
+                    cut = factor * (radius[i] + radius[j])
+                    if dx * dx + dy * dy < cut * cut:
+                        if cnt < cap:
+                            nb[cnt] = j
+                            d0[cnt, 0] = dx
+                            d0[cnt, 1] = dy
+                        cnt += 1
+        n_neigh[i] = cnt  # > cap tells the wrapper the buffer overflowed
+        if cnt < 3 or cnt > cap:
+            out[i] = np.nan
+            continue
+        x00 = x01 = x10 = x11 = y00 = y01 = y11 = 0.0
+        for q in range(cnt):
+            j = nb[q]
+            a0, a1 = d0[q, 0], d0[q, 1]
+            b0 = a0 + disp[j, 0] - disp[i, 0]
+            b1 = a1 + disp[j, 1] - disp[i, 1]
+            x00 += b0 * a0
+            x01 += b0 * a1
+            x10 += b1 * a0
+            x11 += b1 * a1
+            y00 += a0 * a0
+            y01 += a0 * a1
+            y11 += a1 * a1
+        det = y00 * y11 - y01 * y01
+        if det <= 1e-12 * (y00 + y11) ** 2:
+            out[i] = np.nan
+            continue
+        # Y⁻¹ = [[y11, -y01], [-y01, y00]] / det
+        j00 = (x00 * y11 - x01 * y01) / det
+        j01 = (x01 * y00 - x00 * y01) / det
+        j10 = (x10 * y11 - x11 * y01) / det
+        j11 = (x11 * y00 - x10 * y01) / det
+        acc = 0.0
+        for q in range(cnt):
+            j = nb[q]
+            a0, a1 = d0[q, 0], d0[q, 1]
+            b0 = a0 + disp[j, 0] - disp[i, 0]
+            b1 = a1 + disp[j, 1] - disp[i, 1]
+            e0 = b0 - (j00 * a0 + j01 * a1)
+            e1 = b1 - (j10 * a0 + j11 * a1)
+            acc += e0 * e0 + e1 * e1
+        out[i] = acc / cnt
+
+
+def cells_per_side(box_length: float, target: float) -> int:
+    """Cells per side of side ≈ target (at least 1 and at most 512)."""
+    return int(min(512, max(1, math.floor(box_length / max(target, 1e-9)))))

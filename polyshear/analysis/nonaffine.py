@@ -1,0 +1,115 @@
+"""Nonaffine displacements over strain windows, exact under Lees–Edwards wrapping.
+
+A window spans ``k`` frames (Δγ = k × record_every; other Δγ are refused). Windows start
+every ``stride`` frames (default ``k``: consecutive, non-overlapping windows).
+
+With u the unwrapped position of `polyshear.box` (u = (x + n_x L + n_y s, y + n_y L),
+continuous in time, y from the bottom of the box as the imposed flow u = γ̇ y x̂), the
+nonaffine displacement of disk i over a window from frame a to frame b is
+
+    Δr_NA,i = u_i(b) − u_i(a) − Δγ · y_i · x̂,   Δγ = strain(b) − strain(a),
+
+the paper's eq. 1. ``affine_y="start"`` (default, eq. 1 as written) takes y_i = u_y,i(a),
+the unwrapped y at the window start; ``affine_y="mid"`` takes (u_y,i(a) + u_y,i(b)) / 2,
+the trapezoidal estimate of ∫ γ̇ y dt. They differ by Δγ·Δy_i/2 in x, second order in the
+window (the analyze output records its rms as ``mid_y_shift_rms``). The start-y form is
+also what makes relative displacements exact: the window-start separation d of two
+disks (any image) evolves as d + Δγ d_y x̂ + (Δr_NA,j − Δr_NA,i).
+
+Shapes: position/image (frame, particle, spatial); results (window, particle, spatial).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import xarray as xr
+
+from polyshear.errors import InputError
+
+AFFINE_Y = ("start", "mid")
+DEFAULT_WINDOW = 0.005
+
+
+def window_frames(n_frames: int, record_every: float, window: float = DEFAULT_WINDOW,
+                  stride: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Start and end frame indices of every window of strain ``window``.
+
+    Raises `InputError` unless ``window`` is a positive whole multiple of the frame
+    spacing ``record_every`` (to 1e-6 relative) and at least one window fits.
+    """
+    if not (isinstance(window, (int, float, np.floating)) and math.isfinite(window) and window > 0):
+        raise InputError(f"window must be a positive strain (got {window!r})")
+    k = round(window / record_every)
+    if k < 1 or abs(k * record_every - window) > 1e-6 * window:
+        raise InputError(
+            f"window {window:g} is not a whole multiple of the frame spacing record_every = {record_every:g}")
+    stride = k if stride is None else stride
+    if isinstance(stride, bool) or int(stride) != stride or stride < 1:
+        raise InputError(f"stride must be a whole number of frames >= 1 (got {stride!r})")
+    starts = np.arange(0, n_frames - k, int(stride), dtype=np.int64)
+    if starts.size == 0:
+        raise InputError(f"window {window:g} ({k} frames) does not fit in {n_frames} frames")
+    return starts, starts + k
+
+
+def check_affine_y(affine_y: str) -> None:
+    if affine_y not in AFFINE_Y:
+        raise InputError(f"affine_y must be one of {', '.join(AFFINE_Y)} (got {affine_y!r})")
+
+
+def unwrap_frames(position, image, le_offset, box_length: float) -> np.ndarray:
+    """Unwrapped positions (F, N, 2) from wrapped positions, images and offsets (F,)."""
+    position = np.asarray(position, dtype=float)
+    image = np.asarray(image)
+    s = np.asarray(le_offset, dtype=float)[:, None]
+    u = position.copy()
+    u[..., 0] += image[..., 0] * box_length + image[..., 1] * s
+    u[..., 1] += image[..., 1] * box_length
+    return u
+
+
+def nonaffine_from_unwrapped(u_start, u_end, dstrain, affine_y: str = "start") -> np.ndarray:
+    """Δr_NA (W, N, 2) from unwrapped start/end positions (W, N, 2) and Δγ (W,)."""
+    check_affine_y(affine_y)
+    d = u_end - u_start
+    y = u_start[..., 1] if affine_y == "start" else 0.5 * (u_start[..., 1] + u_end[..., 1])
+    d[..., 0] -= np.asarray(dstrain, dtype=float)[:, None] * y
+    return d
+
+
+def unwrapped_positions(ds: xr.Dataset) -> xr.DataArray:
+    """Unwrapped positions u(frame, particle, spatial), lazy if ``ds`` is dask-backed."""
+    L = float(ds.attrs["box_length"])
+    s = ds["le_offset"]
+    pos, img = ds["position"], ds["image"]
+    x, y = (pos.isel(spatial=k, drop=True) for k in (0, 1))
+    nx, ny = (img.isel(spatial=k, drop=True) for k in (0, 1))
+    u = xr.concat([x + nx * L + ny * s, y + ny * L], dim="spatial").transpose("frame", "particle", "spatial")
+    return u.assign_coords(spatial=ds["spatial"]).rename("unwrapped_position")
+
+
+def nonaffine_displacement(ds: xr.Dataset, window: float = DEFAULT_WINDOW, affine_y: str = "start",
+                           stride: int | None = None) -> xr.DataArray:
+    """Δr_NA(window, particle, spatial) for every window (lazy for dask-backed input).
+
+    Coordinates: ``start_frame``, ``end_frame``, ``start_strain``, ``dstrain`` per window.
+    """
+    check_affine_y(affine_y)
+    starts, ends = window_frames(ds.sizes["frame"], float(ds.attrs["record_every"]), window, stride)
+    u = unwrapped_positions(ds)
+    u0 = u.isel(frame=starts).rename(frame="window").drop_vars("window", errors="ignore")
+    u1 = u.isel(frame=ends).rename(frame="window").drop_vars("window", errors="ignore")
+    strain = ds["strain"].values
+    dstrain = xr.DataArray(strain[ends] - strain[starts], dims="window")
+    y0, y1 = (v.isel(spatial=1, drop=True) for v in (u0, u1))
+    y = y0 if affine_y == "start" else 0.5 * (y0 + y1)
+    affine = xr.concat([dstrain * y, xr.zeros_like(y)], dim="spatial").assign_coords(spatial=ds["spatial"])
+    out = (u1 - u0 - affine).transpose("window", "particle", "spatial")
+    out = out.assign_coords(
+        window=np.arange(starts.size), start_frame=("window", starts), end_frame=("window", ends),
+        start_strain=("window", strain[starts]), dstrain=dstrain)
+    out.attrs.update(units="1", long_name="nonaffine displacement over the window, in units of <R>",
+                     affine_y=affine_y, window_strain=float(window))
+    return out.rename("nonaffine_displacement")

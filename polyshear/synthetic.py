@@ -1,0 +1,171 @@
+"""Small schema-valid synthetic trajectories with a known nonaffine motion.
+
+Disks are placed at random (not a packing: these trajectories test and demonstrate the
+analyses, not the physics). Every frame interval k → k+1 moves each disk by the exact
+affine shear of its current unwrapped position plus a prescribed nonaffine increment:
+
+    u(k+1) = u(k) + Δγ_k · u_y(k) · x̂ + D_k,
+
+so the nonaffine displacement of eq. 1 (window-start y) over one frame is exactly D_k.
+Positions are then wrapped into the box with integer image counts for the Lees–Edwards
+offset of each frame, at any strain (γ > 1 included). The file follows
+``data_schema/trajectory.json``; its ``synthetic`` attribute says how it was made.
+
+- `from_unwrapped(u, strain, radius, box_length, ...)`: any unwrapped motion → Dataset.
+- `quadrupole_increments(pos, box_length, shift, sources, a2)`: the A₂ cos 2θ
+  pattern of the paper (its sign convention) around chosen source disks.
+- `synthetic_trajectory(...)`: the two together, plus Gaussian noise, for users.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import xarray as xr
+
+from polyshear import schema, sizes
+from polyshear.errors import InputError
+from polyshear.spec import SimulationSpec
+from polyshear.trajectory import global_attrs
+
+
+def wrap_unwrapped(u: np.ndarray, box_length: float, shift: float) -> tuple[np.ndarray, np.ndarray]:
+    """Wrapped positions in [0, L)² and images (n_x, n_y) with unwrap(...) == u, for one frame."""
+    L = box_length
+    ny = np.floor(u[:, 1] / L)
+    y = u[:, 1] - ny * L
+    xt = u[:, 0] - ny * shift
+    nx = np.floor(xt / L)
+    x = xt - nx * L
+    # rounding can leave a coordinate at exactly L: move it to the next image
+    over_y = y >= L
+    y[over_y] -= L
+    ny[over_y] += 1
+    over_x = x >= L
+    x[over_x] -= L
+    nx[over_x] += 1
+    x[x < 0] = 0.0  # -0.0 or -1e-17 after subtraction: inside the box to rounding
+    y[y < 0] = 0.0
+    return np.stack([x, y], axis=1), np.stack([nx, ny], axis=1).astype(np.int64)
+
+
+def from_unwrapped(u: np.ndarray, strain: np.ndarray, radius: np.ndarray, box_length: float,
+                   distribution: str = "exponential", alpha: float = 10.0,
+                   strain_rate: float = 1e-4, description: str = "synthetic") -> xr.Dataset:
+    """A trajectory Dataset from unwrapped positions u (F, N, 2) at strains (F,)."""
+    u = np.asarray(u, dtype=float)
+    strain = np.asarray(strain, dtype=float)
+    n_frames, n = u.shape[:2]
+    if n_frames < 2 or strain.shape != (n_frames,):
+        raise InputError("a synthetic trajectory needs at least 2 frames and one strain per frame")
+    spacing = np.diff(strain)
+    record_every = float(np.median(spacing))
+    if not np.allclose(spacing, record_every, rtol=1e-9, atol=1e-12) or record_every <= 0:
+        raise InputError("synthetic frames must be equally spaced in increasing strain")
+    L = float(box_length)
+    shifts = np.array([L * (g - math.floor(g)) for g in strain])
+    shifts[shifts >= L] = 0.0
+    pos = np.empty_like(u)
+    img = np.empty(u.shape, dtype=np.int64)
+    for k in range(n_frames):
+        pos[k], img[k] = wrap_unwrapped(u[k], L, shifts[k])
+    spec = SimulationSpec(distribution=distribution, alpha=float(alpha), n=int(n),
+                          phi=float(min(0.99, np.pi * np.sum(radius**2) / L**2)),
+                          strain_rate=strain_rate, strain=float(strain[-1]), record_every=record_every,
+                          transient=float(strain[0]))
+    attrs = global_attrs(spec, L)
+    attrs.update(title=f"polyshear synthetic trajectory ({description})", synthetic=description)
+    one = {"units": "1"}
+    ds = xr.Dataset(
+        {
+            "strain": ("frame", strain, {**one, "long_name": "total shear strain gamma"}),
+            "time": ("frame", strain / strain_rate, {**one, "long_name": "time in units of tau = b<R>/k"}),
+            "step": ("frame", np.round(strain / (strain_rate * spec.dt_used)).astype(np.int64),
+                     {**one, "long_name": "integration step count since shear start"}),
+            "le_offset": ("frame", shifts, {**one, "long_name": "reduced Lees-Edwards offset s = L (gamma mod 1), in units of <R>"}),
+            "radius": ("particle", np.asarray(radius, dtype=float), {**one, "long_name": "disk radius in units of the mean radius <R>"}),
+            "position": (("frame", "particle", "spatial"), pos, {**one, "long_name": "position wrapped into [0, L)^2, in units of <R>"}),
+            "image": (("frame", "particle", "spatial"), img, {**one, "long_name": "image counts (n_x, n_y): unwrapped = (x + n_x L + n_y le_offset, y + n_y L)"}),
+            "potential_energy": ("frame", np.full(n_frames, np.nan), {**one, "long_name": "elastic energy per particle, in units of k<R> (not computed: synthetic)"}),
+            "shear_stress": ("frame", np.full(n_frames, np.nan), {**one, "long_name": "contact shear stress -sigma_xy, in units of k/<R> (not computed: synthetic)"}),
+        },
+        coords={
+            "frame": ("frame", np.arange(n_frames, dtype=np.int64), {"long_name": "frame index"}),
+            "particle": ("particle", np.arange(n, dtype=np.int64), {"long_name": "particle index"}),
+            "spatial": ("spatial", np.array(["x", "y"]), {"long_name": "Cartesian component"}),
+        },
+        attrs=attrs,
+    )
+    schema.validate(ds, "trajectory", source="synthetic trajectory")
+    return ds
+
+
+def integrate(u0: np.ndarray, strain: np.ndarray, increments: np.ndarray) -> np.ndarray:
+    """Unwrapped positions (F, N, 2): affine shear of the current y plus increments (F−1, N, 2)."""
+    u = np.empty((strain.size, *u0.shape))
+    u[0] = u0
+    for k in range(strain.size - 1):
+        u[k + 1] = u[k] + increments[k]
+        u[k + 1, :, 0] += (strain[k + 1] - strain[k]) * u[k, :, 1]
+    return u
+
+
+def minimum_image_array(d: np.ndarray, box_length: float, shift: float) -> np.ndarray:
+    """`polyshear.box.minimum_image` on an (M, 2) array of separations."""
+    d = np.array(d, dtype=float)
+    ny = np.floor(d[:, 1] / box_length + 0.5)
+    d[:, 1] -= ny * box_length
+    d[:, 0] -= ny * shift
+    d[:, 0] -= np.floor(d[:, 0] / box_length + 0.5) * box_length
+    return d
+
+
+def quadrupole_increments(pos: np.ndarray, box_length: float, shift: float, sources, a2: float,
+                          r_max: float = np.inf) -> np.ndarray:
+    """Nonaffine increment (N, 2) of a radial field A₂ cos 2θ_p around each source disk.
+
+    ``pos`` are wrapped positions and ``shift`` the Lees–Edwards offset of the frame.
+    θ_p is the paper's angle: with θ the usual angle from x̂, θ_p = θ − π/4, so
+    cos 2θ_p = sin 2θ = 2 x y / r². A₂ < 0 means outward motion along the compressive
+    directions (upper-left, lower-right) and inward along the extensional ones. Disks
+    within r_max of a source (minimum image) move by A₂ sin 2θ r̂; sources themselves
+    do not move. Fields of several sources add.
+    """
+    out = np.zeros_like(pos, dtype=float)
+    for i in np.atleast_1d(sources):
+        d = minimum_image_array(pos - pos[i], box_length, shift)
+        r = np.hypot(d[:, 0], d[:, 1])
+        near = (r > 0) & (r < r_max)
+        near[i] = False
+        amp = a2 * 2.0 * d[near, 0] * d[near, 1] / r[near] ** 2
+        out[near] += amp[:, None] * d[near] / r[near, None]
+    return out
+
+
+def synthetic_trajectory(n: int = 300, n_frames: int = 11, record_every: float = 0.005,
+                         first_strain: float = 0.2, distribution: str = "exponential", alpha: float = 10.0,
+                         phi: float = 0.93, a2: float = 0.0, n_sources: int = 1, noise: float = 0.0,
+                         seed: int = 0) -> xr.Dataset:
+    """Random disks under exact affine shear plus an A₂ pattern around the largest disks plus noise.
+
+    ``a2`` is the amplitude per frame interval (units of <R>) of the radial field around
+    each of the ``n_sources`` largest disks, recomputed from the current positions at
+    every frame; ``noise`` the standard deviation of independent Gaussian increments.
+    """
+    rng = np.random.default_rng(seed)
+    radius = sizes.sample(n, distribution, alpha, rng)
+    L = float(math.sqrt(np.pi * np.sum(radius**2) / phi))
+    strain = first_strain + record_every * np.arange(n_frames)
+    sources = np.argsort(radius)[::-1][:n_sources] if a2 != 0.0 else np.array([], dtype=int)
+    u = np.empty((n_frames, n, 2))
+    u[0] = rng.random((n, 2)) * L
+    for k in range(n_frames - 1):
+        inc = noise * rng.standard_normal((n, 2))
+        if sources.size:
+            shift = L * (strain[k] % 1.0)
+            inc += quadrupole_increments(wrap_unwrapped(u[k], L, shift)[0], L, shift, sources, a2)
+        u[k + 1] = u[k] + inc
+        u[k + 1, :, 0] += (strain[k + 1] - strain[k]) * u[k, :, 1]
+    return from_unwrapped(u, strain, radius, L, distribution, alpha,
+                          description=f"a2={a2:g} around {sources.size} largest, noise={noise:g}, seed={seed}")

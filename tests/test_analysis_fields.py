@@ -1,0 +1,89 @@
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from polyshear.analysis import fields
+from polyshear.errors import InputError
+from polyshear.synthetic import minimum_image_array
+
+L = 20.0
+GRID = fields.FieldGrid(r_max=9.0, n_r=6, n_theta=12, xy_extent=6.0, n_xy=8)
+
+
+def _frame(seed, n):
+    rng = np.random.default_rng(seed)
+    return rng.random((n, 2)) * L, rng.normal(size=(n, 2)), 0.5 + 2 * rng.random(n)
+
+
+@given(seed=st.integers(0, 10_000), n=st.integers(2, 60), shift=st.floats(0, L, exclude_max=True),
+       relative=st.booleans())
+def test_numba_binning_equals_the_numpy_reference(seed, n, shift, relative):
+    pos, disp, radius = _frame(seed, n)
+    classes = fields.reference_classes(radius, [(radius.min(), np.median(radius))], [0.5, 1.2, 2.5])
+    fast = fields.bin_pairs(pos, disp, L, [shift], classes, GRID, relative)
+    slow = fields.bin_pairs_reference(pos, disp, L, shift, classes, GRID, relative)
+    for key in fast:
+        np.testing.assert_array_equal(fast[key][..., 0], slow[key][..., 0])  # counts exactly
+        np.testing.assert_allclose(fast[key], slow[key], rtol=1e-9, atol=1e-12)
+
+
+@given(seed=st.integers(0, 10_000), n=st.integers(2, 80), shift=st.floats(0, L, exclude_max=True))
+def test_counts_sum_to_the_number_of_pairs_inside_r_max(seed, n, shift):
+    pos, disp, radius = _frame(seed, n)
+    everyone = fields.reference_classes(radius, [(0, 10)])
+    sums = fields.bin_pairs(pos, disp, L, [shift], everyone, GRID)
+    pairs = 0
+    for i in range(n):
+        d = minimum_image_array(pos - pos[i], L, shift)
+        r = np.hypot(d[:, 0], d[:, 1])
+        pairs += np.sum((r < GRID.r_max) & (r > 0))
+    assert sums["polar"][..., 0].sum() == pairs
+
+
+@given(seed=st.integers(0, 10_000), shift=st.floats(0, L, exclude_max=True))
+def test_permuting_disks_changes_nothing(seed, shift):
+    pos, disp, radius = _frame(seed, 40)
+    perm = np.random.default_rng(seed + 1).permutation(40)
+    edges = [0.5, 1.0, 2.5]
+    a = fields.bin_pairs(pos, disp, L, [shift], fields.reference_classes(radius, [(0.5, 1.5)], edges), GRID)
+    b = fields.bin_pairs(pos[perm], disp[perm], L, [shift],
+                         fields.reference_classes(radius[perm], [(0.5, 1.5)], edges), GRID)
+    for key in a:
+        np.testing.assert_allclose(a[key], b[key], rtol=1e-10, atol=1e-12)
+
+
+@given(seed=st.integers(0, 10_000), shift=st.floats(0, L, exclude_max=True), nx=st.integers(-2, 2))
+def test_shifting_the_box_by_an_image_vector_changes_nothing(seed, shift, nx):
+    # translating every disk by (a, b) and re-wrapping is a symmetry of the periodic system
+    pos, disp, radius = _frame(seed, 30)
+    classes = fields.reference_classes(radius, [], [0.5, 2.5])
+    moved = pos + np.array([3.3 + nx * L, 0.0])
+    moved[:, 0] %= L
+    a = fields.bin_pairs(pos, disp, L, [shift], classes, GRID)
+    b = fields.bin_pairs(moved, disp, L, [shift], classes, GRID)
+    np.testing.assert_array_equal(a["polar"][..., 0], b["polar"][..., 0])
+    np.testing.assert_allclose(a["polar"], b["polar"], rtol=1e-9, atol=1e-12)
+
+
+def test_a_reference_range_with_no_disks_is_a_clear_error():
+    with pytest.raises(InputError, match="3-4 holds no disks"):
+        fields.reference_classes(np.array([1.0, 1.2]), [(3.0, 4.0)])
+
+
+def test_an_empty_radius_bin_is_allowed_and_stays_empty():
+    classes = fields.reference_classes(np.array([1.0, 1.2, 1.1]), [], [0.5, 0.9, 2.0])
+    pos, disp = np.array([[5.0, 5.0], [6.0, 5.0], [5.0, 7.0]]), np.ones((3, 2))
+    sums = fields.bin_pairs(pos, disp, L, [0.0], classes, GRID)
+    assert sums["polar"][0].sum() == 0 and sums["polar"][1, ..., 0].sum() == 6
+
+
+@pytest.mark.parametrize("grid, match", [
+    (fields.FieldGrid(r_max=11.0), "half the box"),
+    (fields.FieldGrid(r_max=5.0, xy_extent=6.0), "xy_extent"),
+    (fields.FieldGrid(r_max=5.0, xy_extent=5.0, n_r=0), "n_r"),
+])
+def test_bad_grids_are_refused(grid, match):
+    pos, disp, radius = _frame(0, 5)
+    with pytest.raises(InputError, match=match):
+        fields.bin_pairs(pos, disp, L, [0.0], fields.reference_classes(radius, [(0, 9)]), grid)
