@@ -13,20 +13,20 @@ Public functions (plain arrays or xarray objects in, labelled xarray objects out
   `reference_classes(radius, ranges, bin_edges)`, `FieldGrid`.
 - `fit_a2(polar_sums)`, `far_field(...)`, `power_law(...)`, `zero_crossing(...)`,
   `fraction_above(...)`, `rstar_versus_delta(results)` across systems.
-- `d2min(ds, window, factor)` → DataArray (window, particle); `d2min_frame(...)`.
+- `d2min_windows(ds, window, factor)` → DataArray (window, particle); `d2min_frame(...)`.
 
 Importing this package registers the ``ds.polyshear`` accessor.
 """
 
 from polyshear.analysis import accessor  # noqa: F401  (registers ds.polyshear)
-from polyshear.analysis.analyze import AnalysisOptions, accumulate, analyze, results_dataset
-from polyshear.analysis.d2min import d2min, d2min_frame
+from polyshear.analysis.pipeline import AnalysisOptions, accumulate, analyze, results_dataset
+from polyshear.analysis.d2min import d2min_frame, d2min_windows
 from polyshear.analysis.fields import FieldGrid, bin_pairs, reference_classes
 from polyshear.analysis.fits import far_field, fit_a2, fraction_above, power_law, rstar_versus_delta, zero_crossing
 from polyshear.analysis.nonaffine import nonaffine_displacement, unwrapped_positions, window_frames
 
 __all__ = [
-    "AnalysisOptions", "FieldGrid", "accumulate", "analyze", "bin_pairs", "d2min", "d2min_frame",
+    "AnalysisOptions", "FieldGrid", "accumulate", "analyze", "bin_pairs", "d2min_frame", "d2min_windows",
     "far_field", "fit_a2", "fraction_above", "nonaffine_displacement", "power_law", "reference_classes",
     "results_dataset", "rstar_versus_delta", "unwrapped_positions", "window_frames", "zero_crossing",
 ]

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import xarray as xr
 
-from polyshear.analysis import analyze as _analyze
+from polyshear.analysis import pipeline as _pipeline
 from polyshear.analysis import d2min as _d2min
 from polyshear.analysis import nonaffine as _nonaffine
 
@@ -29,9 +29,9 @@ class PolyshearAccessor:
         return _nonaffine.nonaffine_displacement(self._ds, window, affine_y, stride)
 
     def d2min(self, window=_nonaffine.DEFAULT_WINDOW, factor=_d2min.DEFAULT_FACTOR, stride=None) -> xr.DataArray:
-        """`polyshear.analysis.d2min.d2min`."""
-        return _d2min.d2min(self._ds, window, factor, stride)
+        """`polyshear.analysis.d2min.d2min_windows`."""
+        return _d2min.d2min_windows(self._ds, window, factor, stride)
 
     def analyze(self, options=None, progress=False, num_workers=None, **changes) -> xr.Dataset:
-        """`polyshear.analysis.analyze.analyze`."""
-        return _analyze.analyze(self._ds, options, progress=progress, num_workers=num_workers, **changes)
+        """`polyshear.analysis.pipeline.analyze`."""
+        return _pipeline.analyze(self._ds, options, progress=progress, num_workers=num_workers, **changes)

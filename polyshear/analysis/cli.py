@@ -64,7 +64,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from polyshear.analysis.analyze import AnalysisOptions, analyze
+    from polyshear.analysis.pipeline import AnalysisOptions, analyze
     from polyshear.analysis.fields import FieldGrid
     from polyshear.trajectory import open_trajectory
 

@@ -77,7 +77,7 @@ def d2min_reference(pos, disp, radius, box_length: float, shift: float, factor: 
     return out
 
 
-def d2min(ds: xr.Dataset, window: float = nonaffine.DEFAULT_WINDOW, factor: float = DEFAULT_FACTOR,
+def d2min_windows(ds: xr.Dataset, window: float = nonaffine.DEFAULT_WINDOW, factor: float = DEFAULT_FACTOR,
           stride: int | None = None) -> xr.DataArray:
     """D²_min(window, particle) for every window of a trajectory (computed eagerly)."""
     check_factor(factor)

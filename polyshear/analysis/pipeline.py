@@ -385,4 +385,4 @@ def analyze(ds: xr.Dataset, options: AnalysisOptions | None = None, progress: bo
     return res
 
 
-__all__ = ["AnalysisOptions", "accumulate", "analyze", "results_dataset", "kernels"]
+__all__ = ["AnalysisOptions", "accumulate", "analyze", "results_dataset"]
