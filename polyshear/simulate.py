@@ -61,24 +61,26 @@ def check_output(spec: SimulationSpec, out, overwrite: bool = False) -> bool:
     Raises `InputError` for an unwritable or missing folder, a file that is not a
     trajectory, or a target/partial run with other parameters (unless ``overwrite``).
     """
-    out = trajectory.check_writable_folder(out)
-    finished = False
-    if out.exists():
+    out = Path(out)
+    if out.is_file():
         try:
             finished = trajectory.is_finished(out, spec)
         except InputError as exc:
             raise InputError(f"--out {out} exists and is not a polyshear trajectory ({exc}); "
                              "remove it or choose another --out") from None
-        if not finished and not overwrite:
+        if finished:
+            return True  # nothing will be written: the folder may even be read-only
+        if not overwrite:
             with trajectory.open_trajectory(out) as ds:
                 diff = trajectory.first_difference(trajectory.spec_of(ds), spec) or "fewer frames"
             raise InputError(f"--out {out} holds a trajectory with other parameters (file vs asked: {diff}); "
                              "pass --overwrite to replace it")
+    trajectory.check_writable_folder(out)
     partial = trajectory.PartialRun(out)
     if partial.exists():
         if not partial.is_ours():
             raise InputError(f"{partial.dir} exists and was not written by polyshear; remove it or choose another --out")
-        if partial.has_spec() and not overwrite and not finished:
+        if partial.has_spec() and not overwrite:
             recorded, version = partial.recorded()
             diff = trajectory.first_difference(recorded, spec)
             if diff is None and version != trajectory.__version__:
@@ -86,7 +88,7 @@ def check_output(spec: SimulationSpec, out, overwrite: bool = False) -> bool:
             if diff:
                 raise InputError(f"{partial.dir} is a partial run with other parameters (file vs asked: {diff}); "
                                  "pass --overwrite to discard it")
-    return finished
+    return False
 
 
 def run_simulation(spec: SimulationSpec, out, overwrite: bool = False, progress: bool = True) -> Path:

@@ -210,10 +210,12 @@ def test_in_process_interruption_then_resume(tmp_path, reference, monkeypatch):
     assert_same_trajectory(out, reference)
 
 
-def test_finished_file_is_left_alone(tmp_path, reference, capsys):
+def test_finished_file_is_left_alone(tmp_path, reference, capsys, monkeypatch):
     out = tmp_path / "t.nc"
     out.write_bytes(reference.read_bytes())
     stat = out.stat()
+    # nothing is written, so not even the folder's writability matters (a read-only archive)
+    monkeypatch.setattr(trajectory, "check_writable_folder", lambda path: pytest.fail("checked writability"))
     simulate.run_simulation(SPEC, out)
     assert "nothing to do" in capsys.readouterr().err
     assert out.stat().st_mtime_ns == stat.st_mtime_ns and out.read_bytes() == reference.read_bytes()
