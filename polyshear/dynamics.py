@@ -45,6 +45,7 @@ import numpy as np
 
 from polyshear import box, neighbors
 from polyshear.errors import InputError
+from polyshear import forces as forces_module
 from polyshear.forces import law_code, pair_forces
 from polyshear.spec import SimulationSpec
 
@@ -82,7 +83,7 @@ class State:
 
 
 def _dt_text(spec: SimulationSpec) -> str:
-    used = "" if spec.dt_used == spec.dt else f" (step taken {spec.dt_used:g})"
+    used = "" if abs(spec.dt_used - spec.dt) <= 1e-9 * spec.dt else f" (step taken {spec.dt_used:g})"
     return f"dt={spec.dt:g}{used}"
 
 
@@ -111,7 +112,7 @@ class Integrator:
         self.law = law_code(spec.contact_law)
         self.contact_model = spec.dissipation == "contact"
         self._rank = neighbors.size_rank(radii)
-        self._work = np.zeros((6, len(radii), 2))  # forces, rhs/residual, ... (no per-step allocation)
+        self._work = np.zeros((7, len(radii), 2))  # w, forces, rhs, CG vectors, drift: no per-step allocation
         self._zdiag = np.zeros(len(radii))
         self.solver_iterations = 0  # total CG iterations of the last advance call (contact model)
         self.rebuilds = 0  # neighbour-list builds in the last advance call
@@ -155,27 +156,19 @@ class Integrator:
         return self._observe(state)[2]
 
     def nonaffine_velocity(self, state: State) -> tuple[np.ndarray, int]:
-        """(w (N, 2), CG iterations) of the contact model at this state, warm-started from
-        ``state.velocities``; the mean-field w = F/b with 0 iterations."""
+        """(w (N, 2), CG iterations) of the step from this state, as `advance` computes it:
+        the contact solve warm-started from ``state.velocities``; mean-field w = F/b, 0 iterations."""
         self._check(state)
         s = box.offset(strain(self.spec, state), self.box_length)
-        row_start, partners = neighbors.build_kernel(state.positions, self.radii, self._rank, self.box_length, s,
-                                                     self.skin)
-        forces = np.empty_like(state.positions)
-        m = max(len(partners), 1)
-        ci, cj, cdy = np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64), np.empty(m)
-        n_contacts, _, _, _ = pair_forces(state.positions, self.radii, self.box_length, s, row_start, partners,
-                                          self.law, forces, True, ci, cj, cdy)
-        if not self.contact_model:
-            return forces, 0
-        diag, rhs = contact_system(n_contacts, ci, cj, cdy, forces, self.spec.background_drag, self.spec.strain_rate)
-        w = state.velocities.copy()
-        scratch = [np.empty_like(w) for _ in range(4)]
-        it = solve_nonaffine(n_contacts, ci, cj, diag, rhs, w, *scratch, self.spec.solver_tolerance,
-                             MAX_SOLVER_ITERATIONS)
-        if it < 0:
-            raise UnstableError(f"the contact velocity solve did not converge with {_dt_text(self.spec)}")
-        return w, it
+        spec = self.spec
+        work = np.zeros_like(self._work)
+        status, it = _velocities_once(state.positions, self.radii, self._rank, self.box_length, s, self.skin,
+                                      self.law, self.contact_model, spec.background_drag, spec.strain_rate,
+                                      spec.solver_tolerance, MAX_SOLVER_ITERATIONS, state.velocities, work,
+                                      np.zeros(len(self.radii)))
+        if status:
+            raise UnstableError(f"{_REASONS[status]} at this state with {_dt_text(spec)}")
+        return work[0].copy(), int(it)
 
     def _observe(self, state: State):
         self._check(state)
@@ -209,36 +202,61 @@ def _offset(gamma, box_length):
 
 
 @numba.njit(cache=True)
-def contact_system(n_contacts, contact_i, contact_j, contact_dy, forces, b0, rate):
-    """Diagonal b0 + z_i (N,) and right-hand side F_i + γ̇ Σ_j Δy_ji x̂ (N, 2) of the solve (b = 1)."""
-    n = forces.shape[0]
-    diag = np.full(n, b0)
-    rhs = forces.copy()
-    _fill_system(n_contacts, contact_i, contact_j, contact_dy, forces, b0, rate, diag, rhs)
-    return diag, rhs
+def _pair_buffers(count):
+    """dx, dy, σ, fx, fy, touching for ``count`` pairs (allocated only when a list is built)."""
+    m = max(count, 1)
+    return np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
 
 
-@numba.njit(cache=True, inline="always")
-def _fill_system(n_contacts, contact_i, contact_j, contact_dy, forces, b0, rate, diag, rhs):
+@numba.njit(cache=True, error_model="numpy")
+def contact_system(row_start, partners, first, col_start, col_pairs, touching, dy, forces, b0, rate, diag, rhs):
+    """Diagonal b0 + z_i (N,) and right-hand side F_i + γ̇ Σ_j Δy_ji x̂ (N, 2) of the solve (b = 1).
+
+    ``dy`` holds the minimum-image y_i - y_j of each pair (i, j), ``touching`` 1.0/0.0.
+    """
     for i in range(forces.shape[0]):
-        diag[i] = b0
-        rhs[i, 0] = forces[i, 0]
+        z = b0
+        shear = 0.0
+        for p in range(row_start[i], row_start[i + 1]):
+            z += touching[p]
+            shear -= touching[p] * dy[p]  # y_j - y_i
+        for q in range(col_start[i], col_start[i + 1]):
+            p = col_pairs[q]
+            z += touching[p]
+            shear += touching[p] * dy[p]  # y_k - y_i for the pair (k, i)
+        diag[i] = z
+        rhs[i, 0] = forces[i, 0] + rate * shear
         rhs[i, 1] = forces[i, 1]
-    for c in range(n_contacts):
-        i = contact_i[c]
-        j = contact_j[c]
-        diag[i] += 1.0
-        diag[j] += 1.0
-        rhs[i, 0] += rate * contact_dy[c]  # b γ̇ (y_j - y_i)
-        rhs[j, 0] -= rate * contact_dy[c]
 
 
-@numba.njit(cache=True)
-def solve_nonaffine(n_contacts, contact_i, contact_j, diag, rhs, w, residual, direction, product, precond,
-                    tol, max_iter):
+@numba.njit(cache=True, error_model="numpy")
+def _apply(row_start, partners, first, col_start, col_pairs, touching, diag, v, out):
+    """out = (diag - contact adjacency) v; returns v·out."""
+    dot = 0.0
+    for i in range(v.shape[0]):
+        sx = diag[i] * v[i, 0]
+        sy = diag[i] * v[i, 1]
+        for p in range(row_start[i], row_start[i + 1]):
+            j = partners[p]
+            sx -= touching[p] * v[j, 0]
+            sy -= touching[p] * v[j, 1]
+        for q in range(col_start[i], col_start[i + 1]):
+            p = col_pairs[q]
+            k = first[p]
+            sx -= touching[p] * v[k, 0]
+            sy -= touching[p] * v[k, 1]
+        out[i, 0] = sx
+        out[i, 1] = sy
+        dot += v[i, 0] * sx + v[i, 1] * sy
+    return dot
+
+
+@numba.njit(cache=True, error_model="numpy")
+def solve_nonaffine(row_start, partners, first, col_start, col_pairs, touching, diag, rhs, w,
+                    residual, direction, product, tol, max_iter):
     """Jacobi-preconditioned CG for (b0 + z_i) w_i - Σ_j w_j = rhs_i (b = 1), from w in place.
 
-    ``diag`` holds b0 + z_i. Returns the iteration count, or -1 if it did not converge.
+    Stops at ‖r‖ <= tol·‖rhs‖. Returns the iteration count, or -1 if it did not converge.
     """
     n = w.shape[0]
     norm_rhs2 = 0.0
@@ -248,141 +266,136 @@ def solve_nonaffine(n_contacts, contact_i, contact_j, diag, rhs, w, residual, di
         w[:, :] = 0.0
         return 0
     goal2 = tol * tol * norm_rhs2
-    _apply(n_contacts, contact_i, contact_j, diag, w, product)
+    _apply(row_start, partners, first, col_start, col_pairs, touching, diag, w, product)
     r2 = 0.0
-    for i in range(n):
-        for a in range(2):
-            residual[i, a] = rhs[i, a] - product[i, a]
-            r2 += residual[i, a] * residual[i, a]
-    if r2 <= goal2:
-        return 0
     rz = 0.0
     for i in range(n):
         for a in range(2):
-            precond[i, a] = residual[i, a] / diag[i]
-            direction[i, a] = precond[i, a]
-            rz += residual[i, a] * precond[i, a]
+            r = rhs[i, a] - product[i, a]
+            residual[i, a] = r
+            direction[i, a] = r / diag[i]
+            r2 += r * r
+            rz += r * r / diag[i]
+    if r2 <= goal2:
+        return 0
     for it in range(1, max_iter + 1):
-        _apply(n_contacts, contact_i, contact_j, diag, direction, product)
-        pap = 0.0
-        for i in range(n):
-            pap += direction[i, 0] * product[i, 0] + direction[i, 1] * product[i, 1]
+        pap = _apply(row_start, partners, first, col_start, col_pairs, touching, diag, direction, product)
         step = rz / pap
         r2 = 0.0
+        rz_new = 0.0
         for i in range(n):
             for a in range(2):
                 w[i, a] += step * direction[i, a]
-                residual[i, a] -= step * product[i, a]
-                r2 += residual[i, a] * residual[i, a]
+                r = residual[i, a] - step * product[i, a]
+                residual[i, a] = r
+                r2 += r * r
+                rz_new += r * r / diag[i]
         if r2 <= goal2:
             return it
         if not math.isfinite(r2):
             return -1
-        rz_new = 0.0
-        for i in range(n):
-            for a in range(2):
-                precond[i, a] = residual[i, a] / diag[i]
-                rz_new += residual[i, a] * precond[i, a]
         beta = rz_new / rz
         rz = rz_new
         for i in range(n):
             for a in range(2):
-                direction[i, a] = precond[i, a] + beta * direction[i, a]
+                direction[i, a] = residual[i, a] / diag[i] + beta * direction[i, a]
     return -1
 
 
-@numba.njit(cache=True, inline="always")
-def _apply(n_contacts, contact_i, contact_j, diag, v, out):
-    """out = (diag - contact adjacency) v."""
-    for i in range(v.shape[0]):
-        out[i, 0] = diag[i] * v[i, 0]
-        out[i, 1] = diag[i] * v[i, 1]
-    for c in range(n_contacts):
-        i = contact_i[c]
-        j = contact_j[c]
-        out[i, 0] -= v[j, 0]
-        out[i, 1] -= v[j, 1]
-        out[j, 0] -= v[i, 0]
-        out[j, 1] -= v[i, 1]
+@numba.njit(cache=True, error_model="numpy")
+def _step_velocities(positions, radii, box_length, shift, law, contact_model, b0, rate, tol, max_iter,
+                     row_start, partners, first, col_start, col_pairs, buffers, work, diag, velocities, check_deep):
+    """Nonaffine velocities of this configuration into work[0] (the forces are work[1]).
+
+    ``velocities`` is the warm start of the contact solve. Returns (status, iterations).
+    """
+    count = partners.shape[0]  # the buffers may be longer than the list
+    dx = buffers[0][:count]
+    dy = buffers[1][:count]
+    sigma = buffers[2][:count]
+    fx = buffers[3][:count]
+    fy = buffers[4][:count]
+    touching = buffers[5][:count]
+    w = work[0]
+    forces = work[1]
+    forces_module.gather_pairs(positions, radii, first, partners, dx, dy, sigma)
+    deep = forces_module.pair_terms(dx, dy, sigma, box_length, shift, law, fx, fy, touching)
+    if check_deep and deep > 0:
+        return 3, 0
+    if not contact_model:  # b = 1: w = F
+        forces_module.gather_forces(row_start, col_start, col_pairs, fx, fy, w)
+        return 0, 0
+    forces_module.gather_forces(row_start, col_start, col_pairs, fx, fy, forces)
+    rhs = work[2]
+    contact_system(row_start, partners, first, col_start, col_pairs, touching, dy, forces, b0, rate, diag, rhs)
+    for i in range(w.shape[0]):
+        w[i, 0] = velocities[i, 0]
+        w[i, 1] = velocities[i, 1]
+    it = solve_nonaffine(row_start, partners, first, col_start, col_pairs, touching, diag, rhs, w,
+                         work[3], work[4], work[5], tol, max_iter)
+    if it < 0:
+        return 4, 0
+    return 0, it
 
 
 @numba.njit(cache=True)
+def _velocities_once(positions, radii, rank, box_length, shift, skin, law, contact_model, b0, rate, tol,
+                     max_iter, velocities, work, diag):
+    row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length, shift, skin)
+    first, col_start, col_pairs = neighbors.transpose(row_start, partners)
+    buffers = _pair_buffers(partners.shape[0])
+    return _step_velocities(positions, radii, box_length, shift, law, contact_model, b0, rate, tol, max_iter,
+                            row_start, partners, first, col_start, col_pairs, buffers, work, diag, velocities,
+                            False)
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, box_length, strain_per_step, dt,
                     rate, law, skin, r_max, contact_model, b0, tol, max_iter, work, diag):
     """The whole step loop. Returns (status, steps done, CG iterations, list builds)."""
     n = positions.shape[0]
-    forces = work[0]
-    rhs = work[1]
-    residual = work[2]
-    direction = work[3]
-    product = work[4]
-    precond = work[5]
-    drift_x = np.zeros(n)
-    drift_y = np.zeros(n)
-    row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length,
-                                                 _offset(step0 * strain_per_step, box_length), skin)
-    capacity = max(partners.shape[0], 1)
-    contact_i = np.empty(capacity, dtype=np.int64)
-    contact_j = np.empty(capacity, dtype=np.int64)
-    contact_dy = np.empty(capacity)
-    build_step = step0
-    builds = 1
-    max_drift = 0.0  # largest |nonaffine displacement| since the build
-    max_drift2 = 0.0
-    iterations = 0
+    drift = work[6]  # nonaffine displacement since the last build
     max_step2 = MAX_STEP_DISPLACEMENT * MAX_STEP_DISPLACEMENT
+    build_step = step0
+    builds = 0
+    iterations = 0
+    max_drift = 0.0
+    row_start, partners = neighbors.build_kernel(positions[:0], radii[:0], rank[:0], box_length, 0.0, skin)
+    first, col_start, col_pairs = neighbors.transpose(row_start, partners)
+    buffers = _pair_buffers(0)
     for k in range(n_steps):
         step = step0 + k
         gamma = step * strain_per_step
         shift = _offset(gamma, box_length)
         # rebuild when affine + nonaffine motion since the build could reach the skin
         sheared = (step - build_step) * strain_per_step
-        if sheared * (2.0 * r_max + 2.0 * max_drift) + 2.0 * max_drift >= skin:
+        if k == 0 or sheared * (2.0 * r_max + 2.0 * max_drift) + 2.0 * max_drift >= skin:
             row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length, shift, skin)
-            if partners.shape[0] > capacity:
-                capacity = partners.shape[0]
-                contact_i = np.empty(capacity, dtype=np.int64)
-                contact_j = np.empty(capacity, dtype=np.int64)
-                contact_dy = np.empty(capacity)
+            first, col_start, col_pairs = neighbors.transpose(row_start, partners)
+            if partners.shape[0] > buffers[0].shape[0]:
+                buffers = _pair_buffers(partners.shape[0] + partners.shape[0] // 8)
             build_step = step
             builds += 1
             max_drift = 0.0
-            max_drift2 = 0.0
-            for i in range(n):
-                drift_x[i] = 0.0
-                drift_y[i] = 0.0
-        n_contacts, energy, virial, worst = pair_forces(
-            positions, radii, box_length, shift, row_start, partners, law, forces,
-            contact_model, contact_i, contact_j, contact_dy)
-        if worst > MAX_OVERLAP:
-            return 3, k, iterations, builds
-        if contact_model:
-            _fill_system(n_contacts, contact_i, contact_j, contact_dy, forces, b0, rate, diag, rhs)
-            # the forces are in rhs now: reuse their buffer for w, warm-started from the last step
-            # (a failed solve thus leaves the state untouched)
-            w = forces
-            for i in range(n):
-                w[i, 0] = velocities[i, 0]
-                w[i, 1] = velocities[i, 1]
-            it = solve_nonaffine(n_contacts, contact_i, contact_j, diag, rhs, w, residual, direction, product,
-                                 precond, tol, max_iter)
-            if it < 0:
-                return 4, k, iterations, builds
-            iterations += it
-        else:
-            w = forces  # b = 1: w = F
+            drift[:, :] = 0.0
+        status, it = _step_velocities(positions, radii, box_length, shift, law, contact_model, b0, rate, tol,
+                                      max_iter, row_start, partners, first, col_start, col_pairs, buffers, work,
+                                      diag, velocities, True)
+        if status:
+            return status, k, iterations, builds
+        iterations += it
+        w = work[0]
         # check the whole step before moving anything
         fastest = 0.0
         for i in range(n):
-            wx = w[i, 0]
-            wy = w[i, 1]
-            if not (math.isfinite(wx) and math.isfinite(wy)):
-                return 1, k, iterations, builds
-            v2 = wx * wx + wy * wy
-            if v2 > fastest:
+            v2 = w[i, 0] * w[i, 0] + w[i, 1] * w[i, 1]
+            if not v2 <= fastest:  # also catches NaN
                 fastest = v2
+        if not math.isfinite(fastest):
+            return 1, k, iterations, builds
         if fastest * dt * dt > max_step2:
             return 2, k, iterations, builds
+        drift2 = 0.0
         for i in range(n):
             wx = w[i, 0]
             wy = w[i, 1]
@@ -390,12 +403,12 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
             velocities[i, 1] = wy
             positions[i, 0] += dt * (rate * positions[i, 1] + wx)
             positions[i, 1] += dt * wy
-            drift_x[i] += dt * wx
-            drift_y[i] += dt * wy
-            d2 = drift_x[i] * drift_x[i] + drift_y[i] * drift_y[i]
-            if d2 > max_drift2:
-                max_drift2 = d2
-        max_drift = math.sqrt(max_drift2)
+            ex = drift[i, 0] + dt * wx
+            ey = drift[i, 1] + dt * wy
+            drift[i, 0] = ex
+            drift[i, 1] = ey
+            drift2 = max(drift2, ex * ex + ey * ey)
+        max_drift = math.sqrt(drift2)
         new_gamma = (step + 1) * strain_per_step
         crossed = math.floor(new_gamma) - math.floor(gamma)
         if crossed != 0:

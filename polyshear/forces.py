@@ -70,7 +70,7 @@ def separation(xi, yi, xj, yj, box_length, half, shift):
     return dx, dy
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def pair_forces(positions, radii, box_length, shift, row_start, partners, law, forces,
                 record, contact_i, contact_j, contact_dy):
     """Contact forces into ``forces``; returns (n_contacts, energy, Σ x_ij F_ij,y, max overlap/σ).
@@ -121,6 +121,74 @@ def pair_forces(positions, radii, box_length, shift, row_start, partners, law, f
         forces[i, 0] += fxi
         forces[i, 1] += fyi
     return n_contacts, energy, virial_xy, worst
+
+
+# The step loop's form, in three flat passes that the compiler can vectorise:
+# `gather_pairs` copies each pair's raw separation and σ into contiguous arrays,
+# `pair_terms` turns them into pair forces (SIMD sqrt and division), and
+# `gather_forces` sums those per particle over its row (pairs (i, j > i)) and its column
+# (pairs (k < i, i)), both in increasing pair order. A pair that does not touch
+# contributes exact zeros, so the sums do not depend on which non-touching pairs the
+# list holds (the bits of a step do not depend on when the list was rebuilt).
+_FAST = {"nsz", "arcp", "contract"}
+
+
+@numba.njit(cache=True, error_model="numpy")
+def gather_pairs(positions, radii, first, partners, dx, dy, sigma):
+    """dx, dy = r_i - r_j (raw, before minimum image) and σ_ij for every listed pair."""
+    for p in range(partners.shape[0]):
+        i = first[p]
+        j = partners[p]
+        dx[p] = positions[i, 0] - positions[j, 0]
+        dy[p] = positions[i, 1] - positions[j, 1]
+        sigma[p] = radii[i] + radii[j]
+
+
+@numba.njit(cache=True, error_model="numpy", fastmath=_FAST)
+def pair_terms(dx, dy, sigma, box_length, shift, law, fx, fy, touching):
+    """Pair forces on i (fx, fy) and 1.0/0.0 touching flags; dy becomes minimum-image.
+
+    Returns the number of pairs overlapping by more than half their contact distance.
+    """
+    half = 0.5 * box_length
+    inverse = 1.0 / box_length
+    durian = 1.0 if law == 0 else 0.0  # the magnitude is overlap / (durian·σ + 1 - durian)
+    deep = 0
+    for p in range(dx.shape[0]):
+        x = dx[p]
+        y = dy[p]
+        s = sigma[p]
+        up = y > half
+        down = y < -half
+        y = y - box_length if up else (y + box_length if down else y)
+        x = x - shift if up else (x + shift if down else x)
+        x -= box_length * np.floor(x * inverse + 0.5)
+        d = np.sqrt(x * x + y * y)
+        overlap = np.maximum(s - d, 0.0)
+        scale = overlap / (d * (durian * s + 1.0 - durian))
+        fx[p] = scale * x
+        fy[p] = scale * y
+        dy[p] = y
+        touching[p] = 1.0 if overlap > 0.0 else 0.0
+        deep += overlap > 0.5 * s
+    return deep
+
+
+@numba.njit(cache=True, error_model="numpy")
+def gather_forces(row_start, col_start, col_pairs, fx, fy, forces):
+    """forces[i] = Σ_row f_p - Σ_column f_p (the half list's pair forces, per particle)."""
+    for i in range(forces.shape[0]):
+        sx = 0.0
+        sy = 0.0
+        for p in range(row_start[i], row_start[i + 1]):
+            sx += fx[p]
+            sy += fy[p]
+        for q in range(col_start[i], col_start[i + 1]):
+            p = col_pairs[q]
+            sx -= fx[p]
+            sy -= fy[p]
+        forces[i, 0] = sx
+        forces[i, 1] = sy
 
 
 _EMPTY_I = np.zeros(0, dtype=np.int64)

@@ -46,8 +46,11 @@ def test_contact_solve_meets_its_tolerance(tolerance):
 def test_mean_field_velocity_is_the_force():
     spec, integ, state = small_state(dissipation="mean-field")
     before = integ.forces(state)
+    w, iterations = integ.nonaffine_velocity(state)
     integ.advance(state, 1)
-    np.testing.assert_array_equal(state.velocities, before)
+    np.testing.assert_array_equal(state.velocities, w)  # the step uses what nonaffine_velocity gives
+    assert iterations == 0
+    np.testing.assert_allclose(state.velocities, before, rtol=1e-12, atol=1e-15)
 
 
 @pytest.mark.parametrize("dissipation", ["mean-field", "contact"])
