@@ -6,7 +6,7 @@ window-start separation d = (x, y) (Lees–Edwards minimum image, offset of the 
 start frame) adds its nonaffine displacement v_j (or v_j − v_i with ``relative``) to
 
 - the polar grid (r, θ), 0 < r = |d| < r_max, θ = atan2(y, x) ∈ (−π, π] the usual
-  angle from the flow direction x̂: count, Σ v·r̂, Σ (v·r̂)², Σ sin 2θ (for the A₂ fit);
+  angle from the flow direction x̂: count, Σ v·r̂, Σ sin 2θ (for the A₂ fit);
 - the Cartesian grid, the same pairs with |x|, |y| < xy_extent ≤ r_max (named
   reference ranges only): count, Σ v.
 
@@ -16,7 +16,7 @@ natural pair average of the paper's "average over all particles j ... and over a
 reference particles i". Bins with no pairs give NaN (their count, 0, is kept).
 
 Shapes: classes C (named ranges first, then radius bins); polar sums
-(C, n_r, n_theta, 4) = [count, Σ v·r̂, Σ (v·r̂)², Σ sin 2θ]; Cartesian sums
+(C, n_r, n_theta, 3) = [count, Σ v·r̂, Σ sin 2θ]; Cartesian sums
 (C_xy, n_xy, n_xy, 3) = [count, Σ v_x, Σ v_y] with C_xy = the number of named ranges.
 """
 
@@ -114,9 +114,9 @@ def reference_classes(radius: np.ndarray, ranges=(), bin_edges=()) -> ReferenceC
 
 
 def empty_sums(n_classes: int, n_named: int, grid: FieldGrid) -> dict[str, np.ndarray]:
-    """Zeroed accumulators: polar (C, n_r, n_theta, 4) = [count, Σ v·r̂, Σ (v·r̂)², Σ sin 2θ],
+    """Zeroed accumulators: polar (C, n_r, n_theta, 3) = [count, Σ v·r̂, Σ sin 2θ],
     xy (C_xy, n_xy, n_xy, 3) = [count, Σ v_x, Σ v_y]."""
-    return dict(polar=np.zeros((n_classes, grid.n_r, grid.n_theta, 4)),
+    return dict(polar=np.zeros((n_classes, grid.n_r, grid.n_theta, 3)),
                 xy=np.zeros((n_named, grid.n_xy, grid.n_xy, 3)))
 
 
@@ -176,7 +176,7 @@ def bin_pairs_reference(pos, disp, box_length: float, shift: float, classes: Ref
         ix = np.minimum(((d[xy, 0] + grid.xy_extent) / (2 * grid.xy_extent) * grid.n_xy).astype(int), grid.n_xy - 1)
         iy = np.minimum(((d[xy, 1] + grid.xy_extent) / (2 * grid.xy_extent) * grid.n_xy).astype(int), grid.n_xy - 1)
         for c in cls:
-            np.add.at(sums["polar"][c], (ir, it), np.stack([np.ones_like(vr), vr, vr**2, s2], axis=1))
+            np.add.at(sums["polar"][c], (ir, it), np.stack([np.ones_like(vr), vr, s2], axis=1))
             if c < classes.n_named:
                 np.add.at(sums["xy"][c], (ix, iy), np.column_stack([np.ones(ix.size), v[xy]]))
     return sums

@@ -25,7 +25,7 @@ def bin_means(sums: np.ndarray) -> np.ndarray:
 
 
 def fit_a2(polar: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A₂ per (…, r) from polar sums (…, n_r, n_theta, 4) = [count, Σ v·r̂, Σ (v·r̂)², Σ sin 2θ].
+    """A₂ per (…, r) from polar sums (…, n_r, n_theta, 3) = [count, Σ v·r̂, Σ sin 2θ].
 
     The field of each non-empty θ bin, m_k = Σ v·r̂ / count, is fitted by least squares
     (bins weighted equally, as for a fit to the field map) to A₂ x_k, where
@@ -33,7 +33,7 @@ def fit_a2(polar: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     Returns (A₂, standard error from the residuals, number of θ bins used).
     """
     means = bin_means(polar)
-    m, x = means[..., 0], means[..., 2]
+    m, x = means[..., 0], means[..., 1]
     ok = np.isfinite(m)
     m0, x0 = np.where(ok, m, 0.0), np.where(ok, x, 0.0)
     k = ok.sum(axis=-1)

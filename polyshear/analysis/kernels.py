@@ -8,8 +8,8 @@ Plain loops, no Python per pair. Arrays (float64 unless said):
   ``class_idx[class_ptr[i]:class_ptr[i + 1]]`` (int64), so one pass over the pairs fills
   every reference range at once (a disk may belong to several ranges).
 - Accumulators are added to in place (sums over frames and pairs), interleaved so that
-  one pair touches one cache line: polar ``(C, n_r, n_theta, 4)`` = [pair count,
-  Σ v·r̂, Σ (v·r̂)², Σ sin 2θ]; Cartesian ``(C_xy, n_xy, n_xy, 3)`` = [count, Σ v_x,
+  one pair touches one cache line: polar ``(C, n_r, n_theta, 3)`` = [pair count,
+  Σ v·r̂, Σ sin 2θ]; Cartesian ``(C_xy, n_xy, n_xy, 3)`` = [count, Σ v_x,
   Σ v_y], for the first ``C_xy`` classes only. Both grids take pairs with 0 < r < r_max
   (the Cartesian one those of them with |x|, |y| < xy_extent ≤ r_max). Counts are floats (exact below 2⁵³).
 
@@ -78,32 +78,61 @@ def _angle_bin(dx, dy, inv_dth, n_theta, edge_cos, edge_sin):
     return min(max(k, 0), n_theta - 1)
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _add_pair(polar, xy, c0, c1, class_idx, n_xy_classes, ir, it, vr, s2, with_xy, dx, dy, vx, vy,
+              xy_extent, inv_dxy, n_xy):
+    """Add neighbour (separation dx, dy, displacement vx, vy) to every class of one reference."""
+    for q in range(c0, c1):
+        c = class_idx[q]
+        polar[c, ir, it, 0] += 1.0
+        polar[c, ir, it, 1] += vr
+        polar[c, ir, it, 2] += s2
+    if with_xy and abs(dx) < xy_extent and abs(dy) < xy_extent:
+        ix = min(int((dx + xy_extent) * inv_dxy), n_xy - 1)
+        iy = min(int((dy + xy_extent) * inv_dxy), n_xy - 1)
+        for q in range(c0, c1):
+            c = class_idx[q]
+            if c < n_xy_classes:
+                xy[c, ix, iy, 0] += 1.0
+                xy[c, ix, iy, 1] += vx
+                xy[c, ix, iy, 2] += vy
+
+
 @numba.njit(cache=True, nogil=True, fastmath=True)
 def _bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative,
                    r_max, n_r, n_theta, xy_extent, n_xy, n_xy_classes, nc, edge_cos, edge_sin,
                    polar, xy):
+    """Each unordered pair once (j after i in cell order), added for i → j and for j → i.
+
+    The reverse separation −d has the same r and sin 2θ and the angle bin shifted by
+    n_theta/2 (the edge table is antisymmetric, so this is exact); odd n_theta computes it.
+    """
     n = pos.shape[0]
     start, order = build_cells(pos, box_length, nc)
     # cell-ordered copies: a row of cells is one contiguous run of particles
     spos = np.empty((n, 2))
     sdisp = np.empty((n, 2))
+    sc0 = np.empty(n, dtype=np.int64)
+    sc1 = np.empty(n, dtype=np.int64)
     for k in range(n):
-        spos[k, 0], spos[k, 1] = pos[order[k], 0], pos[order[k], 1]
-        sdisp[k, 0], sdisp[k, 1] = disp[order[k], 0], disp[order[k], 1]
+        o = order[k]
+        spos[k, 0], spos[k, 1] = pos[o, 0], pos[o, 1]
+        sdisp[k, 0], sdisp[k, 1] = disp[o, 0], disp[o, 1]
+        sc0[k], sc1[k] = class_ptr[o], class_ptr[o + 1]
     cs = box_length / nc
     r_visit = r_max
     rv2 = rmax2 = r_max * r_max
     inv_dr = n_r / r_max
     inv_dth = n_theta / (2.0 * math.pi)
     inv_dxy = n_xy / (2.0 * xy_extent)
-    for i in range(n):
-        c0, c1 = class_ptr[i], class_ptr[i + 1]
-        if c0 == c1:
-            continue
-        with_xy = class_idx[c0] < n_xy_classes  # class_idx is sorted per disk
-        xi, yi = pos[i, 0], pos[i, 1]
-        vxi = disp[i, 0] if relative else 0.0
-        vyi = disp[i, 1] if relative else 0.0
+    half_turn = n_theta // 2
+    even = n_theta % 2 == 0
+    for a in range(n):
+        a0, a1 = sc0[a], sc1[a]
+        a_ref = a1 > a0
+        a_xy = a_ref and class_idx[a0] < n_xy_classes  # class_idx is sorted per disk
+        xi, yi = spos[a, 0], spos[a, 1]
+        vxi, vyi = sdisp[a, 0], sdisp[a, 1]
         row_lo = int(math.floor((yi - r_visit) / cs)) - 1
         row_hi = int(math.floor((yi + r_visit) / cs)) + 1
         for ry_u in range(row_lo, row_hi + 1):
@@ -126,36 +155,38 @@ def _bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative,
                 rx_a = max(col_lo - m * nc, 0)
                 rx_b = min(col_hi - m * nc, nc - 1)
                 ox = m * box_length + cross * shift - xi
-                for k in range(start[ry * nc + rx_a], start[ry * nc + rx_b + 1]):
+                for k in range(max(start[ry * nc + rx_a], a + 1), start[ry * nc + rx_b + 1]):
+                    b0, b1 = sc0[k], sc1[k]
+                    b_ref = b1 > b0
+                    if not (a_ref or b_ref):
+                        continue
                     dx = spos[k, 0] + ox
                     dy = spos[k, 1] + oy
                     r2 = dx * dx + dy * dy
-                    if r2 >= rmax2 or r2 == 0.0:  # r2 == 0: the disk itself (direction undefined)
+                    if r2 >= rmax2 or r2 == 0.0:  # r2 == 0: coincident disks (direction undefined)
                         continue
-                    vx = sdisp[k, 0] - vxi
-                    vy = sdisp[k, 1] - vyi
                     r = math.sqrt(r2)
                     inv_r = 1.0 / r
                     ux, uy = dx * inv_r, dy * inv_r
-                    vr = vx * ux + vy * uy
                     s2 = 2.0 * ux * uy
                     ir = min(int(r * inv_dr), n_r - 1)
                     it = _angle_bin(dx, dy, inv_dth, n_theta, edge_cos, edge_sin)
-                    for q in range(c0, c1):
-                        c = class_idx[q]
-                        polar[c, ir, it, 0] += 1.0
-                        polar[c, ir, it, 1] += vr
-                        polar[c, ir, it, 2] += vr * vr
-                        polar[c, ir, it, 3] += s2
-                    if with_xy and abs(dx) < xy_extent and abs(dy) < xy_extent:
-                        ix = min(int((dx + xy_extent) * inv_dxy), n_xy - 1)
-                        iy = min(int((dy + xy_extent) * inv_dxy), n_xy - 1)
-                        for q in range(c0, c1):
-                            c = class_idx[q]
-                            if c < n_xy_classes:
-                                xy[c, ix, iy, 0] += 1.0
-                                xy[c, ix, iy, 1] += vx
-                                xy[c, ix, iy, 2] += vy
+                    vxj, vyj = sdisp[k, 0], sdisp[k, 1]
+                    if a_ref:  # a is the reference, k the neighbour at +d
+                        vx = vxj - vxi if relative else vxj
+                        vy = vyj - vyi if relative else vyj
+                        _add_pair(polar, xy, a0, a1, class_idx, n_xy_classes, ir, it, vx * ux + vy * uy, s2,
+                                  a_xy, dx, dy, vx, vy, xy_extent, inv_dxy, n_xy)
+                    if b_ref:  # k is the reference, a the neighbour at −d
+                        vx = vxi - vxj if relative else vxi
+                        vy = vyi - vyj if relative else vyi
+                        if even:
+                            it_back = it + half_turn if it < half_turn else it - half_turn
+                        else:
+                            it_back = _angle_bin(-dx, -dy, inv_dth, n_theta, edge_cos, edge_sin)
+                        b_xy = class_idx[b0] < n_xy_classes
+                        _add_pair(polar, xy, b0, b1, class_idx, n_xy_classes, ir, it_back,
+                                  -(vx * ux + vy * uy), s2, b_xy, -dx, -dy, vx, vy, xy_extent, inv_dxy, n_xy)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -163,15 +194,21 @@ def bin_pairs_frames(pos, disp, box_length, shifts, class_ptr, class_idx, relati
                      r_max, n_r, n_theta, xy_extent, n_xy, n_xy_classes, nc, polar, xy):
     """Accumulate the pair binning of every window: pos, disp (W, N, 2), shifts (W,).
 
-    polar (C, n_r, n_theta, 4) holds [count, Σ v·r̂, Σ (v·r̂)², Σ sin 2θ];
+    polar (C, n_r, n_theta, 3) holds [count, Σ v·r̂, Σ sin 2θ];
     xy (C_xy, n_xy, n_xy, 3) holds [count, Σ v_x, Σ v_y] (counts as exact floats).
     """
-    edges = np.empty(n_theta + 3)  # padded by one edge on each side
-    edges[1:-1] = np.linspace(-math.pi, math.pi, n_theta + 1)
-    edges[0] = edges[1] - 2.0 * math.pi / n_theta
-    edges[-1] = edges[-2] + 2.0 * math.pi / n_theta
-    edge_cos = np.cos(edges)
-    edge_sin = np.sin(edges)
+    # edges padded by one on each side; edge k + n/2 is exactly minus edge k (even n)
+    step = 2.0 * math.pi / n_theta
+    edge_cos = np.empty(n_theta + 3)
+    edge_sin = np.empty(n_theta + 3)
+    for k in range(n_theta + 3):
+        edge_cos[k] = math.cos(-math.pi + (k - 1) * step)
+        edge_sin[k] = math.sin(-math.pi + (k - 1) * step)
+    if n_theta % 2 == 0:
+        h = n_theta // 2
+        for k in range(h + 1, n_theta + 3):
+            edge_cos[k] = -edge_cos[k - h]
+            edge_sin[k] = -edge_sin[k - h]
     for w in range(pos.shape[0]):
         _bin_one_frame(pos[w], disp[w], box_length, shifts[w], class_ptr, class_idx, relative,
                        r_max, n_r, n_theta, xy_extent, n_xy, n_xy_classes, nc, edge_cos, edge_sin,
