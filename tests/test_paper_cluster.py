@@ -1,12 +1,13 @@
-"""The whole pipeline on a dask LocalCluster, tiny systems: figures, cache hits, selection."""
+"""The pipeline on a dask LocalCluster with tiny real simulations: figures, cache hits, selection."""
 
 import pytest
 
-from polyshear.paper import make, pipeline, presets, scenes
+from polyshear.paper import make, presets, scenes
 from polyshear.paper.paths import Layout
 
-TINY = ["n=60", "strain=0.25", "strain_rate=1e-2", "transient=0.1", "r_max=5", "far_offset=2",
-        "trade_n=40,60", "trade_dt=0.1,0.2", "trade_strain=0.2,0.25", "trade_tolerance=1e-6,1e-4", "trade_seeds=2"]
+TINY = ["n=150", "strain=0.3", "strain_rate=1e-2", "transient=0.1", "r_max=8", "far_offset=2", "field_extent=5",
+        "size_bins=6", "n_blocks=4", "trade_n=150,200", "trade_dt=0.1,0.2", "trade_strain=0.2,0.3",
+        "trade_tolerance=1e-6,1e-4", "trade_seeds=2"]
 
 
 @pytest.fixture(scope="module")
@@ -21,10 +22,12 @@ def client():
 def test_selected_figures_on_a_local_cluster(tmp_path, client):
     layout = Layout(tmp_path)
     settings = presets.resolve("quick", TINY)
-    chosen = scenes.select(["fig1a"])
+    chosen = scenes.select(["fig1a", "fig3"])
     first = make.make(settings, chosen, layout, client=client, progress=False)
-    assert first.report.count("computed", "simulate") == 1  # fig1a needs only the α = 10 run
-    assert {p.name for p in first.outputs} == {"fig1a.png", "fig1a.pdf"}
+    # fig1a and fig3 need the α = 10 and bidisperse runs only
+    assert first.report.count("computed", "simulate") == 2
+    assert first.report.count("computed", "accumulate") == 2 and first.report.count("computed", "results") == 2
+    assert {p.name for p in first.outputs} == {"fig1a.png", "fig1a.pdf", "fig3.png", "fig3.pdf"}
     assert all(p.stat().st_size > 1000 for p in first.outputs)
     second = make.make(settings, chosen, layout, client=client, progress=False)
     assert second.report.count("computed") == 0 and second.report.count("hits") == first.report.count("computed")

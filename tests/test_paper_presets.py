@@ -18,12 +18,21 @@ def test_paper_preset_is_the_papers_parameters():
     assert set(presets.SYSTEMS) == {"alpha2", "alpha3", "alpha4", "alpha5", "alpha10", "bidisperse"}
 
 
-@given(st.integers(2, 100_000))
+SMALL_FIELD = ["r_max=2", "far_offset=1", "field_extent=1", "trade_n=100"]
+
+
+@given(st.integers(100, 100_000))
 def test_n_scales_bidisperse_unless_set(n):
-    s = presets.resolve("quick", [f"n={n}"])
+    s = presets.resolve("quick", [f"n={n}", *SMALL_FIELD])
     assert s.n == n and s.n_bidisperse == round(n * 3098 / 2500)
-    s = presets.resolve("quick", [f"n={n}", "n_bidisperse=77"])
-    assert s.n_bidisperse == 77
+    s = presets.resolve("quick", [f"n={n}", "n_bidisperse=177", *SMALL_FIELD])
+    assert s.n_bidisperse == 177
+
+
+@pytest.mark.parametrize("items", [["n=300"], ["r_max=30"], ["field_extent=15"], ["trade_n=200,800"]])
+def test_fields_must_fit_in_half_the_box(items):
+    with pytest.raises(InputError, match="exceeds half the box"):
+        presets.resolve("quick", items)
 
 
 def test_values_take_the_type_of_the_default():

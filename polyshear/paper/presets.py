@@ -15,6 +15,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+from polyshear import sizes
 from polyshear.errors import InputError
 from polyshear.spec import SimulationSpec
 
@@ -42,6 +43,7 @@ SYSTEMS = {
     ]
 }
 BROADEST = "alpha10"
+SOURCES = ("simulate", "synthetic")
 
 # keys of SimulationSpec that a preset sets for every system (distribution and alpha
 # belong to the system)
@@ -51,6 +53,9 @@ _SPEC_KEYS = tuple(f.name for f in dataclasses.fields(SimulationSpec) if f.name 
 @dataclass(frozen=True)
 class Settings:
     preset: str
+    # where trajectories come from: "simulate" (the model) or "synthetic" (random disks
+    # with a prescribed A2 pattern and noise: no physics, for checking figures in seconds)
+    source: str = "simulate"
     # simulation (defaults: the paper's)
     n: int = 2500
     n_bidisperse: int = 3098
@@ -67,15 +72,17 @@ class Settings:
     solver_tolerance: float = 1e-6
     # analysis
     window: float = 0.005           # strain window Δγ of the nonaffine displacement
-    r_max: float = 40.0             # largest distance from a reference disk
+    r_max: float = 40.0             # largest distance from a reference disk (far field ends here)
     far_offset: float = 6.0         # far field starts at r = R_i + far_offset
+    field_extent: float = 10.0      # Cartesian flow field covers |x|, |y| < field_extent
     field_bin: float = 0.5          # Cartesian bin side of the flow fields
     radial_bin: float = 0.5         # radial bin width of the polar fields
     angular_bins: int = 36          # angular bins of the polar fields
-    size_bins: int = 12             # radius bins of the per-size curves
+    size_bins: int = 12             # radius bins of the per-size curves (log-spaced)
+    n_blocks: int = 10              # strain blocks of the jackknife errors
     # trade study (α = 10): one knob at a time around the preset's own setting
-    trade_dt: tuple = (0.05, 0.1, 0.2)
-    trade_n: tuple = (625, 1250, 2500)
+    trade_dt: tuple = (0.05, 0.1, 0.2, 0.4)
+    trade_n: tuple = (1700, 2500, 5000)
     trade_strain: tuple = (2.5, 5.0, 10.0)
     trade_tolerance: tuple = (1e-8, 1e-6, 1e-4)
     trade_seeds: int = 4            # independent runs pooled (seeds 0 .. trade_seeds-1)
@@ -98,9 +105,9 @@ PRESETS = {
     # all figures in a few minutes on 2 cores: small boxes, a faster (still slow) rate,
     # short runs; r_max limited by the half box side
     "quick": Settings(
-        preset="quick", n=500, n_bidisperse=620, strain_rate=1e-3, strain=1.2, transient=0.2,
-        r_max=14.0, far_offset=4.0, size_bins=8,
-        trade_dt=(0.1, 0.2, 0.4), trade_n=(250, 500, 1000), trade_strain=(0.6, 1.2, 2.4),
+        preset="quick", n=800, n_bidisperse=991, strain_rate=1e-3, strain=2.2, transient=0.2,
+        r_max=20.0, far_offset=6.0, field_extent=8.0, size_bins=10,
+        trade_dt=(0.05, 0.1, 0.2, 0.4), trade_n=(450, 800, 1600), trade_strain=(1.2, 2.2, 4.2),
         trade_tolerance=(1e-8, 1e-6, 1e-4), trade_seeds=3,
     ),
 }
@@ -156,12 +163,14 @@ def resolve(preset: str, overrides: list[str] | tuple[str, ...] = ()) -> Setting
 
 def validate(s: Settings) -> None:
     """Raise `InputError` naming the first bad value."""
+    if s.source not in SOURCES:
+        raise InputError(f"unknown source {s.source!r} (choose from {', '.join(SOURCES)})")
     for system in SYSTEMS.values():
         s.spec(system)  # SimulationSpec validates the simulation keys
-    for name in ("window", "r_max", "far_offset", "field_bin", "radial_bin"):
+    for name in ("window", "r_max", "far_offset", "field_extent", "field_bin", "radial_bin"):
         if getattr(s, name) <= 0:
             raise InputError(f"{name} must be > 0 (got {getattr(s, name)})")
-    for name in ("angular_bins", "size_bins", "trade_seeds"):
+    for name in ("angular_bins", "size_bins", "trade_seeds", "n_blocks"):
         if getattr(s, name) < 1:
             raise InputError(f"{name} must be >= 1 (got {getattr(s, name)})")
     if s.angular_bins < 4:
@@ -171,11 +180,29 @@ def validate(s: Settings) -> None:
         raise InputError(f"window {s.window} must be a whole multiple of record_every {s.record_every}")
     if s.r_max <= s.far_offset:
         raise InputError(f"r_max {s.r_max} must exceed far_offset {s.far_offset}")
+    for name in SYSTEMS:
+        _check_reach(s, s.spec(name))
     for dt in s.trade_dt:
         s.spec(BROADEST, dt=dt)
     for n in s.trade_n:
-        s.spec(BROADEST, n=n)
+        _check_reach(s, s.spec(BROADEST, n=n))
     for strain in s.trade_strain:
         s.spec(BROADEST, strain=strain)
     for tol in s.trade_tolerance:
         s.spec(BROADEST, solver_tolerance=tol)
+
+
+def expected_box(spec: SimulationSpec) -> float:
+    """Box side for the distribution's mean ⟨R²⟩ (a sample differs by a few per cent at most)."""
+    mean_r2 = sizes.moments(spec.distribution, spec.alpha)["mean_r2"]
+    return math.sqrt(math.pi * spec.n * mean_r2 / spec.phi)
+
+
+def _check_reach(s: Settings, spec: SimulationSpec) -> None:
+    """The flow fields reach max(r_max, field_extent √2); that must fit in half the box."""
+    reach = max(s.r_max, s.field_extent * math.sqrt(2.0))
+    half = 0.5 * expected_box(spec) * 0.97  # margin for the sample's own ⟨R²⟩
+    if reach > half:
+        who = spec.distribution if spec.distribution == "bidisperse" else f"alpha={spec.alpha:g}"
+        raise InputError(f"r_max/field_extent reach {reach:g} exceeds half the box ({half:.3g}) of the "
+                         f"{who} system with n={spec.n}: lower r_max or field_extent, or raise n")

@@ -1,21 +1,28 @@
 """The cached steps of the paper pipeline: one simulation per run, analyses on top.
 
 Every step function here is registered with `pipeline.register` and runs on a dask
-worker as ``fn(params, inputs, out)``: ``inputs`` are the data files of its input steps
-(trajectories for analyses), ``out`` the file to write (atomically). The heavy lifting
-is `polyshear.simulate.run_simulation` and `polyshear.analysis`; these functions only
-choose parameters, call them and store small labelled results the figures draw.
+worker as ``fn(params, inputs, out)``: ``inputs`` are the data files of its input steps,
+``out`` the file to write (atomically). The heavy lifting is
+`polyshear.simulate.run_simulation` and `polyshear.analysis`; these functions choose the
+parameters, call them, and store results the figures draw.
 
-An analysis step's parameters are only the settings it reads (`ANALYSIS_KEYS`) plus
-the need's options, so changing, say, ``size_bins`` leaves the simulations and the
-flow fields cached.
+- ``simulate`` → the trajectory (``data_schema/trajectory.json``).
+- ``accumulate`` → `polyshear.analysis.accumulate` of one trajectory: the per-block sums
+  of every analysis (``.npz``). The expensive pass over the frames.
+- ``results`` → `polyshear.analysis.results_dataset` (``data_schema/results.json``) from
+  one or more ``accumulate`` entries: several runs are pooled by taking all their strain
+  blocks together (independent seeds), and ``blocks=k`` keeps only the first k blocks
+  (the first k/n_blocks of the strain), so the uncertainty-versus-strain study needs no
+  new pass over the frames.
+- ``snapshot`` → one window of one run for Fig. 1a: ``radius`` (particle), ``position``
+  (particle, spatial) at the window start, ``displacement`` and ``nonaffine`` (particle,
+  spatial) over the window; attrs box_length, start_strain, window.
 
-Results (all lengths in <R>):
-
-- ``simulate`` → the trajectory (data_schema/trajectory.json).
-- ``snapshot`` → one window of one run: ``radius`` (particle), ``position`` (particle,
-  spatial) at the window start, ``displacement`` and ``nonaffine`` (particle, spatial)
-  over the window; attrs box_length, start_strain, window.
+An analysis step's parameters are only the settings it reads (`ANALYSIS_KEYS`), so
+changing, say, ``size_bins`` leaves the simulations and other analyses cached. Radius
+bins are fixed by the distribution (log-spaced over its analytic range, padded 10 %;
+bidisperse: one bin per size), so runs of one system with other N or seeds share bins
+and can be compared or pooled.
 """
 
 from __future__ import annotations
@@ -23,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from polyshear.paper import cache
+from polyshear.paper import cache, pipeline
 from polyshear.paper.pipeline import Step, register
 from polyshear.paper.presets import SYSTEMS, Settings
 from polyshear.spec import SimulationSpec
@@ -31,6 +38,9 @@ from polyshear.spec import SimulationSpec
 # settings each analysis kind reads (everything else may change without invalidating it)
 ANALYSIS_KEYS = {
     "snapshot": ("window",),
+    "accumulate": ("window", "r_max", "far_offset", "field_extent", "field_bin", "radial_bin", "angular_bins",
+                   "size_bins", "n_blocks"),
+    "results": (),
 }
 
 
@@ -38,7 +48,8 @@ def simulation(settings: Settings, system: str, **changes) -> Step:
     """The simulation step of ``system`` under ``settings`` (``changes`` override the spec)."""
     spec = settings.spec(system, **changes)
     label = f"{system} n={spec.n} strain={spec.strain:g} {spec.dissipation} dt={spec.dt:g} seed={spec.seed}"
-    return Step.make("simulate", spec.to_attrs(), label=label)
+    kind = "simulate" if settings.source == "simulate" else "synthetic"
+    return Step.make(kind, spec.to_attrs(), label=label)
 
 
 def analysis(settings: Settings, kind: str, system: str, options: dict | None = None,
@@ -52,8 +63,41 @@ def analysis(settings: Settings, kind: str, system: str, options: dict | None = 
     return Step.make(kind, params, sources, label=label.strip())
 
 
+def results(settings: Settings, system: str, sim_changes: dict | None = None, seeds=None,
+            blocks: int | None = None) -> Step:
+    """The results Dataset of ``system``: one run, or ``seeds`` pooled, or the first ``blocks``."""
+    sim_changes = dict(sim_changes or {})
+    seeds = [sim_changes.pop("seed", settings.seed)] if seeds is None else list(seeds)
+    accs = [analysis(settings, "accumulate", system, sim_changes={**sim_changes, "seed": int(seed)}) for seed in seeds]
+    options = {"blocks": blocks} if blocks is not None else {}
+    label_bits = [f"seeds={','.join(map(str, seeds))}" if len(seeds) > 1 else "",
+                  f"blocks={blocks}" if blocks is not None else ""]
+    step = analysis(settings, "results", system, options, inputs=accs)
+    return Step(step.kind, step.params_json, step.inputs,
+                f"{system} " + " ".join(filter(None, [accs[0].inputs[0].label.split(' ', 1)[1], *label_bits])))
+
+
 def request(need, settings: Settings) -> Step:
+    if need.analysis == "results":
+        return results(settings, need.system, **dict(need.options))
     return analysis(settings, need.analysis, need.system, dict(need.options))
+
+
+def analysis_options(params: dict, distribution: str, alpha: float):
+    """`polyshear.analysis.AnalysisOptions` from an ``accumulate`` step's parameters."""
+    from polyshear import sizes
+    from polyshear.analysis import AnalysisOptions, FieldGrid
+
+    r_max, extent = float(params["r_max"]), float(params["field_extent"])
+    grid = FieldGrid(r_max=r_max, n_r=max(1, round(r_max / params["radial_bin"])), n_theta=int(params["angular_bins"]),
+                     xy_extent=extent, n_xy=max(1, round(2 * extent / params["field_bin"])))
+    if distribution == "bidisperse":
+        bins = int(params["size_bins"])  # one bin per size
+    else:
+        m = sizes.moments(distribution, alpha)
+        bins = tuple(np.geomspace(m["r_min"] / 1.1, m["r_max"] * 1.1, int(params["size_bins"]) + 1))
+    return AnalysisOptions(window=float(params["window"]), radius_bins=bins, grid=grid,
+                           far_offset=float(params["far_offset"]), far_max=r_max, n_blocks=int(params["n_blocks"]))
 
 
 def steps_for(scene, settings: Settings) -> dict[str, Step]:
@@ -70,7 +114,7 @@ def describe(scenes, plans, settings: Settings) -> str:
     for scene in scenes:
         lines.append(f"{scene.name}: {scene.title}")
         for name, step in plans[scene.name].items():
-            sims = [s for s in step.inputs if s.kind == "simulate"]
+            sims = [s for s in pipeline.closure([step]) if s.kind in ("simulate", "synthetic")]
             lines.append(f"    {name}: {step.describe()}" + "".join(f"\n        <- {s.describe()}" for s in sims))
     lines.append(f"settings ({settings.preset}): " + cache.canonical_json(settings.to_dict()))
     return "\n".join(lines)
@@ -103,6 +147,105 @@ def simulate(params, inputs, out):
     resumed = out.with_name(out.name + ".partial").exists()
     run_simulation(spec, out, overwrite=False, progress=False)
     return dict(resumed=bool(resumed), n_frames=spec.n_frames)
+
+
+@register("synthetic", "nc")
+def synthetic(params, inputs, out):
+    """A synthetic trajectory with the run's schedule (`polyshear.synthetic`): no physics.
+
+    Random disks under exact affine shear, an A₂ = −0.002 pattern per frame around the
+    largest 2 % of the disks (the paper's sign for large disks) and Gaussian noise.
+    """
+    from polyshear.synthetic import synthetic_trajectory
+
+    spec = SimulationSpec(**params)
+    ds = synthetic_trajectory(n=spec.n, n_frames=spec.n_frames, record_every=spec.record_every,
+                              first_strain=spec.transient, distribution=spec.distribution, alpha=spec.alpha,
+                              phi=spec.phi, a2=-0.002, n_sources=max(1, spec.n // 50), noise=0.002, seed=spec.seed)
+    ds.attrs["seed"] = spec.seed
+    _write_nc(ds, out)
+    return dict(n_frames=spec.n_frames)
+
+
+@register("accumulate", "npz")
+def accumulate(params, inputs, out):
+    """The per-block sums of every analysis of one trajectory (the expensive pass)."""
+    import json
+
+    from polyshear.analysis import accumulate as accumulate_sums
+
+    with _open(inputs[0]) as ds:
+        options = analysis_options(params, ds.attrs["distribution"], float(ds.attrs["alpha"]))
+        acc = accumulate_sums(ds, options)
+        attrs = {k: (v.item() if hasattr(v, "item") else v) for k, v in ds.attrs.items()}
+    arrays = {f"sums.{k}": v for k, v in acc["sums"].items()}
+    arrays.update(edges=acc["edges"], ranges=np.asarray(acc["ranges"], dtype=float).reshape(-1, 2),
+                  radius=acc["radius"], block_windows=acc["block_windows"], n_windows=np.int64(acc["n_windows"]),
+                  attrs=np.array(json.dumps(attrs)), params=np.array(json.dumps(params)))
+    with cache.atomic_path(out) as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **arrays)
+    return dict(n_windows=int(acc["n_windows"]))
+
+
+def load_sums(path) -> tuple[dict, dict]:
+    """(acc dict as `polyshear.analysis.accumulate` returns it, trajectory attrs) from an entry.
+
+    The acc dict also holds ``params``, the ``accumulate`` step's parameters.
+    """
+    import json
+
+    with np.load(path) as z:
+        acc = dict(sums={k[5:]: z[k] for k in z.files if k.startswith("sums.")},
+                   edges=z["edges"], ranges=tuple(map(tuple, z["ranges"])), radius=z["radius"],
+                   block_windows=z["block_windows"], n_windows=int(z["n_windows"]), params=json.loads(str(z["params"])))
+        attrs = json.loads(str(z["attrs"]))
+    return acc, attrs
+
+
+def pool(parts: list[tuple[dict, dict]], blocks: int | None = None) -> tuple[dict, dict]:
+    """Several runs' block sums as one: all blocks side by side (then the first ``blocks`` of each)."""
+    from polyshear.errors import InputError
+
+    first, attrs = parts[0]
+    for acc, _ in parts[1:]:
+        if not (np.array_equal(acc["edges"], first["edges"]) and acc["ranges"] == first["ranges"]):
+            raise InputError("runs pooled together must share radius bins and reference ranges")
+    keep = slice(None) if blocks is None else slice(0, int(blocks))
+    bw = [acc["block_windows"][keep] for acc, _ in parts]
+    acc = dict(sums={k: np.concatenate([a["sums"][k][keep] for a, _ in parts]) for k in first["sums"]},
+               edges=first["edges"], ranges=first["ranges"],
+               radius=np.concatenate([a["radius"] for a, _ in parts]),
+               block_windows=np.concatenate(bw), n_windows=int(sum(b.sum() for b in bw)), params=first["params"])
+    attrs = dict(attrs)
+    if len(parts) > 1:
+        attrs["pooled_seeds"] = ",".join(str(a["seed"]) for _, a in parts)
+    if blocks is not None:
+        attrs["kept_blocks"] = int(blocks)
+    return acc, attrs
+
+
+@register("results", "nc")
+def results_step(params, inputs, out):
+    """Every analysis result of one system (one run, seeds pooled, or the first blocks)."""
+    from polyshear import schema
+    from polyshear.analysis import results_dataset
+
+    parts = [load_sums(p) for p in inputs]
+    acc, attrs = pool(parts, params.get("blocks"))
+    options = analysis_options(parts[0][0]["params"], attrs["distribution"], float(attrs["alpha"]))
+    res = results_dataset(acc, options, attrs, source=",".join(p.name for p in inputs))
+    schema.validate(res, "results", source="pooled analysis results")
+    res.attrs["system"] = params["system"]
+    res.attrs["runs"] = len(parts)
+    res.attrs["analysed_strain"] = float(acc["n_windows"] * options.window)  # summed over pooled runs
+    _write_nc(res, out)
+    return dict(rstar=_num(res["rstar"]), beta=_num(res["beta"]))
+
+
+def _num(da):
+    v = float(da)
+    return v if np.isfinite(v) else None
 
 
 @register("snapshot", "nc")

@@ -1,0 +1,52 @@
+"""Small drawing helpers shared by the figure modules (no computation beyond indexing)."""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.patches import Circle
+
+from polyshear.paper import style
+from polyshear.paper.presets import SYSTEMS
+from polyshear.paper.scenes import Need
+
+ALL_SYSTEMS = tuple(SYSTEMS)
+
+
+def need_results(*systems: str) -> tuple[Need, ...]:
+    """One `Need` of the full results Dataset per system, named by the system."""
+    return tuple(Need(s, "results", s) for s in systems)
+
+
+def reference_index(res, lower: float | None = None, which: int | None = None) -> int | None:
+    """Index of the named reference range starting at ``lower`` (or the ``which``-th); None if absent."""
+    lows = np.asarray(res["reference_lower"].values, dtype=float)
+    if which is not None:
+        return which if which < lows.size else None
+    hits = np.nonzero(np.isclose(lows, lower))[0]
+    return int(hits[0]) if hits.size else None
+
+
+def errorbar_curve(ax, res, var: str, system: str, **kwargs):
+    """``var`` versus the bins' mean radius with its jackknife error, in the system's colour."""
+    x = res["radius_mean"].values
+    y = res[var].values
+    err = res[f"{var}_error"].values
+    ok = np.isfinite(x) & np.isfinite(y)
+    kw = dict(color=style.COLORS[system], marker=style.MARKERS[system], linestyle="-",
+              label=SYSTEMS[system].label)
+    if system == "bidisperse":
+        kw.update(linestyle="none", markerfacecolor="none", markersize=5)
+    kw.update(kwargs)
+    return ax.errorbar(x[ok], y[ok], yerr=np.where(np.isfinite(err[ok]), err[ok], 0.0), **kw)
+
+
+def reference_disk(ax, radius: float, **kwargs):
+    kw = dict(facecolor="0.85", edgecolor="0.3", linewidth=0.6, zorder=3)
+    kw.update(kwargs)
+    ax.add_patch(Circle((0.0, 0.0), radius, **kw))
+
+
+def no_data(ax, text: str):
+    ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", fontsize=7, color="0.4", wrap=True)
+    ax.set_xticks([])
+    ax.set_yticks([])

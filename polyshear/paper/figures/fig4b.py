@@ -1,0 +1,60 @@
+"""Fig. 4b with its inset: far-field ⟨A₂⟩ versus R with quadratic fits; R* versus δ."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from polyshear.paper import style
+from polyshear.paper.figures import common
+from polyshear.paper.presets import SYSTEMS
+from polyshear.paper.scenes import Scene
+
+MAIN = ("alpha10", "alpha5", "alpha3", "bidisperse")
+
+
+def needs(settings):
+    return common.need_results(*common.ALL_SYSTEMS)
+
+
+def draw(results, settings):
+    """Paper Fig. 4b: the far-field mean ⟨A₂,far⟩ over R_i + far_offset ≤ r ≤ r_max
+    versus reference radius for α = 10, 5, 3 (colours of Fig. 2a) and the bidisperse
+    system (open diamonds), with the quadratic fits whose zero crossing defines R*
+    (marked). Inset: R* (jackknife error) versus the polydispersity δ for every system
+    with an R*; systems without one are listed. Paper: R* ≈ 1.7 at α = 10."""
+    fig, ax = style.figure(style.COLUMN, 2.9)
+    for system in MAIN:
+        res = results[system].data
+        common.errorbar_curve(ax, res, "a2_far", system, linestyle="none")
+        coef = res["rstar_fit_coefficients"].values
+        r = res["radius_mean"].values
+        if np.all(np.isfinite(coef)) and np.isfinite(r).sum() >= 2:
+            grid = np.linspace(np.nanmin(r), np.nanmax(r), 100)
+            ax.plot(grid, np.polyval(coef, grid), color=style.COLORS[system], linewidth=0.8)
+        rstar = float(res["rstar"])
+        if np.isfinite(rstar):
+            ax.plot([rstar], [0.0], marker="|", markersize=9, color=style.COLORS[system])
+    ax.axhline(0, color="0.5", linewidth=0.5)
+    ax.set_xscale("log")
+    ax.set_xlabel("R / ⟨R⟩")
+    ax.set_ylabel("⟨A₂,far⟩ / ⟨R⟩")
+    ax.legend(loc="lower left")
+    inset = ax.inset_axes([0.62, 0.62, 0.35, 0.33])
+    missing = []
+    for system in common.ALL_SYSTEMS:
+        res = results[system].data
+        rstar, err = float(res["rstar"]), float(res["rstar_error"])
+        if not np.isfinite(rstar):
+            missing.append(SYSTEMS[system].label)
+            continue
+        inset.errorbar([float(res["delta_analytic"])], [rstar], yerr=[np.nan_to_num(err)], color=style.COLORS[system],
+                       marker=style.MARKERS[system], markerfacecolor="none" if system == "bidisperse" else None)
+    inset.set_xlabel("δ", labelpad=1)
+    inset.set_ylabel("R*", labelpad=1)
+    inset.tick_params(labelsize=6)
+    if missing:
+        inset.set_title("no R*: " + ", ".join(missing), fontsize=5)
+    return fig
+
+
+SCENE = Scene("fig4b", "Fig. 4b: far-field <A2> versus R with quadratic fits; inset R* versus delta", draw, needs)
