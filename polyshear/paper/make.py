@@ -27,6 +27,7 @@ class Result:
     data: object  # xarray Dataset (NetCDF steps) or dict (JSON steps)
     record: dict
     step: pipeline.Step
+    records: dict  # key → record of every step this one depends on (itself included)
 
 
 @dataclass
@@ -41,14 +42,15 @@ def plan(scenes: list[Scene], settings: Settings) -> dict[str, dict[str, pipelin
     return {scene.name: steps.steps_for(scene, settings) for scene in scenes}
 
 
-def open_result(step: pipeline.Step, layout: Layout, record: dict) -> Result:
+def open_result(step: pipeline.Step, layout: Layout, records: dict) -> Result:
     path = step.data(layout)
     if path.suffix == ".nc":
         with xr.open_dataset(path) as ds:
             data = ds.load()
     else:
         data = cache.read_json(path)
-    return Result(data, record, step)
+    upstream = {s.key: records[s.key] for s in pipeline.closure([step])}
+    return Result(data, records[step.key], step, upstream)
 
 
 def make(settings: Settings, scenes: list[Scene], layout: Layout, client=None, progress: bool = True) -> Summary:
@@ -58,7 +60,7 @@ def make(settings: Settings, scenes: list[Scene], layout: Layout, client=None, p
     report = pipeline.run(targets, layout, client=client, progress=progress)
     summary = Summary(report)
     for scene in scenes:
-        results = {name: open_result(step, layout, report.records[step.key]) for name, step in plans[scene.name].items()}
+        results = {name: open_result(step, layout, report.records) for name, step in plans[scene.name].items()}
         provenance = dict(figure=scene.name, preset=settings.preset, polyshear_version=__version__,
                           settings=settings.to_dict(), steps={n: r.step.key for n, r in results.items()})
         if scene.kind == "figure":

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 PAPER = {
     "delta": {"alpha2": 0.199, "alpha3": 0.311, "alpha4": 0.385, "alpha5": 0.433, "alpha10": 0.498,
               "bidisperse": 0.167},
@@ -67,3 +69,99 @@ def paper_value(quantity: str, system: str, percent: bool = False):
     if v is None:
         return "—"
     return f"{v * 100:g} %" if percent else f"{v:g}"
+
+
+def _fraction_distribution_error(res) -> float | None:
+    """Half the change of P(R > R*) over R* ± its error (the distribution's fraction)."""
+    from polyshear import sizes
+
+    rstar, err = float(res["rstar"]), float(res["rstar_error"])
+    if not (math.isfinite(rstar) and math.isfinite(err)):
+        return None
+    dist, alpha = res.attrs["trajectory_distribution"], float(res.attrs["trajectory_alpha"])
+    lo, hi = (1.0 - float(sizes.cdf(rstar + s * err, dist, alpha)) for s in (-1, 1))
+    return 0.5 * abs(lo - hi)
+
+
+def system_numbers(res) -> dict:
+    """The quoted numbers of one system from its results Dataset."""
+    from polyshear import sizes
+
+    beta, beta_err = float(res["beta"]), float(res["beta_error"])
+    beta_reason = None
+    if math.isfinite(beta) and math.isfinite(beta_err) and abs(beta) < 2 * beta_err:
+        beta_reason = "within two standard errors of zero"
+    rstar, rstar_err = float(res["rstar"]), float(res["rstar_error"])
+    reason = str(res["rstar"].attrs.get("reason", "")) or None
+    r = res["radius_mean"].values
+    span = float(np.nanmax(r) - np.nanmin(r)) if np.isfinite(r).any() else float("nan")
+    if reason is None and math.isfinite(rstar) and math.isfinite(rstar_err) and rstar_err > 0.25 * span:
+        reason = f"error {rstar_err:.2g} exceeds a quarter of the fitted radius range {span:.3g}"
+    frac_reason = None if reason is None else "R* unresolved"
+    dist, alpha = res.attrs["trajectory_distribution"], float(res.attrs["trajectory_alpha"])
+    return dict(
+        delta=dict(distribution=sizes.moments(dist, alpha)["delta"],
+                   sampled=measured(float(res["delta_sampled"]), res.attrs.get("delta_sampled_error"))),
+        beta=measured(beta, beta_err, beta_reason),
+        r_star=measured(rstar, rstar_err, reason),
+        fraction_above_r_star=dict(
+            sampled=measured(float(res["fraction_above_rstar_sampled"]),
+                             res.attrs.get("fraction_above_rstar_sampled_error"), frac_reason),
+            distribution=measured(float(res["fraction_above_rstar_distribution"]),
+                                  _fraction_distribution_error(res), frac_reason)),
+        n_disks=int(res.attrs["trajectory_n"]), n_windows=int(res.attrs["n_windows"]),
+        analysed_strain=float(res.attrs["analysed_strain"]),
+    )
+
+
+def needs(settings):
+    from polyshear.paper.figures.common import ALL_SYSTEMS, need_results
+
+    return need_results(*ALL_SYSTEMS)
+
+
+def draw(results, settings, layout, provenance) -> list:
+    """Write numbers.json and numbers.md (the paper's quoted numbers beside ours)."""
+    from polyshear.paper import cache
+    from polyshear.paper.presets import SYSTEMS
+
+    systems = {}
+    for name, result in results.items():
+        entry = system_numbers(result.data)
+        entry["paper"] = {q: PAPER[q].get(name) for q in PAPER}
+        sim = [s for s in _closure(result.step) if s.kind in ("simulate", "synthetic")][0]
+        entry["run"] = dict(sim.params, source=sim.kind, step=result.step.key)
+        systems[name] = entry
+    doc = dict(provenance, systems=systems, paper_notes=__doc__.split("The paper's values: ")[1].strip())
+    cache.write_json(layout.numbers_json, doc)
+    rows = ["| system | N | δ (distribution) | δ (sampled) | δ paper | β | β paper | R* | R* paper "
+            "| above R* (sampled) | above R* (distribution) | paper |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name, e in systems.items():
+        f = e["fraction_above_r_star"]
+        rows.append(" | ".join([
+            f"| {SYSTEMS[name].label}", str(e["n_disks"]), f"{e['delta']['distribution']:.3f}",
+            fmt(e["delta"]["sampled"]), paper_value("delta", name), fmt(e["beta"], 2), paper_value("beta", name),
+            fmt(e["r_star"]), paper_value("r_star", name), fmt(f["sampled"], 2, percent=True),
+            fmt(f["distribution"], 2, percent=True), paper_value("fraction_above", name, percent=True)]) + " |")
+    s = settings
+    header = (f"# Quoted numbers, preset `{s.preset}`\n\n"
+              f"Runs: N = {s.n} (bidisperse {s.n_bidisperse}), φ = {s.phi}, γ̇ = {s.strain_rate:g}, strain "
+              f"{s.transient:g}–{s.strain:g}, dt = {s.dt:g}, {s.dissipation} dissipation, {s.contact_law} law, "
+              f"seed {s.seed}, source {s.source}; windows Δγ = {s.window:g}, far field R_i + {s.far_offset:g} ≤ r "
+              f"≤ {s.r_max:g}, errors: block jackknife over {s.n_blocks} strain blocks (δ: bootstrap over disks).\n\n")
+    cache.write_text(layout.numbers_md, header + "\n".join(rows) + "\n")
+    return [layout.numbers_json, layout.numbers_md]
+
+
+def _closure(step):
+    from polyshear.paper.pipeline import closure
+
+    return closure([step])
+
+
+def _scene():
+    from polyshear.paper.scenes import Scene
+
+    return Scene("numbers", "numbers.json + numbers.md: delta, beta, R*, fraction above R* beside the paper",
+                 draw, needs, kind="table")

@@ -237,10 +237,25 @@ def results_step(params, inputs, out):
     res = results_dataset(acc, options, attrs, source=",".join(p.name for p in inputs))
     schema.validate(res, "results", source="pooled analysis results")
     res.attrs["system"] = params["system"]
+    res.attrs.update(sampling_errors(acc["radius"], float(res["rstar"]), float(res["rstar_error"])))
     res.attrs["runs"] = len(parts)
     res.attrs["analysed_strain"] = float(acc["n_windows"] * options.window)  # summed over pooled runs
     _write_nc(res, out)
     return dict(rstar=_num(res["rstar"]), beta=_num(res["beta"]))
+
+
+def sampling_errors(radius: np.ndarray, rstar: float, rstar_error: float, resamples: int = 200) -> dict:
+    """Errors the results schema does not carry: δ of the sample (bootstrap over disks) and
+    the fraction of disks above R* (R* ± its error: half the change of the fraction)."""
+    rng = np.random.default_rng(12345)
+    boot = rng.choice(radius, size=(resamples, radius.size), replace=True)
+    out = dict(delta_sampled_error=float(np.std(boot.std(axis=1) / boot.mean(axis=1), ddof=1)))
+    if np.isfinite(rstar) and np.isfinite(rstar_error):
+        lo, hi = np.mean(radius > rstar - rstar_error), np.mean(radius > rstar + rstar_error)
+        out["fraction_above_rstar_sampled_error"] = float(0.5 * abs(lo - hi))
+    else:
+        out["fraction_above_rstar_sampled_error"] = float("nan")
+    return out
 
 
 def _num(da):

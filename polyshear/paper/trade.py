@@ -1,0 +1,220 @@
+"""The speed–accuracy trade study (``--figure trade``): one knob at a time, at α = 10.
+
+Around the preset's own setting, each knob takes the values of its ``trade_*`` key while
+every other parameter stays put: ``dt`` (integration step), ``n`` (system size),
+``strain`` (run length), ``dissipation`` (contact vs mean-field), ``solver_tolerance``
+(the contact model's velocity solve) and ``seeds`` (1 … ``trade_seeds`` independent runs
+pooled). Within each knob the most accurate value — smallest dt, largest N, longest
+run, the contact model, the tightest tolerance, most seeds — is the reference, and for
+every other value we report
+
+- the change of the ⟨Δr²_NA⟩(R) curve: rms over the radius bins both have of
+  (curve / reference − 1);
+- the change of ⟨A₂,far⟩(R): rms of the difference over the rms of the reference;
+- R* ± its jackknife error and its shift from the reference;
+- the wall time (simulation + analysis, from the cache records) relative to the
+  reference's. Records keep the time of the run that computed the entry; with two
+  workers sharing a busy machine, timings are indicative (±20 %).
+
+Statistics as a knob: R*'s error against the analysed strain, from the first k of the
+longest run's strain blocks (no new pass over the frames) and from pooled seeds, with a
+σ ∝ strain^(−1/2) fit that says how much strain (or how many runs of the preset's
+length) it takes to state R* to ±0.1.
+
+Outputs: ``trade.png``/``.pdf`` (four panels), ``trade.json`` and ``trade.md``. The
+study's scale follows the preset (its N, strain and rate).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from polyshear.paper import cache, steps, style
+from polyshear.paper.presets import BROADEST, Settings
+from polyshear.paper.scenes import Scene
+
+TARGET = 0.1  # the R* precision asked about
+
+
+def knobs(settings: Settings) -> dict[str, list]:
+    """knob → [(value, simulation changes)], the reference (most accurate) first."""
+    s = settings
+    return {
+        "dt": [(v, {"dt": v}) for v in sorted(set(s.trade_dt))],
+        "n": [(v, {"n": v}) for v in sorted(set(s.trade_n), reverse=True)],
+        "strain": [(v, {"strain": v}) for v in sorted(set(s.trade_strain), reverse=True)],
+        "dissipation": [(v, {"dissipation": v}) for v in ("contact", "mean-field")],
+        "solver_tolerance": [(v, {"solver_tolerance": v, "dissipation": "contact"})
+                             for v in sorted(set(s.trade_tolerance))],
+    }
+
+
+def prefix_blocks(settings: Settings) -> list[int]:
+    return sorted({k for k in (2, 3, 4, 6, 8, 12, 16, 20) if k < settings.n_blocks} | {settings.n_blocks})
+
+
+def needs(settings: Settings) -> dict:
+    """Named results steps: ``knob=value``, ``seeds=k``, ``blocks=k`` (of the longest run)."""
+    named = {}
+    for knob, values in knobs(settings).items():
+        for value, changes in values:
+            named[f"{knob}={value}"] = steps.results(settings, BROADEST, sim_changes=changes)
+    for k in range(1, settings.trade_seeds + 1):
+        named[f"seeds={k}"] = steps.results(settings, BROADEST, seeds=range(k))
+    longest = {"strain": max(settings.trade_strain)}
+    for k in prefix_blocks(settings):
+        named[f"blocks={k}"] = steps.results(settings, BROADEST, sim_changes=longest, blocks=k)
+    return named
+
+
+def wall_seconds(result, records=None) -> float:
+    """Simulation + analysis wall time behind one results entry (from the cache records)."""
+    return float(sum(rec["wall_seconds"] for rec in result.records.values()))
+
+
+def _rms_relative(x, ref):
+    ok = np.isfinite(x) & np.isfinite(ref) & (ref != 0)
+    return float(np.sqrt(np.mean((x[ok] / ref[ok] - 1.0) ** 2))) if ok.any() else float("nan")
+
+
+def _rms_difference(x, ref):
+    ok = np.isfinite(x) & np.isfinite(ref)
+    if not ok.any():
+        return float("nan")
+    scale = np.sqrt(np.mean(ref[ok] ** 2))
+    return float(np.sqrt(np.mean((x[ok] - ref[ok]) ** 2)) / scale) if scale > 0 else float("nan")
+
+
+def _f(x):
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def table(results, settings: Settings) -> dict:
+    """The trade table: rows per knob value, the statistics series, and the ±0.1 estimates."""
+    records = {}
+    for r in results.values():
+        records.update(r.records)
+    rows = []
+    groups = {knob: [f"{knob}={v}" for v, _ in values] for knob, values in knobs(settings).items()}
+    groups["seeds"] = [f"seeds={k}" for k in range(settings.trade_seeds, 0, -1)]
+    for knob, names in groups.items():
+        ref = results[names[0]]
+        ref_wall = wall_seconds(ref, records)
+        for name in names:
+            res = results[name].data
+            wall = wall_seconds(results[name], records)
+            rows.append(dict(
+                knob=knob, value=name.split("=", 1)[1], reference=name == names[0], wall_seconds=wall,
+                wall_relative=wall / ref_wall if ref_wall > 0 else None,
+                msd_change=_f(_rms_relative(res["msd"].values, ref.data["msd"].values)),
+                a2_far_change=_f(_rms_difference(res["a2_far"].values, ref.data["a2_far"].values)),
+                rstar=_f(res["rstar"]), rstar_error=_f(res["rstar_error"]),
+                rstar_shift=_f(float(res["rstar"]) - float(ref.data["rstar"])),
+                rstar_reason=str(res["rstar"].attrs.get("reason", "")),
+                beta=_f(res["beta"]), beta_error=_f(res["beta_error"]),
+                analysed_strain=float(res.attrs["analysed_strain"])))
+    series = {}
+    for label, prefix in (("strain blocks of the longest run", "blocks="), ("pooled seeds", "seeds=")):
+        pts = [(float(r.data.attrs["analysed_strain"]), _f(r.data["rstar_error"]), _f(r.data["rstar"]))
+               for n, r in results.items() if n.startswith(prefix)]
+        pts.sort()
+        series[label] = dict(analysed_strain=[p[0] for p in pts], rstar_error=[p[1] for p in pts],
+                             rstar=[p[2] for p in pts], **_needed(pts))
+    return dict(rows=rows, statistics=series, target=TARGET,
+                per_run_strain=float(settings.strain - settings.transient))
+
+
+def _needed(pts) -> dict:
+    """Fit σ = c / sqrt(strain) to the finite errors; the strain that gives σ = TARGET."""
+    good = [(g, e) for g, e, _ in pts if e is not None and e > 0]
+    if len(good) < 2:
+        return dict(fit_c=None, strain_for_target=None, note="fewer than two finite errors: no estimate")
+    g, e = np.array(good).T
+    c = float(np.exp(np.mean(np.log(e) + 0.5 * np.log(g))))
+    return dict(fit_c=c, strain_for_target=(c / TARGET) ** 2, note="")
+
+
+def draw(results, settings, layout, provenance) -> list:
+    """The trade-study figure (not in the paper) plus ``trade.json`` and ``trade.md``.
+
+    (a) change of ⟨Δr²_NA⟩(R) and (b) of ⟨A₂,far⟩(R) versus relative wall time, one
+    line per knob through its values (reference: 1 on the x axis, 0 on the y axis);
+    (c) R* ± error versus relative wall time; (d) R*'s error versus analysed strain
+    (strain blocks of the longest run, pooled seeds) with the σ ∝ strain^(−1/2) fit and
+    the ±0.1 target."""
+    tab = table(results, settings)
+    with style.paper_style():
+        fig, axes = style.figure(style.WIDE, 5.0, nrows=2, ncols=2)
+        markers = dict(dt="o", n="s", strain="^", dissipation="D", solver_tolerance="v", seeds="P")
+        for knob in markers:
+            rows = [r for r in tab["rows"] if r["knob"] == knob]
+            wall = [r["wall_relative"] or np.nan for r in rows]
+            for ax, key in ((axes[0, 0], "msd_change"), (axes[0, 1], "a2_far_change")):
+                y = [np.nan if r[key] is None else r[key] for r in rows]
+                ax.plot(wall, y, marker=markers[knob], label=knob)
+                for w, v, r in zip(wall, y, rows):
+                    ax.annotate(r["value"], (w, v), fontsize=5, xytext=(2, 2), textcoords="offset points")
+            y = [np.nan if r["rstar"] is None else r["rstar"] for r in rows]
+            e = [0.0 if r["rstar_error"] is None else r["rstar_error"] for r in rows]
+            axes[1, 0].errorbar(wall, y, yerr=e, marker=markers[knob], linestyle="none", label=knob)
+        axes[0, 0].set_ylabel("rms relative change of ⟨Δr²_NA⟩(R)")
+        axes[0, 1].set_ylabel("rms change of ⟨A₂,far⟩(R) / rms")
+        axes[1, 0].set_ylabel("R* / ⟨R⟩")
+        for ax in (axes[0, 0], axes[0, 1], axes[1, 0]):
+            ax.set_xscale("log")
+            ax.set_xlabel("wall time / reference's")
+        axes[0, 0].legend(ncol=2)
+        ax = axes[1, 1]
+        for (label, ser), m in zip(tab["statistics"].items(), ("o", "P")):
+            g = np.array(ser["analysed_strain"], dtype=float)
+            e = np.array([np.nan if v is None else v for v in ser["rstar_error"]], dtype=float)
+            ax.plot(g, e, marker=m, linestyle="none", label=label)
+            if ser["fit_c"]:
+                grid = np.geomspace(g.min(), max(g.max(), ser["strain_for_target"]), 50)
+                ax.plot(grid, ser["fit_c"] / np.sqrt(grid), linewidth=0.7,
+                        label=f"σ ∝ γ^-1/2: ±{TARGET} at γ ≈ {ser['strain_for_target']:.3g}")
+        ax.axhline(TARGET, color="0.5", linestyle=":", linewidth=0.7)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("analysed strain (summed over pooled runs)")
+        ax.set_ylabel("jackknife error of R*")
+        ax.legend()
+        fig.suptitle(f"speed–accuracy trade at α = 10 (preset {settings.preset})")
+        fig.tight_layout()
+        png, pdf = layout.figure("trade", "png"), layout.figure("trade", "pdf")
+        style.save(fig, png, pdf, provenance)
+    cache.write_json(layout.trade_json, dict(provenance, **tab))
+    cache.write_text(layout.trade_md, markdown(tab, settings))
+    return [png, pdf, layout.trade_json, layout.trade_md]
+
+
+def markdown(tab: dict, settings: Settings) -> str:
+    def num(x, spec=".3g"):
+        return "—" if x is None else format(x, spec)
+
+    lines = [f"# Speed–accuracy trade at α = 10, preset `{settings.preset}`", "",
+             "| knob | value | wall (s) | wall / ref | Δ⟨Δr²_NA⟩(R) | Δ⟨A₂,far⟩(R) | R* | ΔR* | β |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in tab["rows"]:
+        rstar = (f"{num(r['rstar'])} ± {num(r['rstar_error'], '.2g')}" if r["rstar"] is not None
+                 else f"none ({r['rstar_reason']})")
+        beta = f"{num(r['beta'])} ± {num(r['beta_error'], '.2g')}"
+        lines.append(f"| {r['knob']} | {r['value']}{' (ref)' if r['reference'] else ''} | {r['wall_seconds']:.1f} "
+                     f"| {num(r['wall_relative'])} | {num(r['msd_change'])} | {num(r['a2_far_change'])} | {rstar} "
+                     f"| {num(r['rstar_shift'])} | {beta} |")
+    lines += ["", f"R* to ±{TARGET} (fit σ = c γ^(−1/2) over the analysed strain γ; one run of this preset "
+              f"analyses γ = {tab['per_run_strain']:g}):", ""]
+    for label, ser in tab["statistics"].items():
+        if ser["strain_for_target"] is None:
+            lines.append(f"- {label}: {ser['note']}")
+        else:
+            runs = ser["strain_for_target"] / tab["per_run_strain"]
+            lines.append(f"- {label}: c = {ser['fit_c']:.3g}, γ ≈ {ser['strain_for_target']:.3g} "
+                         f"(≈ {math.ceil(runs)} runs of this preset's length)")
+    return "\n".join(lines) + "\n"
+
+
+SCENE = Scene("trade", "speed-accuracy trade study at alpha = 10 (figure + trade.json/.md)", draw, needs, kind="table")
