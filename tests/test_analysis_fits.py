@@ -118,4 +118,4 @@ def test_no_zero_crossing_is_nan_with_a_reason():
 
 def test_fraction_above_rstar_at_alpha_10_from_the_distribution():
     _, frac = fits.fraction_above(np.array([1.0]), 1.7, "exponential", 10.0)
-    assert frac == pytest.approx(0.10, abs=0.015)  # the paper's "9 %" at R* ≈ 1.7
+    assert frac == pytest.approx(0.0908, abs=5e-4)  # the paper's "9 %" at R* ≈ 1.7

@@ -256,13 +256,15 @@ def results_dataset(acc: dict, options: AnalysisOptions, attrs: dict, source: st
         f = far(t)[n_named:]
         return fits.zero_crossing(radius_mean, f, use_err, options.rstar_degree)[0]
 
+    error_note = ""
     if np.isfinite(rstar) and s["polar"].shape[0] >= 2:
         _, rstar_err = _jackknife(rstar_of, total["polar"], blocks["polar"])
         rstar_err = float(rstar_err)
         if not np.isfinite(rstar_err):
-            reason = "R* found, but not in every leave-one-block-out sample: no jackknife error"
+            error_note = "R* is missing from some leave-one-block-out samples: no jackknife error"
     else:
         rstar_err = np.nan
+        error_note = "needs R* and at least 2 blocks"
     frac_s, frac_d = fits.fraction_above(radius, rstar, attrs.get("distribution", "exponential"),
                                          float(attrs.get("alpha", 10.0)))
 
@@ -315,14 +317,14 @@ def results_dataset(acc: dict, options: AnalysisOptions, attrs: dict, source: st
         "beta_error": v((), beta_err, "standard error of beta (weighted least squares on log-log axes)"),
         "msd_prefactor": v((), prefactor, "prefactor a of msd = a R^beta, in units of <R>^2"),
         "rstar": v((), rstar, "zero crossing R* of the polynomial fit to a2_far(radius_mean), in units of <R>", reason=reason),
-        "rstar_error": v((), rstar_err, "block-jackknife standard error of rstar"),
+        "rstar_error": v((), rstar_err, "block-jackknife standard error of rstar", note=error_note),
         "rstar_fit_coefficients": v(("power",), coef, "coefficients of the fit to a2_far(R), highest power first"),
         "fraction_above_rstar_sampled": v((), frac_s, "fraction of the disks with R > R*"),
         "fraction_above_rstar_distribution": v((), frac_d, "P(R > R*) of the radius distribution"),
         "delta_sampled": v((), sizes.polydispersity(radius), "polydispersity std(R)/<R> of the disks"),
         "delta_analytic": v((), sizes.moments(attrs.get("distribution", "exponential"), float(attrs.get("alpha", 10.0)))["delta"], "polydispersity of the radius distribution"),
         "mid_y_shift_rms": v((), mid_rms, "rms of the x difference between the window-mid and window-start affine terms, Delta gamma Delta y / 2, in units of <R>"),
-        "nonaffine_rms": v((), na_rms, "rms nonaffine displacement (per component pair, all disks and windows), in units of <R>"),
+        "nonaffine_rms": v((), na_rms, "rms magnitude of the nonaffine displacement over all disks and windows, in units of <R>"),
         "block_windows": v(("block",), acc["block_windows"].astype(np.int64), "number of windows in each jackknife block"),
     }
 
