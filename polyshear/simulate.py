@@ -21,7 +21,13 @@ Before any work, everything that can be checked is checked (parameters, the outp
 folder by creating and removing a probe file, an existing target or partial run): bad
 input raises `InputError` and leaves nothing behind. A finished target with the same
 parameters is left untouched; a target or partial run with other parameters is refused
-unless ``overwrite`` (the old target is then replaced only when the new one is complete).
+unless ``overwrite`` (the old target is then replaced only when the new one is complete;
+a partial run with the same parameters is resumed either way). A file that is not a
+trajectory is never replaced, ``overwrite`` or not.
+
+Cost: committing one sample (two small files, each fsynced) takes about 2.5 ms at
+N = 2500, i.e. ~5 % of a mean-field frame and ~0.4 % of a contact frame; the finished
+file takes ~2.5 ms per frame to write (``benchmarks/writer_overhead.py``).
 """
 
 from __future__ import annotations
