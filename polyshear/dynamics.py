@@ -113,8 +113,11 @@ class Integrator:
         self.contact_model = spec.dissipation == "contact"
         self._rank = neighbors.size_rank(radii)
         self._work = np.zeros((7, len(radii), 2))  # w, forces, rhs, CG vectors, drift: no per-step allocation
-        self._zdiag = np.zeros(len(radii))
+        self._zdiag = np.zeros((2, len(radii)))  # b0 + z_i and its inverse
         self.solver_iterations = 0  # total CG iterations of the last advance call (contact model)
+        # solver choices, switchable only to measure what each buys (benchmarks/bench_simulate.py)
+        self.warm_start = True
+        self.jacobi = True
         self.rebuilds = 0  # neighbour-list builds in the last advance call
 
     # -- the step loop -------------------------------------------------------------------
@@ -131,7 +134,7 @@ class Integrator:
             state.positions, state.images, state.velocities, int(state.step), n_steps,
             self.radii, self._rank, self.box_length, spec.strain_per_step, spec.dt_used, spec.strain_rate,
             self.law, self.skin, float(self.radii.max()), self.contact_model, spec.background_drag,
-            spec.solver_tolerance, MAX_SOLVER_ITERATIONS, self._work, self._zdiag,
+            spec.solver_tolerance, MAX_SOLVER_ITERATIONS, self._work, self._zdiag, self.warm_start, self.jacobi,
         )
         state.step = int(state.step) + int(done)
         self.solver_iterations = int(iterations)
@@ -165,7 +168,7 @@ class Integrator:
         status, it = _velocities_once(state.positions, self.radii, self._rank, self.box_length, s, self.skin,
                                       self.law, self.contact_model, spec.background_drag, spec.strain_rate,
                                       spec.solver_tolerance, MAX_SOLVER_ITERATIONS, state.velocities, work,
-                                      np.zeros(len(self.radii)))
+                                      np.zeros((2, len(self.radii))))
         if status:
             raise UnstableError(f"{_REASONS[status]} at this state with {_dt_text(spec)}")
         return work[0].copy(), int(it)
@@ -203,83 +206,83 @@ def _offset(gamma, box_length):
 
 @numba.njit(cache=True)
 def _pair_buffers(count):
-    """dx, dy, σ, fx, fy, touching for ``count`` pairs (allocated only when a list is built)."""
+    """touching flags and minimum-image Δy for ``count`` pairs (allocated only when a list is built)."""
     m = max(count, 1)
-    return np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    return np.empty(m), np.empty(m)
 
 
 @numba.njit(cache=True, error_model="numpy")
-def contact_system(row_start, partners, first, col_start, col_pairs, touching, dy, forces, b0, rate, diag, rhs):
+def contact_system(first, partners, touching, dy, forces, b0, rate, diag, rhs):
     """Diagonal b0 + z_i (N,) and right-hand side F_i + γ̇ Σ_j Δy_ji x̂ (N, 2) of the solve (b = 1).
 
     ``dy`` holds the minimum-image y_i - y_j of each pair (i, j), ``touching`` 1.0/0.0.
     """
     for i in range(forces.shape[0]):
-        z = b0
-        shear = 0.0
-        for p in range(row_start[i], row_start[i + 1]):
-            z += touching[p]
-            shear -= touching[p] * dy[p]  # y_j - y_i
-        for q in range(col_start[i], col_start[i + 1]):
-            p = col_pairs[q]
-            z += touching[p]
-            shear += touching[p] * dy[p]  # y_k - y_i for the pair (k, i)
-        diag[i] = z
-        rhs[i, 0] = forces[i, 0] + rate * shear
+        diag[i] = b0
+        rhs[i, 0] = forces[i, 0]
         rhs[i, 1] = forces[i, 1]
+    for p in range(partners.shape[0]):
+        i = first[p]
+        j = partners[p]
+        t = touching[p]
+        diag[i] += t
+        diag[j] += t
+        rhs[i, 0] -= rate * t * dy[p]  # γ̇ (y_j - y_i)
+        rhs[j, 0] += rate * t * dy[p]
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _apply(row_start, partners, first, col_start, col_pairs, touching, diag, v, out):
-    """out = (diag - contact adjacency) v; returns v·out."""
+def _apply(first, partners, touching, diag, v, out):
+    """out = (diag - contact adjacency) v; returns v·out. Pair order, like the forces."""
+    for i in range(v.shape[0]):
+        out[i, 0] = diag[i] * v[i, 0]
+        out[i, 1] = diag[i] * v[i, 1]
+    for p in range(partners.shape[0]):
+        i = first[p]
+        j = partners[p]
+        t = touching[p]
+        out[i, 0] -= t * v[j, 0]
+        out[i, 1] -= t * v[j, 1]
+        out[j, 0] -= t * v[i, 0]
+        out[j, 1] -= t * v[i, 1]
     dot = 0.0
     for i in range(v.shape[0]):
-        sx = diag[i] * v[i, 0]
-        sy = diag[i] * v[i, 1]
-        for p in range(row_start[i], row_start[i + 1]):
-            j = partners[p]
-            sx -= touching[p] * v[j, 0]
-            sy -= touching[p] * v[j, 1]
-        for q in range(col_start[i], col_start[i + 1]):
-            p = col_pairs[q]
-            k = first[p]
-            sx -= touching[p] * v[k, 0]
-            sy -= touching[p] * v[k, 1]
-        out[i, 0] = sx
-        out[i, 1] = sy
-        dot += v[i, 0] * sx + v[i, 1] * sy
+        dot += v[i, 0] * out[i, 0] + v[i, 1] * out[i, 1]
     return dot
 
 
 @numba.njit(cache=True, error_model="numpy")
-def solve_nonaffine(row_start, partners, first, col_start, col_pairs, touching, diag, rhs, w,
-                    residual, direction, product, tol, max_iter):
+def solve_nonaffine(first, partners, touching, diag, rhs, w, residual, direction, product, inverse, tol, max_iter,
+                    jacobi):
     """Jacobi-preconditioned CG for (b0 + z_i) w_i - Σ_j w_j = rhs_i (b = 1), from w in place.
 
     Stops at ‖r‖ <= tol·‖rhs‖. Returns the iteration count, or -1 if it did not converge.
+    ``jacobi=False`` (plain CG) is only there to measure what the preconditioner buys;
+    ``inverse`` (N,) is scratch for the preconditioner.
     """
     n = w.shape[0]
     norm_rhs2 = 0.0
     for i in range(n):
         norm_rhs2 += rhs[i, 0] * rhs[i, 0] + rhs[i, 1] * rhs[i, 1]
+        inverse[i] = 1.0 / diag[i] if jacobi else 1.0
     if norm_rhs2 == 0.0:
         w[:, :] = 0.0
         return 0
     goal2 = tol * tol * norm_rhs2
-    _apply(row_start, partners, first, col_start, col_pairs, touching, diag, w, product)
+    _apply(first, partners, touching, diag, w, product)
     r2 = 0.0
     rz = 0.0
     for i in range(n):
         for a in range(2):
             r = rhs[i, a] - product[i, a]
             residual[i, a] = r
-            direction[i, a] = r / diag[i]
+            direction[i, a] = r * inverse[i]
             r2 += r * r
-            rz += r * r / diag[i]
+            rz += r * r * inverse[i]
     if r2 <= goal2:
         return 0
     for it in range(1, max_iter + 1):
-        pap = _apply(row_start, partners, first, col_start, col_pairs, touching, diag, direction, product)
+        pap = _apply(first, partners, touching, diag, direction, product)
         step = rz / pap
         r2 = 0.0
         rz_new = 0.0
@@ -289,7 +292,7 @@ def solve_nonaffine(row_start, partners, first, col_start, col_pairs, touching, 
                 r = residual[i, a] - step * product[i, a]
                 residual[i, a] = r
                 r2 += r * r
-                rz_new += r * r / diag[i]
+                rz_new += r * r * inverse[i]
         if r2 <= goal2:
             return it
         if not math.isfinite(r2):
@@ -298,41 +301,36 @@ def solve_nonaffine(row_start, partners, first, col_start, col_pairs, touching, 
         rz = rz_new
         for i in range(n):
             for a in range(2):
-                direction[i, a] = residual[i, a] / diag[i] + beta * direction[i, a]
+                direction[i, a] = residual[i, a] * inverse[i] + beta * direction[i, a]
     return -1
 
 
 @numba.njit(cache=True, error_model="numpy")
 def _step_velocities(positions, radii, box_length, shift, law, contact_model, b0, rate, tol, max_iter,
-                     row_start, partners, first, col_start, col_pairs, buffers, work, diag, velocities, check_deep):
+                     first, partners, buffers, scratch, work, diag, velocities,
+                     check_deep, warm_start, jacobi):
     """Nonaffine velocities of this configuration into work[0] (the forces are work[1]).
 
     ``velocities`` is the warm start of the contact solve. Returns (status, iterations).
     """
     count = partners.shape[0]  # the buffers may be longer than the list
-    dx = buffers[0][:count]
+    touching = buffers[0][:count]
     dy = buffers[1][:count]
-    sigma = buffers[2][:count]
-    fx = buffers[3][:count]
-    fy = buffers[4][:count]
-    touching = buffers[5][:count]
     w = work[0]
     forces = work[1]
-    forces_module.gather_pairs(positions, radii, first, partners, dx, dy, sigma)
-    deep = forces_module.pair_terms(dx, dy, sigma, box_length, shift, law, fx, fy, touching)
+    deep = forces_module.list_forces(positions, radii, box_length, shift, first, partners, law,
+                                     forces if contact_model else w, scratch, contact_model, touching, dy)
     if check_deep and deep > 0:
         return 3, 0
-    if not contact_model:  # b = 1: w = F
-        forces_module.gather_forces(row_start, col_start, col_pairs, fx, fy, w)
+    if not contact_model:  # b = 1: w = F, already in place
         return 0, 0
-    forces_module.gather_forces(row_start, col_start, col_pairs, fx, fy, forces)
     rhs = work[2]
-    contact_system(row_start, partners, first, col_start, col_pairs, touching, dy, forces, b0, rate, diag, rhs)
+    contact_system(first, partners, touching, dy, forces, b0, rate, diag[0], rhs)
     for i in range(w.shape[0]):
-        w[i, 0] = velocities[i, 0]
-        w[i, 1] = velocities[i, 1]
-    it = solve_nonaffine(row_start, partners, first, col_start, col_pairs, touching, diag, rhs, w,
-                         work[3], work[4], work[5], tol, max_iter)
+        w[i, 0] = velocities[i, 0] if warm_start else 0.0
+        w[i, 1] = velocities[i, 1] if warm_start else 0.0
+    it = solve_nonaffine(first, partners, touching, diag[0], rhs, w, work[3], work[4], work[5], diag[1], tol,
+                         max_iter, jacobi)
     if it < 0:
         return 4, 0
     return 0, it
@@ -342,16 +340,16 @@ def _step_velocities(positions, radii, box_length, shift, law, contact_model, b0
 def _velocities_once(positions, radii, rank, box_length, shift, skin, law, contact_model, b0, rate, tol,
                      max_iter, velocities, work, diag):
     row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length, shift, skin)
-    first, col_start, col_pairs = neighbors.transpose(row_start, partners)
+    first = neighbors.row_of_pairs(row_start)
     buffers = _pair_buffers(partners.shape[0])
     return _step_velocities(positions, radii, box_length, shift, law, contact_model, b0, rate, tol, max_iter,
-                            row_start, partners, first, col_start, col_pairs, buffers, work, diag, velocities,
-                            False)
+                            first, partners, buffers,
+                            np.empty((5, forces_module.BLOCK)), work, diag, velocities, False, True, True)
 
 
 @numba.njit(cache=True, error_model="numpy")
 def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, box_length, strain_per_step, dt,
-                    rate, law, skin, r_max, contact_model, b0, tol, max_iter, work, diag):
+                    rate, law, skin, r_max, contact_model, b0, tol, max_iter, work, diag, warm_start, jacobi):
     """The whole step loop. Returns (status, steps done, CG iterations, list builds)."""
     n = positions.shape[0]
     drift = work[6]  # nonaffine displacement since the last build
@@ -361,8 +359,9 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
     iterations = 0
     max_drift = 0.0
     row_start, partners = neighbors.build_kernel(positions[:0], radii[:0], rank[:0], box_length, 0.0, skin)
-    first, col_start, col_pairs = neighbors.transpose(row_start, partners)
+    first = neighbors.row_of_pairs(row_start)
     buffers = _pair_buffers(0)
+    scratch = np.empty((5, forces_module.BLOCK))
     for k in range(n_steps):
         step = step0 + k
         gamma = step * strain_per_step
@@ -371,7 +370,7 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
         sheared = (step - build_step) * strain_per_step
         if k == 0 or sheared * (2.0 * r_max + 2.0 * max_drift) + 2.0 * max_drift >= skin:
             row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length, shift, skin)
-            first, col_start, col_pairs = neighbors.transpose(row_start, partners)
+            first = neighbors.row_of_pairs(row_start)
             if partners.shape[0] > buffers[0].shape[0]:
                 buffers = _pair_buffers(partners.shape[0] + partners.shape[0] // 8)
             build_step = step
@@ -379,8 +378,8 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
             max_drift = 0.0
             drift[:, :] = 0.0
         status, it = _step_velocities(positions, radii, box_length, shift, law, contact_model, b0, rate, tol,
-                                      max_iter, row_start, partners, first, col_start, col_pairs, buffers, work,
-                                      diag, velocities, True)
+                                      max_iter, first, partners, buffers, scratch,
+                                      work, diag, velocities, True, warm_start, jacobi)
         if status:
             return status, k, iterations, builds
         iterations += it

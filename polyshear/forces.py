@@ -123,41 +123,26 @@ def pair_forces(positions, radii, box_length, shift, row_start, partners, law, f
     return n_contacts, energy, virial_xy, worst
 
 
-# The step loop's form, in three flat passes that the compiler can vectorise:
-# `gather_pairs` copies each pair's raw separation and σ into contiguous arrays,
-# `pair_terms` turns them into pair forces (SIMD sqrt and division), and
-# `gather_forces` sums those per particle over its row (pairs (i, j > i)) and its column
-# (pairs (k < i, i)), both in increasing pair order. A pair that does not touch
-# contributes exact zeros, so the sums do not depend on which non-touching pairs the
-# list holds (the bits of a step do not depend on when the list was rebuilt).
+# The step loop's form: the half list is walked in blocks of BLOCK pairs. For each block
+# the raw separations and σ are gathered into small contiguous buffers (they stay in L1),
+# the pair forces are computed in a flat loop the compiler vectorises (SIMD sqrt and
+# division), and the forces are added to i and subtracted from j in pair order. A pair
+# that does not touch contributes exact zeros, so the sums do not depend on which
+# non-touching pairs the list holds (the bits of a step do not depend on when the list
+# was rebuilt), and memory traffic per step is the list itself: O(N) with no cache cliff.
+BLOCK = 512
 _FAST = {"nsz", "arcp", "contract"}
 
 
-@numba.njit(cache=True, error_model="numpy")
-def gather_pairs(positions, radii, first, partners, dx, dy, sigma):
-    """dx, dy = r_i - r_j (raw, before minimum image) and σ_ij for every listed pair."""
-    for p in range(partners.shape[0]):
-        i = first[p]
-        j = partners[p]
-        dx[p] = positions[i, 0] - positions[j, 0]
-        dy[p] = positions[i, 1] - positions[j, 1]
-        sigma[p] = radii[i] + radii[j]
-
-
-@numba.njit(cache=True, error_model="numpy", fastmath=_FAST)
-def pair_terms(dx, dy, sigma, box_length, shift, law, fx, fy, touching):
-    """Pair forces on i (fx, fy) and 1.0/0.0 touching flags; dy becomes minimum-image.
-
-    Returns the number of pairs overlapping by more than half their contact distance.
-    """
+@numba.njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
+def _block_terms(dx, dy, sigma, m, box_length, shift, durian, fx, fy):
     half = 0.5 * box_length
     inverse = 1.0 / box_length
-    durian = 1.0 if law == 0 else 0.0  # the magnitude is overlap / (durian·σ + 1 - durian)
     deep = 0
-    for p in range(dx.shape[0]):
-        x = dx[p]
-        y = dy[p]
-        s = sigma[p]
+    for q in range(m):
+        x = dx[q]
+        y = dy[q]
+        s = sigma[q]
         up = y > half
         down = y < -half
         y = y - box_length if up else (y + box_length if down else y)
@@ -165,30 +150,57 @@ def pair_terms(dx, dy, sigma, box_length, shift, law, fx, fy, touching):
         x -= box_length * np.floor(x * inverse + 0.5)
         d = np.sqrt(x * x + y * y)
         overlap = np.maximum(s - d, 0.0)
+        # magnitude overlap / σ (durian) or overlap (harmonic), along r_ij / d
         scale = overlap / (d * (durian * s + 1.0 - durian))
-        fx[p] = scale * x
-        fy[p] = scale * y
-        dy[p] = y
-        touching[p] = 1.0 if overlap > 0.0 else 0.0
+        fx[q] = scale * x
+        fy[q] = scale * y
+        dy[q] = y
+        sigma[q] = 1.0 if overlap > 0.0 else 0.0
         deep += overlap > 0.5 * s
     return deep
 
 
 @numba.njit(cache=True, error_model="numpy")
-def gather_forces(row_start, col_start, col_pairs, fx, fy, forces):
-    """forces[i] = Σ_row f_p - Σ_column f_p (the half list's pair forces, per particle)."""
+def list_forces(positions, radii, box_length, shift, first, partners, law, forces, scratch, record, touching, dy_min):
+    """Contact forces into ``forces`` (N, 2) from the pairs (first[p], partners[p]).
+
+    ``scratch`` is (5, BLOCK). With ``record``, touching[p] (1.0 / 0.0) and the
+    minimum-image y_i - y_j of every pair are written too. Returns the number of pairs
+    overlapping by more than half their contact distance.
+    """
+    durian = 1.0 if law == 0 else 0.0
     for i in range(forces.shape[0]):
-        sx = 0.0
-        sy = 0.0
-        for p in range(row_start[i], row_start[i + 1]):
-            sx += fx[p]
-            sy += fy[p]
-        for q in range(col_start[i], col_start[i + 1]):
-            p = col_pairs[q]
-            sx -= fx[p]
-            sy -= fy[p]
-        forces[i, 0] = sx
-        forces[i, 1] = sy
+        forces[i, 0] = 0.0
+        forces[i, 1] = 0.0
+    dx = scratch[0]
+    dy = scratch[1]
+    sigma = scratch[2]
+    fx = scratch[3]
+    fy = scratch[4]
+    block = scratch.shape[1]
+    count = partners.shape[0]
+    deep = 0
+    for p0 in range(0, count, block):
+        m = min(block, count - p0)
+        for q in range(m):
+            i = first[p0 + q]
+            j = partners[p0 + q]
+            dx[q] = positions[i, 0] - positions[j, 0]
+            dy[q] = positions[i, 1] - positions[j, 1]
+            sigma[q] = radii[i] + radii[j]
+        deep += _block_terms(dx, dy, sigma, m, box_length, shift, durian, fx, fy)
+        for q in range(m):
+            i = first[p0 + q]
+            j = partners[p0 + q]
+            forces[i, 0] += fx[q]
+            forces[i, 1] += fy[q]
+            forces[j, 0] -= fx[q]
+            forces[j, 1] -= fy[q]
+        if record:
+            for q in range(m):
+                touching[p0 + q] = sigma[q]
+                dy_min[p0 + q] = dy[q]
+    return deep
 
 
 _EMPTY_I = np.zeros(0, dtype=np.int64)

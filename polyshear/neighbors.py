@@ -164,24 +164,10 @@ def build_kernel(positions, radii, rank, box_length, shift, skin):
 
 
 @numba.njit(cache=True)
-def transpose(row_start, partners):
-    """Per-pair lower index ``first`` (P,), and the pairs grouped by their upper index:
-    ``col_start`` (N + 1,), ``col_pairs`` (P,) pair indices, increasing within a group."""
-    n = row_start.shape[0] - 1
-    count = partners.shape[0]
-    first = np.empty(count, dtype=np.int64)
-    for i in range(n):
+def row_of_pairs(row_start):
+    """The lower index i of every pair (P,), i.e. the CSR rows expanded."""
+    first = np.empty(row_start[-1], dtype=np.int64)
+    for i in range(row_start.shape[0] - 1):
         for p in range(row_start[i], row_start[i + 1]):
             first[p] = i
-    col_start = np.zeros(n + 1, dtype=np.int64)
-    for p in range(count):
-        col_start[partners[p] + 1] += 1
-    for i in range(n):
-        col_start[i + 1] += col_start[i]
-    fill = col_start[:-1].copy()
-    col_pairs = np.empty(count, dtype=np.int64)
-    for p in range(count):
-        j = partners[p]
-        col_pairs[fill[j]] = p
-        fill[j] += 1
-    return first, col_start, col_pairs
+    return first

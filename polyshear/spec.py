@@ -35,8 +35,11 @@ class SimulationSpec:
     # contact model: background drag b0 toward the imposed flow, in units of the
     # contact drag b; small, so that the paper's relative-velocity dissipation dominates
     background_drag: float = 0.01
-    # contact model: relative residual at which the velocity solve stops
-    solver_tolerance: float = 1e-6
+    # contact model: relative residual at which the velocity solve stops. Measured
+    # (benchmarks/bench_simulate.py, N = 2500, alpha = 10): over one frame (Δγ = 0.005) the
+    # nonaffine displacements differ from a 1e-10 solve by 0.04 % rms at 1e-4 (0.4 % at
+    # 1e-3), at 7 CG iterations per step instead of 39 at 1e-6
+    solver_tolerance: float = 1e-4
 
     def __post_init__(self) -> None:
         validate(self)
