@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 import xarray as xr
-from hypothesis import given, strategies as st
+from hypothesis import given, settings, strategies as st
 
 from polyshear import dynamics, schema, simulate, trajectory
 from polyshear.errors import InputError
@@ -291,3 +291,36 @@ def test_damaged_partial_run_is_reported_in_one_line(tmp_path, monkeypatch):
     (trajectory.PartialRun(out).dir / "spec.json").write_text("{")
     with pytest.raises(InputError, match=r"spec.json is damaged"):
         simulate.run_simulation(SPEC, out, progress=False)
+
+
+@st.composite
+def small_specs(draw):
+    distribution = draw(st.sampled_from(["exponential", "bidisperse"]))
+    return SimulationSpec(
+        distribution=distribution, alpha=draw(st.sampled_from([2.0, 3.0])), n=draw(st.integers(30, 60)),
+        phi=draw(st.sampled_from([0.88, 0.93])), strain_rate=1e-2, record_every=0.01,
+        transient=draw(st.sampled_from([0.0, 0.02, 0.035])), strain=draw(st.sampled_from([0.06, 0.09])), dt=0.1,
+        dissipation=draw(st.sampled_from(["contact", "mean-field"])),
+        contact_law=draw(st.sampled_from(["durian", "harmonic"])), seed=draw(st.integers(0, 3)))
+
+
+@settings(max_examples=8)
+@given(small_specs(), st.integers(1, 12))
+def test_interrupted_anywhere_then_resumed_equals_uninterrupted(tmp_path_factory, spec, stop_at):
+    folder = tmp_path_factory.mktemp("any")
+    reference = simulate.run_simulation(spec, folder / "ref.nc", progress=False)
+    stop_at = min(stop_at, len(simulate.schedule(spec)))
+    original, calls = dynamics.Integrator.advance, []
+
+    def interrupted(self, state, n):
+        calls.append(n)
+        if len(calls) == stop_at:
+            raise KeyboardInterrupt
+        return original(self, state, n)
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(dynamics.Integrator, "advance", interrupted)
+        with pytest.raises(KeyboardInterrupt):
+            simulate.run_simulation(spec, folder / "t.nc", progress=False)
+    simulate.run_simulation(spec, folder / "t.nc", progress=False)
+    assert_same_trajectory(folder / "t.nc", reference)
