@@ -87,3 +87,13 @@ def test_cli_writes_results_and_refuses_bad_input(traj, tmp_path):
     run = _cli(str(not_traj), "--out", str(tmp_path / "bad.nc"))
     assert run.returncode == 2 and "not a valid" in run.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.nc", "t.nc", "x.nc"]
+
+
+def test_a_distributed_client_gives_the_same_result(traj):
+    from dask.distributed import Client, LocalCluster
+
+    ref = analyze(traj, AnalysisOptions(**OPTS))
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=":0") as cluster:
+        with Client(cluster):
+            res = analyze(traj.chunk({"frame": 5}), AnalysisOptions(**OPTS, chunk_windows=2))
+    xr.testing.assert_allclose(res, ref, rtol=1e-10, atol=1e-14)

@@ -153,9 +153,7 @@ def accumulate(ds: xr.Dataset, options: AnalysisOptions = AnalysisOptions(), pro
                           ends[w0:w1] - f0, radius, bin_of, n_bins, L, classes, options.grid,
                           options.affine_y, options.relative, options.d2min_factor,
                           dask_key_name=f"polyshear-chunk-{k}-{token}"))
-    kwargs = {} if num_workers is None else dict(scheduler="threads", num_workers=num_workers)
-    with _progress_bar(len(tasks), progress):
-        parts = dask.compute(*tasks, **kwargs)
+    parts = _compute(tasks, progress, num_workers)
     sums = {}
     for (b, _, _), part in zip(plan, parts):
         for key, val in part.items():
@@ -165,6 +163,33 @@ def accumulate(ds: xr.Dataset, options: AnalysisOptions = AnalysisOptions(), pro
     block_windows = np.bincount([b for b, _, _ in plan], weights=[w1 - w0 for _, w0, w1 in plan], minlength=n_blocks)
     return dict(sums=sums, edges=edges, ranges=ranges, radius=radius, n_windows=int(starts.size),
                 block_windows=block_windows, starts=starts, ends=ends, strain=strain)
+
+
+def _compute(tasks, progress: bool, num_workers: int | None):
+    """Run the chunk tasks: on the active dask.distributed client if there is one (and no
+    thread count was asked for), else on dask's local threads; a tqdm bar if asked."""
+    import dask
+
+    client = None
+    if num_workers is None:
+        try:
+            from distributed import get_client
+
+            client = get_client()
+        except (ImportError, ValueError):  # ValueError: no client is running
+            client = None
+    if client is not None:
+        from distributed import as_completed
+        from tqdm import tqdm
+
+        futures = client.compute(tasks)
+        if progress:
+            for _ in tqdm(as_completed(futures), total=len(futures), desc="analyze", unit="chunk"):
+                pass
+        return client.gather(futures)
+    kwargs = {} if num_workers is None else dict(scheduler="threads", num_workers=num_workers)
+    with _progress_bar(len(tasks), progress):
+        return dask.compute(*tasks, **kwargs)
 
 
 class _progress_bar:
