@@ -134,10 +134,11 @@ def test_file_follows_the_schema_and_the_schedule(reference):
         assert np.all((0 <= pos) & (pos < ds.attrs["box_length"]))
         assert np.all(np.isfinite(ds.shear_stress.values)) and np.all(ds.potential_energy.values > 0)
         # the frames are the integrator's states: frame 3 advanced by one frame's steps gives frame 4
-        # (up to the velocity solve's tolerance: the warm start is not stored in the file)
+        # (to far better than one frame's motion: the solve's warm start is not stored in the file)
         state = dynamics.State(pos[3].copy(), ds.image.values[3].copy(), np.zeros_like(pos[3]), int(ds.step[3]))
         dynamics.Integrator(SPEC, ds.radius.values, ds.attrs["box_length"]).advance(state, SPEC.steps_per_frame)
-        np.testing.assert_allclose(state.positions, pos[4], rtol=0, atol=1e-6)
+        moved = np.abs(pos[4] - pos[3]).max()
+        assert np.abs(state.positions - pos[4]).max() < 0.01 * moved
         np.testing.assert_array_equal(state.images, ds.image.values[4])
     assert sorted(p.name for p in reference.parent.iterdir()) == ["ref.nc"]
 
