@@ -10,7 +10,8 @@ Tables (medians of repeated timed chunks, after a warm-up that includes compilat
    (benchmarks/lammps_peer.py), with a check that both follow the same trajectory.
 3. Projected wall time of one paper-scale run (N = 2500, strain 10, dt = 0.1).
 4. Contact solve: warm start, Jacobi preconditioner and tolerance, each switched alone.
-5. Largest stable dt per model (short runs at doubling dt until UnstableError).
+5. Largest stable dt per model (short runs at growing dt until UnstableError).
+6. Verlet skin: pairs in the list against rebuilds.
 Packings are cached in /tmp (they are deterministic from the spec).
 """
 
@@ -24,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from polyshear import packing
-from polyshear.dynamics import Integrator, State, UnstableError
+from polyshear import box, neighbors, packing
+from polyshear.dynamics import Integrator, State, UnstableError, strain
 from polyshear.spec import SimulationSpec
 
 CACHE = Path("/tmp/polyshear_bench_packings")
@@ -44,41 +45,58 @@ def cached_packing(spec: SimulationSpec):
     return radii, positions, box_length
 
 
+def timed(run, repeats: int):
+    """Median (CPU seconds of this thread, wall seconds) of ``repeats`` calls of ``run()``.
+
+    CPU time of the thread is the figure quoted: the machine is shared, and it does not
+    count the time this process waits for a core (wall time is printed beside it).
+    """
+    cpu, wall = [], []
+    for _ in range(repeats):
+        c, w = time.thread_time(), time.perf_counter()
+        run()
+        cpu.append(time.thread_time() - c)
+        wall.append(time.perf_counter() - w)
+    return float(np.median(cpu)), float(np.median(wall))
+
+
 def time_steps(integ: Integrator, state: State, seconds: float = 0.25, repeats: int = 7):
-    """Median seconds per step over ``repeats`` chunks of about ``seconds`` each; CG iterations per step."""
+    """(CPU s/step, wall s/step, CG iterations/step): medians over chunks of about ``seconds``."""
     integ.advance(state, 5)  # compile / warm up
     t = time.perf_counter()
     integ.advance(state, 20)
     per_step = max((time.perf_counter() - t) / 20, 1e-7)
     chunk = max(10, int(seconds / per_step))
-    samples, iterations = [], 0
-    for _ in range(repeats):
-        t = time.perf_counter()
+    iterations = []
+
+    def run():
         integ.advance(state, chunk)
-        samples.append((time.perf_counter() - t) / chunk)
-        iterations += integ.solver_iterations
-    return float(np.median(samples)), iterations / (repeats * chunk)
+        iterations.append(integ.solver_iterations)
+
+    cpu, wall = timed(run, repeats)
+    return cpu / chunk, wall / chunk, sum(iterations) / (repeats * chunk)
 
 
 def scaling_table(sizes, models=("mean-field", "contact")):
     print("\n## 1. cost per step, alpha = 10, phi = 0.93, durian law, dt = 0.1")
-    print(f"{'N':>7} {'model':>11} {'us/step':>10} {'ns/particle-step':>17} {'vs N=2500':>10} {'contact/mf':>11} {'CG it/step':>11}")
+    print(f"{'N':>7} {'model':>11} {'us/step':>10} {'(wall)':>9} {'ns/particle-step':>17} {'vs N=2500':>10}"
+          f" {'contact/mf':>11} {'CG it/step':>11}")
     rows = {}
     for n in sizes:
         spec = SimulationSpec(n=n)
         radii, positions, box_length = cached_packing(spec)
         for model in models:
             integ = Integrator(spec.replace(dissipation=model), radii, box_length)
-            sec, its = time_steps(integ, State.at_rest(positions), seconds=0.3 if model == "mean-field" else 0.6,
-                                  repeats=7 if n <= 10_000 else 5)
-            rows[n, model] = (sec, its)
+            rows[n, model] = time_steps(integ, State.at_rest(positions),
+                                        seconds=0.3 if model == "mean-field" else 0.6, repeats=7 if n <= 10_000 else 5)
     for n in sizes:
         for model in models:
-            sec, its = rows[n, model]
+            sec, wall, its = rows[n, model]
             per = sec / n
             ref = rows[2500, model][0] / 2500 if (2500, model) in rows else float("nan")
             ratio = sec / rows[n, "mean-field"][0] if model == "contact" and (n, "mean-field") in rows else float("nan")
-            print(f"{n:>7} {model:>11} {sec * 1e6:>10.1f} {per * 1e9:>17.2f} {per / ref:>10.2f} {ratio:>11.2f} {its:>11.1f}")
+            print(f"{n:>7} {model:>11} {sec * 1e6:>10.1f} {wall * 1e6:>9.1f} {per * 1e9:>17.2f} {per / ref:>10.2f}"
+                  f" {ratio:>11.2f} {its:>11.1f}")
     return rows
 
 
@@ -90,14 +108,15 @@ def lammps_table(steps: int):
     spec = SimulationSpec(n=2500, dissipation="mean-field", contact_law="harmonic")
     radii, positions, box_length = cached_packing(spec)
     ours, theirs = [], []
-    for _ in range(3):  # interleaved, so both see the same machine load
-        ours.append(time_steps(Integrator(spec, radii, box_length), State.at_rest(positions), repeats=3)[0])
-        theirs.append(lammps_peer.run_lammps(radii, positions, box_length, steps)[0])
-    a, b = float(np.median(ours)), float(np.median(theirs))
-    print(f"{'code':>10} {'us/step':>10}")
-    print(f"{'polyshear':>10} {a * 1e6:>10.1f}")
-    print(f"{'LAMMPS':>10} {b * 1e6:>10.1f}")
-    print(f"LAMMPS / polyshear = {b / a:.1f}x")
+    for _ in range(5):  # interleaved, so both see the same machine load
+        ours.append(time_steps(Integrator(spec, radii, box_length), State.at_rest(positions), repeats=3)[:2])
+        theirs.append(lammps_peer.run_lammps(radii, positions, box_length, steps)[:2])
+    a, aw = np.median(ours, axis=0)
+    b, bw = np.median(theirs, axis=0)
+    print(f"{'code':>10} {'us/step':>10} {'(wall)':>9}")
+    print(f"{'polyshear':>10} {a * 1e6:>10.1f} {aw * 1e6:>9.1f}")
+    print(f"{'LAMMPS':>10} {b * 1e6:>10.1f} {bw * 1e6:>9.1f}")
+    print(f"LAMMPS / polyshear = {b / a:.1f}x (CPU), {bw / aw:.1f}x (wall)")
     check = lammps_peer.trajectory_difference(radii, positions, box_length, 2000)
     print("same system? after 2000 steps: max |r_polyshear - r_LAMMPS| = {max_difference:.2e}, rms {rms_difference:.2e};"
           " rms nonaffine displacement {rms_nonaffine:.2e} (max {max_nonaffine:.2e}); LAMMPS tilt {lammps_tilt:.6f},"
@@ -112,7 +131,8 @@ def paper_run_table(rows):
     for model in ("mean-field", "contact"):
         if (2500, model) in rows:
             sec = rows[2500, model][0]
-            print(f"{model:>11}: {steps} steps x {sec * 1e6:.1f} us = {steps * sec / 60:.1f} min")
+            print(f"{model:>11}: {steps} steps x {sec * 1e6:.1f} us = {steps * sec / 60:.1f} min"
+                  " (+ frames, written by the run loop)")
 
 
 def solver_table(n: int):
@@ -120,21 +140,92 @@ def solver_table(n: int):
     spec = SimulationSpec(n=n, dissipation="contact")
     radii, positions, box_length = cached_packing(spec.replace(dissipation="mean-field"))
     # start from a state already sheared a little, so that the warm start is realistic
-    state = State.at_rest(positions)
-    Integrator(spec, radii, box_length).advance(state, 200)
-    print(f"{'variant':>34} {'CG it/step':>11} {'us/step':>10}")
-    variants = [("default (warm, Jacobi, tol 1e-6)", {}, True, True),
+    start = State.at_rest(positions)
+    Integrator(spec, radii, box_length).advance(start, 1000)
+    window = round(spec.record_every / spec.strain_per_step)  # one frame, Δγ = 0.005
+    reference = None
+    print(f"{'variant':>34} {'CG it/step':>11} {'us/step':>10}   rms error of the frame's nonaffine displacement")
+    variants = [("tol 1e-10 (reference)", {"solver_tolerance": 1e-10}, True, True),
+                ("default (warm, Jacobi, tol 1e-4)", {}, True, True),
                 ("cold start (w0 = 0)", {}, False, True),
                 ("no preconditioner", {}, True, False),
-                ("tol 1e-4", {"solver_tolerance": 1e-4}, True, True),
-                ("tol 1e-8", {"solver_tolerance": 1e-8}, True, True),
-                ("b0/b = 0.1", {"background_drag": 0.1}, True, True),
-                ("b0/b = 0.001", {"background_drag": 0.001}, True, True)]
+                ("tol 1e-3", {"solver_tolerance": 1e-3}, True, True),
+                ("tol 1e-5", {"solver_tolerance": 1e-5}, True, True),
+                ("tol 1e-6", {"solver_tolerance": 1e-6}, True, True),
+                ("tol 1e-8", {"solver_tolerance": 1e-8}, True, True)]
     for name, changes, warm, jacobi in variants:
         integ = Integrator(spec.replace(**changes), radii, box_length)
         integ.warm_start, integ.jacobi = warm, jacobi
-        sec, its = time_steps(integ, state.copy(), seconds=0.4, repeats=3)
-        print(f"{name:>34} {its:>11.1f} {sec * 1e6:>10.1f}")
+        state = start.copy()
+        cpu, _ = timed(lambda: integ.advance(state, window), 1)
+        its = integ.solver_iterations / window
+        moved = nonaffine_displacement(start, state, spec, box_length)
+        if reference is None:
+            reference = moved
+            error = f"(rms |dr_NA| = {np.sqrt(np.mean(np.sum(moved**2, axis=1))):.3g})"
+        else:
+            rms_na = np.sqrt(np.mean(np.sum(reference**2, axis=1)))
+            error = f"{np.sqrt(np.mean(np.sum((moved - reference) ** 2, axis=1))) / rms_na:.1e} of rms |dr_NA|"
+        print(f"{name:>34} {its:>11.1f} {cpu / window * 1e6:>10.1f}   {error}")
+
+
+def background_drag_table(n: int):
+    print(f"\n## 4b. contact model, N = {n}: background drag b0/b (cost; its share of the dissipation)")
+    radii, positions, box_length = cached_packing(SimulationSpec(n=n))
+    print(f"{'b0/b':>8} {'CG it/step':>11} {'us/step':>10} {'b0 share of dissipated power':>30}")
+    for b0 in (0.1, 0.03, 0.01, 0.003, 0.001):
+        spec = SimulationSpec(n=n, dissipation="contact", background_drag=b0)
+        integ = Integrator(spec, radii, box_length)
+        state = State.at_rest(positions)
+        integ.advance(state, 2000)
+        cpu, its = time_steps(integ, state, seconds=0.4, repeats=3)[0::2]
+        share = background_share(integ, state, spec)
+        print(f"{b0:>8g} {its:>11.1f} {cpu * 1e6:>10.1f} {share:>30.2%}")
+
+
+def nonaffine_displacement(start: State, end: State, spec: SimulationSpec, box_length: float) -> np.ndarray:
+    """Δr_NA = Δu - Δγ·u_y(start) x̂ from unwrapped positions u (box.py), (N, 2)."""
+    u0 = box.unwrap(start.positions, start.images, box_length, box.offset(strain(spec, start), box_length))
+    u1 = box.unwrap(end.positions, end.images, box_length, box.offset(strain(spec, end), box_length))
+    moved = u1 - u0
+    moved[:, 0] -= (strain(spec, end) - strain(spec, start)) * u0[:, 1]
+    return moved
+
+
+def background_share(integ: Integrator, state: State, spec: SimulationSpec) -> float:
+    """Fraction of the dissipated power b0 Σ w² + b Σ_contacts |Δv|² that the background drag takes."""
+    w = state.velocities
+    L = integ.box_length
+    shift = box.offset(strain(spec, state), L)
+    row_start, partners = neighbors.build(state.positions, integ.radii, L, shift, skin=0.0)
+    i = np.repeat(np.arange(len(w)), np.diff(row_start))
+    j = partners.astype(np.int64)
+    dy = state.positions[i, 1] - state.positions[j, 1]
+    rows = np.round(dy / L)
+    dy -= rows * L
+    dx = state.positions[i, 0] - state.positions[j, 0] - rows * shift
+    dx -= L * np.round(dx / L)
+    touching = np.hypot(dx, dy) < integ.radii[i] + integ.radii[j]
+    dv = w[j] - w[i]
+    dv[:, 0] -= spec.strain_rate * dy  # the affine velocity difference γ̇ (y_j - y_i)
+    contacts = float(np.sum(dv[touching] ** 2))
+    background = spec.background_drag * float(np.sum(w**2))
+    return background / (background + contacts)
+
+
+def skin_table(n: int):
+    print(f"\n## 6. Verlet skin, mean-field, N = {n}: list length against rebuilds")
+    radii, positions, box_length = cached_packing(SimulationSpec(n=n))
+    spec = SimulationSpec(n=n, dissipation="mean-field")
+    print(f"{'skin':>6} {'pairs':>7} {'builds/1000 steps':>18} {'us/step':>9}")
+    for skin in (0.2, 0.35, 0.5, 0.8):
+        integ = Integrator(spec, radii, box_length, skin=skin)
+        state = State.at_rest(positions)
+        integ.advance(state, 3000)
+        pairs = len(neighbors.build(state.positions, radii, box_length,
+                                    box.offset(strain(spec, state), box_length), skin)[1])
+        cpu, _ = timed(lambda: integ.advance(state, 3000), 3)
+        print(f"{skin:>6g} {pairs:>7} {integ.rebuilds / 3:>18.1f} {cpu / 3000 * 1e6:>9.1f}")
 
 
 def stable_dt_table(n: int, steps: int):
@@ -159,9 +250,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="N = 1000, 2500 only")
     parser.add_argument("--no-lammps", action="store_true")
-    parser.add_argument("--only", choices=["scaling", "lammps", "solver", "dt"], nargs="*")
+    parser.add_argument("--only", choices=["scaling", "lammps", "solver", "dt", "skin"], nargs="*")
     args = parser.parse_args()
-    only = set(args.only or ["scaling", "lammps", "solver", "dt"])
+    only = set(args.only or ["scaling", "lammps", "solver", "dt", "skin"])
     sizes = [1000, 2500] if args.quick else [1000, 2500, 10_000, 40_000]
     print(f"polyshear simulator benchmark, {time.strftime('%Y-%m-%d %H:%M')} UTC, {os.cpu_count()} cores (1 used)")
     rows = scaling_table(sizes) if "scaling" in only else {}
@@ -170,8 +261,11 @@ def main() -> None:
     paper_run_table(rows)
     if "solver" in only:
         solver_table(2500)
+        background_drag_table(2500)
     if "dt" in only:
         stable_dt_table(1000, 3000)
+    if "skin" in only:
+        skin_table(2500)
 
 
 if __name__ == "__main__":

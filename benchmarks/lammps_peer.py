@@ -64,17 +64,18 @@ def _lammps(data_path: Path, strain_rate: float, dt: float):
 
 
 def run_lammps(radii, positions, box_length, n_steps: int, strain_rate=1e-4, dt=0.1, workdir=Path("/tmp")):
-    """Seconds per step of LAMMPS on this packing (after a short warm-up), and the final positions."""
+    """(CPU seconds per step of this thread, wall seconds per step, final positions) of LAMMPS on
+    this packing, after a short warm-up (LAMMPS runs in this thread through its library)."""
     data = Path(workdir) / "polyshear_lammps.data"
     write_data(data, radii, positions, box_length)
     lmp = _lammps(data, strain_rate, dt)
     lmp.command("run 10")
-    start = time.perf_counter()
+    cpu, wall = time.thread_time(), time.perf_counter()
     lmp.command(f"run {n_steps}")
-    seconds = (time.perf_counter() - start) / n_steps
+    cpu, wall = (time.thread_time() - cpu) / n_steps, (time.perf_counter() - wall) / n_steps
     final = _positions(lmp)
     lmp.close()
-    return seconds, final
+    return cpu, wall, final
 
 
 def _positions(lmp) -> np.ndarray:

@@ -206,45 +206,61 @@ def _offset(gamma, box_length):
 
 @numba.njit(cache=True)
 def _pair_buffers(count):
-    """touching flags and minimum-image Δy for ``count`` pairs (allocated only when a list is built)."""
+    """Per-pair scratch for ``count`` pairs (allocated only when a list is built): touching
+    flags, minimum-image Δy, and the compacted contacts (i, j, Δy) of the contact model."""
     m = max(count, 1)
-    return np.empty(m), np.empty(m)
+    return (np.empty(m), np.empty(m), np.empty(m, dtype=np.uint32), np.empty(m, dtype=np.uint32), np.empty(m))
 
 
 @numba.njit(cache=True, error_model="numpy")
-def contact_system(first, partners, touching, dy, forces, b0, rate, diag, rhs):
+def compact_contacts(first, partners, touching, dy, contact_i, contact_j, contact_dy):
+    """The touching pairs, in list order, into contact_i/j/dy; returns their number.
+
+    Only the touching pairs enter the solve, in the same order whatever else the list
+    holds, so the solve's bits do not depend on when the list was built.
+    """
+    m = 0
+    for p in range(partners.shape[0]):
+        if touching[p] > 0.0:
+            contact_i[m] = first[p]
+            contact_j[m] = partners[p]
+            contact_dy[m] = dy[p]
+            m += 1
+    return m
+
+
+@numba.njit(cache=True, error_model="numpy")
+def contact_system(contact_i, contact_j, contact_dy, forces, b0, rate, diag, rhs):
     """Diagonal b0 + z_i (N,) and right-hand side F_i + γ̇ Σ_j Δy_ji x̂ (N, 2) of the solve (b = 1).
 
-    ``dy`` holds the minimum-image y_i - y_j of each pair (i, j), ``touching`` 1.0/0.0.
+    ``contact_dy`` holds the minimum-image y_i - y_j of each contact (i, j).
     """
     for i in range(forces.shape[0]):
         diag[i] = b0
         rhs[i, 0] = forces[i, 0]
         rhs[i, 1] = forces[i, 1]
-    for p in range(partners.shape[0]):
-        i = first[p]
-        j = partners[p]
-        t = touching[p]
-        diag[i] += t
-        diag[j] += t
-        rhs[i, 0] -= rate * t * dy[p]  # γ̇ (y_j - y_i)
-        rhs[j, 0] += rate * t * dy[p]
+    for c in range(contact_i.shape[0]):
+        i = contact_i[c]
+        j = contact_j[c]
+        diag[i] += 1.0
+        diag[j] += 1.0
+        rhs[i, 0] -= rate * contact_dy[c]  # γ̇ (y_j - y_i)
+        rhs[j, 0] += rate * contact_dy[c]
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _apply(first, partners, touching, diag, v, out):
-    """out = (diag - contact adjacency) v; returns v·out. Pair order, like the forces."""
+def _apply(contact_i, contact_j, diag, v, out):
+    """out = (diag - contact adjacency) v; returns v·out."""
     for i in range(v.shape[0]):
         out[i, 0] = diag[i] * v[i, 0]
         out[i, 1] = diag[i] * v[i, 1]
-    for p in range(partners.shape[0]):
-        i = first[p]
-        j = partners[p]
-        t = touching[p]
-        out[i, 0] -= t * v[j, 0]
-        out[i, 1] -= t * v[j, 1]
-        out[j, 0] -= t * v[i, 0]
-        out[j, 1] -= t * v[i, 1]
+    for c in range(contact_i.shape[0]):
+        i = contact_i[c]
+        j = contact_j[c]
+        out[i, 0] -= v[j, 0]
+        out[i, 1] -= v[j, 1]
+        out[j, 0] -= v[i, 0]
+        out[j, 1] -= v[i, 1]
     dot = 0.0
     for i in range(v.shape[0]):
         dot += v[i, 0] * out[i, 0] + v[i, 1] * out[i, 1]
@@ -252,8 +268,7 @@ def _apply(first, partners, touching, diag, v, out):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def solve_nonaffine(first, partners, touching, diag, rhs, w, residual, direction, product, inverse, tol, max_iter,
-                    jacobi):
+def solve_nonaffine(contact_i, contact_j, diag, rhs, w, residual, direction, product, inverse, tol, max_iter, jacobi):
     """Jacobi-preconditioned CG for (b0 + z_i) w_i - Σ_j w_j = rhs_i (b = 1), from w in place.
 
     Stops at ‖r‖ <= tol·‖rhs‖. Returns the iteration count, or -1 if it did not converge.
@@ -269,7 +284,7 @@ def solve_nonaffine(first, partners, touching, diag, rhs, w, residual, direction
         w[:, :] = 0.0
         return 0
     goal2 = tol * tol * norm_rhs2
-    _apply(first, partners, touching, diag, w, product)
+    _apply(contact_i, contact_j, diag, w, product)
     r2 = 0.0
     rz = 0.0
     for i in range(n):
@@ -282,7 +297,7 @@ def solve_nonaffine(first, partners, touching, diag, rhs, w, residual, direction
     if r2 <= goal2:
         return 0
     for it in range(1, max_iter + 1):
-        pap = _apply(first, partners, touching, diag, direction, product)
+        pap = _apply(contact_i, contact_j, diag, direction, product)
         step = rz / pap
         r2 = 0.0
         rz_new = 0.0
@@ -325,12 +340,15 @@ def _step_velocities(positions, radii, box_length, shift, law, contact_model, b0
     if not contact_model:  # b = 1: w = F, already in place
         return 0, 0
     rhs = work[2]
-    contact_system(first, partners, touching, dy, forces, b0, rate, diag[0], rhs)
+    m = compact_contacts(first, partners, touching, dy, buffers[2], buffers[3], buffers[4])
+    contact_i = buffers[2][:m]
+    contact_j = buffers[3][:m]
+    contact_system(contact_i, contact_j, buffers[4][:m], forces, b0, rate, diag[0], rhs)
     for i in range(w.shape[0]):
         w[i, 0] = velocities[i, 0] if warm_start else 0.0
         w[i, 1] = velocities[i, 1] if warm_start else 0.0
-    it = solve_nonaffine(first, partners, touching, diag[0], rhs, w, work[3], work[4], work[5], diag[1], tol,
-                         max_iter, jacobi)
+    it = solve_nonaffine(contact_i, contact_j, diag[0], rhs, w, work[3], work[4], work[5], diag[1], tol, max_iter,
+                         jacobi)
     if it < 0:
         return 4, 0
     return 0, it

@@ -16,7 +16,7 @@ can add nothing wrong. When the window would wrap onto itself (a box not much la
 than the search range) every cell is scanned instead, which stays correct.
 
 Output (sorted, hence deterministic): CSR arrays ``row_start`` (N + 1,) int64 and
-``partners`` (P,) int32; the partners j > i of particle i are
+``partners`` (P,) uint32 (unsigned: kernels index without wrap-around checks); the partners j > i of particle i are
 ``partners[row_start[i]:row_start[i + 1]]`` in increasing order.
 
 Validity and rebuild rule (used by `polyshear.dynamics`): the list holds every pair
@@ -147,7 +147,7 @@ def build_kernel(positions, radii, rank, box_length, shift, skin):
     for i in range(n):
         row_start[i + 1] += row_start[i]
     fill = row_start[:-1].copy()
-    partners = np.empty(count, dtype=np.int32)
+    partners = np.empty(count, dtype=np.uint32)
     for p in range(count):
         partners[fill[first[p]]] = second[p]
         fill[first[p]] += 1
@@ -166,7 +166,7 @@ def build_kernel(positions, radii, rank, box_length, shift, skin):
 @numba.njit(cache=True)
 def row_of_pairs(row_start):
     """The lower index i of every pair (P,), i.e. the CSR rows expanded."""
-    first = np.empty(row_start[-1], dtype=np.int64)
+    first = np.empty(row_start[-1], dtype=np.uint32)
     for i in range(row_start.shape[0] - 1):
         for p in range(row_start[i], row_start[i + 1]):
             first[p] = i
