@@ -39,29 +39,36 @@ def minimum_image(dx, dy, box_length, shift):
     return dx, dy
 
 
+@numba.njit(cache=True, inline="always")
+def wrap_one(x, y, n_x, n_y, box_length, shift):
+    """One particle of `wrap`: (x, y, n_x, n_y) mapped into [0, L)² (for kernels that fuse it)."""
+    # loop until inside: y = -1e-300 + L rounds to L and needs a second pass
+    while not (0.0 <= y < box_length):
+        if y >= box_length:
+            y -= box_length
+            x -= shift
+            n_y += 1
+        else:
+            y += box_length
+            x += shift
+            n_y -= 1
+    while not (0.0 <= x < box_length):
+        if x >= box_length:
+            x -= box_length
+            n_x += 1
+        else:
+            x += box_length
+            n_x -= 1
+    return x, y, n_x, n_y
+
+
 @numba.njit(cache=True)
 def wrap(positions, images, box_length, shift):
     """Map positions back into [0, L)² in place, updating the image counts."""
     for i in range(positions.shape[0]):
-        x, y = positions[i, 0], positions[i, 1]
-        # loop until inside: y = -1e-300 + L rounds to L and needs a second pass
-        while not (0.0 <= y < box_length):
-            if y >= box_length:
-                y -= box_length
-                x -= shift
-                images[i, 1] += 1
-            else:
-                y += box_length
-                x += shift
-                images[i, 1] -= 1
-        while not (0.0 <= x < box_length):
-            if x >= box_length:
-                x -= box_length
-                images[i, 0] += 1
-            else:
-                x += box_length
-                images[i, 0] -= 1
+        x, y, n_x, n_y = wrap_one(positions[i, 0], positions[i, 1], images[i, 0], images[i, 1], box_length, shift)
         positions[i, 0], positions[i, 1] = x, y
+        images[i, 0], images[i, 1] = n_x, n_y
 
 
 def advance_strain(images: np.ndarray, old_strain: float, new_strain: float) -> None:

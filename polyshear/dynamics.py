@@ -321,11 +321,12 @@ def solve_nonaffine(contact_i, contact_j, diag, rhs, w, residual, direction, pro
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _step_velocities(positions, radii, box_length, shift, law, contact_model, b0, rate, tol, max_iter,
+def _step_velocities(xy, radii, box_length, shift, law, contact_model, b0, rate, tol, max_iter,
                      first, partners, buffers, scratch, work, diag, velocities,
                      check_deep, warm_start, jacobi):
     """Nonaffine velocities of this configuration into work[0] (the forces are work[1]).
 
+    ``xy`` (2, N) holds the positions as x and y rows.
     ``velocities`` is the warm start of the contact solve. Returns (status, iterations).
     """
     count = partners.shape[0]  # the buffers may be longer than the list
@@ -333,7 +334,7 @@ def _step_velocities(positions, radii, box_length, shift, law, contact_model, b0
     dy = buffers[1][:count]
     w = work[0]
     forces = work[1]
-    deep = forces_module.list_forces(positions, radii, box_length, shift, first, partners, law,
+    deep = forces_module.list_forces(xy[0], xy[1], radii, box_length, shift, first, partners, law,
                                      forces if contact_model else w, scratch, contact_model, touching, dy)
     if check_deep and deep > 0:
         return 3, 0
@@ -360,7 +361,10 @@ def _velocities_once(positions, radii, rank, box_length, shift, skin, law, conta
     row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length, shift, skin)
     first = neighbors.row_of_pairs(row_start)
     buffers = _pair_buffers(partners.shape[0])
-    return _step_velocities(positions, radii, box_length, shift, law, contact_model, b0, rate, tol, max_iter,
+    xy = np.empty((2, positions.shape[0]))
+    xy[0] = positions[:, 0]
+    xy[1] = positions[:, 1]
+    return _step_velocities(xy, radii, box_length, shift, law, contact_model, b0, rate, tol, max_iter,
                             first, partners, buffers,
                             np.empty((5, forces_module.BLOCK)), work, diag, velocities, False, True, True)
 
@@ -380,6 +384,9 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
     first = neighbors.row_of_pairs(row_start)
     buffers = _pair_buffers(0)
     scratch = np.empty((5, forces_module.BLOCK))
+    xy = np.empty((2, n))  # the positions as x and y rows, kept equal to ``positions``
+    xy[0] = positions[:, 0]
+    xy[1] = positions[:, 1]
     for k in range(n_steps):
         step = step0 + k
         gamma = step * strain_per_step
@@ -395,7 +402,7 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
             builds += 1
             max_drift = 0.0
             drift[:, :] = 0.0
-        status, it = _step_velocities(positions, radii, box_length, shift, law, contact_model, b0, rate, tol,
+        status, it = _step_velocities(xy, radii, box_length, shift, law, contact_model, b0, rate, tol,
                                       max_iter, first, partners, buffers, scratch,
                                       work, diag, velocities, True, warm_start, jacobi)
         if status:
@@ -412,24 +419,29 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
             return 1, k, iterations, builds
         if fastest * dt * dt > max_step2:
             return 2, k, iterations, builds
+        new_gamma = (step + 1) * strain_per_step
+        crossed = int(math.floor(new_gamma) - math.floor(gamma))  # box.advance_strain: n_x += n_y
+        new_shift = _offset(new_gamma, box_length)
         drift2 = 0.0
         for i in range(n):
             wx = w[i, 0]
             wy = w[i, 1]
             velocities[i, 0] = wx
             velocities[i, 1] = wy
-            positions[i, 0] += dt * (rate * positions[i, 1] + wx)
-            positions[i, 1] += dt * wy
+            x = positions[i, 0] + dt * (rate * positions[i, 1] + wx)
+            y = positions[i, 1] + dt * wy
+            n_x = images[i, 0] + crossed * images[i, 1]
+            x, y, n_x, n_y = box.wrap_one(x, y, n_x, images[i, 1], box_length, new_shift)
+            positions[i, 0] = x
+            positions[i, 1] = y
+            xy[0, i] = x
+            xy[1, i] = y
+            images[i, 0] = n_x
+            images[i, 1] = n_y
             ex = drift[i, 0] + dt * wx
             ey = drift[i, 1] + dt * wy
             drift[i, 0] = ex
             drift[i, 1] = ey
             drift2 = max(drift2, ex * ex + ey * ey)
         max_drift = math.sqrt(drift2)
-        new_gamma = (step + 1) * strain_per_step
-        crossed = math.floor(new_gamma) - math.floor(gamma)
-        if crossed != 0:
-            for i in range(n):
-                images[i, 0] += int(crossed) * images[i, 1]
-        box.wrap(positions, images, box_length, _offset(new_gamma, box_length))
     return 0, n_steps, iterations, builds

@@ -161,9 +161,10 @@ def _block_terms(dx, dy, sigma, m, box_length, shift, durian, fx, fy):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def list_forces(positions, radii, box_length, shift, first, partners, law, forces, scratch, record, touching, dy_min):
+def list_forces(x, y, radii, box_length, shift, first, partners, law, forces, scratch, record, touching, dy_min):
     """Contact forces into ``forces`` (N, 2) from the pairs (first[p], partners[p]).
 
+    ``x``, ``y`` (N,) are the coordinates as separate arrays (faster gathers).
     ``scratch`` is (5, BLOCK). With ``record``, touching[p] (1.0 / 0.0) and the
     minimum-image y_i - y_j of every pair are written too. Returns the number of pairs
     overlapping by more than half their contact distance.
@@ -185,8 +186,8 @@ def list_forces(positions, radii, box_length, shift, first, partners, law, force
         for q in range(m):
             i = first[p0 + q]
             j = partners[p0 + q]
-            dx[q] = positions[i, 0] - positions[j, 0]
-            dy[q] = positions[i, 1] - positions[j, 1]
+            dx[q] = x[i] - x[j]
+            dy[q] = y[i] - y[j]
             sigma[q] = radii[i] + radii[j]
         deep += _block_terms(dx, dy, sigma, m, box_length, shift, durian, fx, fy)
         for q in range(m):

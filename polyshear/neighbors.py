@@ -34,7 +34,6 @@ import math
 import numba
 import numpy as np
 
-from polyshear.box import minimum_image
 from polyshear.errors import InputError
 
 DEFAULT_SKIN = 0.5  # in <R>; see benchmarks/bench_simulate.py for the measured trade-off
@@ -72,7 +71,17 @@ def build(positions, radii, box_length, shift, skin=DEFAULT_SKIN):
     return build_kernel(positions, radii, size_rank(radii), float(box_length), float(shift), float(skin))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
+def _nearest(dx, dy, box_length, inverse, shift):
+    """`box.minimum_image` with a multiplication instead of a division (the same image)."""
+    ny = math.floor(dy * inverse + 0.5)
+    dy -= ny * box_length
+    dx -= ny * shift
+    dx -= math.floor(dx * inverse + 0.5) * box_length
+    return dx, dy
+
+
+@numba.njit(cache=True, error_model="numpy")
 def build_kernel(positions, radii, rank, box_length, shift, skin):
     """Numba body of `build` (``rank`` from `size_rank`); also called inside step loops."""
     n = positions.shape[0]
@@ -94,6 +103,7 @@ def build_kernel(positions, radii, rank, box_length, shift, skin):
         items[fill[cell_of[i]]] = i
         fill[cell_of[i]] += 1
 
+    inverse = 1.0 / box_length
     capacity = 8 * n + 16
     first = np.empty(capacity, dtype=np.int64)
     second = np.empty(capacity, dtype=np.int64)
@@ -125,7 +135,7 @@ def build_kernel(positions, radii, rank, box_length, shift, skin):
                     j = items[t]
                     if rank[j] >= rank[i]:
                         continue
-                    dx, dy = minimum_image(xi - positions[j, 0], yi - positions[j, 1], box_length, shift)
+                    dx, dy = _nearest(xi - positions[j, 0], yi - positions[j, 1], box_length, inverse, shift)
                     cut = ri + radii[j] + skin
                     if dx * dx + dy * dy < cut * cut:
                         if count == capacity:
