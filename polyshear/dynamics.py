@@ -14,7 +14,19 @@ time τ = b<R>/k). Explicit (forward Euler) steps of ``spec.dt_used``:
   which carries the velocity jump γ̇L of images across the y boundary. It is solved by
   conjugate gradients with a Jacobi (diagonal) preconditioner, warm-started from the
   previous step's w (``State.velocities``), to relative residual
-  ``spec.solver_tolerance`` (‖r‖ <= tol·‖rhs‖).
+  ``spec.solver_tolerance`` (‖r‖ <= tol·‖rhs‖). Only touching pairs enter, in list order.
+
+Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
+- tolerance 1e-4: 8 CG iterations per step; one frame's (Δγ = 0.005) nonaffine
+  displacements differ from a 1e-10 solve by 4e-4 of their rms (1e-3: 4e-3 at 2
+  iterations; 1e-6: 2e-6 at 42 iterations, 4.5x the cost).
+- the warm start cuts iterations 54 -> 8, the Jacobi preconditioner 12 -> 8.
+- b0/b = 0.01: the background drag takes 0.8 % of the dissipated power (b0/b = 0.1:
+  6 %, 0.001: 0.08 %), so the paper's relative-velocity dissipation dominates, and the
+  solve costs the same within noise from 0.1 to 0.001 (6.3 -> 8.7 CG iterations).
+- stability: from a relaxed packing (N = 1000, durian law) 3000 steps run at dt = 1.0
+  (mean-field) and dt = 1.4 (contact); dt = 1.4 and 2.0 respectively blow up. The
+  default dt = 0.1 is 10x inside the limit.
 
 Step n (strain γ_n = n·spec.strain_per_step, offset s_n): forces at (positions, s_n),
 then r_i += dt (u(y_i) + w_i), then the strain becomes γ_{n+1} (n_x += n_y when it
@@ -44,8 +56,8 @@ import numba
 import numpy as np
 
 from polyshear import box, neighbors
-from polyshear.errors import InputError
 from polyshear import forces as forces_module
+from polyshear.errors import InputError
 from polyshear.forces import law_code, pair_forces
 from polyshear.spec import SimulationSpec
 

@@ -36,7 +36,10 @@ import numpy as np
 
 from polyshear.errors import InputError
 
-DEFAULT_SKIN = 0.5  # in <R>; see benchmarks/bench_simulate.py for the measured trade-off
+# in <R>. Measured (mean-field, N = 2500, alpha = 10): skin 0.2 / 0.35 / 0.5 / 0.8 give
+# 6641 / 6915 / 7169 / 7695 listed pairs and 8.0 / 4.7 / 3.0 / 1.7 builds per 1000 steps;
+# 0.35-0.5 were the fastest, within noise (benchmarks/bench_simulate.py, table 6)
+DEFAULT_SKIN = 0.5
 
 
 def check_box(radii: np.ndarray, box_length: float, skin: float) -> None:

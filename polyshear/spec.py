@@ -33,7 +33,9 @@ class SimulationSpec:
     contact_law: str = "durian"
     seed: int = 0
     # contact model: background drag b0 toward the imposed flow, in units of the
-    # contact drag b; small, so that the paper's relative-velocity dissipation dominates
+    # contact drag b; small, so that the paper's relative-velocity dissipation dominates.
+    # Measured (N = 2500, alpha = 10): at 0.01 it takes 0.8 % of the dissipated power
+    # (0.1: 6 %), and the velocity solve costs the same within noise from 0.1 to 0.001
     background_drag: float = 0.01
     # contact model: relative residual at which the velocity solve stops. Measured
     # (benchmarks/bench_simulate.py, N = 2500, alpha = 10): over one frame (Δγ = 0.005) the

@@ -100,3 +100,22 @@ def test_stress_is_positive_when_compressive_diagonal_contacts_dominate():
                          + [[40.0 + (k % 8) * 1.5, 5.0 + (k // 8) * 6.0] for k in range(40)])
     _, _, s = forces.system_forces(positions, radii, 60.0, 0.0)
     assert s > 0
+
+
+@pytest.mark.parametrize("fraction", [0.0, 0.21, 0.5, 0.77, 0.999])
+@pytest.mark.parametrize("law", ["durian", "harmonic"])
+def test_step_kernel_forces_equal_brute_force_alpha_10(fraction, law):
+    # the blocked kernel that the step loop uses, with a block smaller than the list
+    radii, positions, box_length = overlapping_disks(350, 10.0, 0.93, seed=12)
+    shift = fraction * box_length
+    row_start, partners = neighbors.build(positions, radii, box_length, shift)
+    first = neighbors.row_of_pairs(row_start)
+    got = np.empty_like(positions)
+    touching, dy = np.empty(len(partners)), np.empty(len(partners))
+    forces.list_forces(positions[:, 0].copy(), positions[:, 1].copy(), radii, box_length, shift, first, partners,
+                       forces.law_code(law), got, np.empty((5, 64)), True, touching, dy)
+    want, _, _ = reference.forces_energy_stress(positions, radii, box_length, shift, law)
+    np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-12)
+    d = reference.nearest_images(positions, box_length, shift)[first, partners.astype(np.int64)]
+    np.testing.assert_array_equal(touching, (np.hypot(d[:, 0], d[:, 1]) < radii[first] + radii[partners]).astype(float))
+    np.testing.assert_allclose(dy, d[:, 1], atol=1e-12)
