@@ -190,11 +190,8 @@ class Integrator:
         s = box.offset(strain(self.spec, state), self.box_length)
         pairs = neighbors.build_kernel(state.positions, self.radii, self._rank, self.box_length, s, self.skin)
         forces = np.empty_like(state.positions)
-        empty_i, empty_f = np.zeros(0, dtype=np.int64), np.zeros(0)
-        _, energy, virial_xy, _ = pair_forces(
-            state.positions, self.radii, self.box_length, s, pairs[0], pairs[1], self.law, forces,
-            False, empty_i, empty_i, empty_f,
-        )
+        _, energy, virial_xy, _ = pair_forces(state.positions, self.radii, self.box_length, s, pairs[0], pairs[1],
+                                              self.law, forces)
         return forces, energy / len(self.radii), -virial_xy / self.box_length**2
 
     def _check(self, state: State) -> None:

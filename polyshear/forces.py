@@ -71,12 +71,10 @@ def separation(xi, yi, xj, yj, box_length, half, shift):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def pair_forces(positions, radii, box_length, shift, row_start, partners, law, forces,
-                record, contact_i, contact_j, contact_dy):
+def pair_forces(positions, radii, box_length, shift, row_start, partners, law, forces):
     """Contact forces into ``forces``; returns (n_contacts, energy, Σ x_ij F_ij,y, max overlap/σ).
 
-    With ``record`` the contacts are also written, in list order, to ``contact_i``,
-    ``contact_j`` (int64) and ``contact_dy`` (y_j - y_i, minimum image).
+    The plain one-pass form, with energy and virial: used for observables and relaxation.
     """
     n = positions.shape[0]
     half = 0.5 * box_length
@@ -113,10 +111,6 @@ def pair_forces(positions, radii, box_length, shift, row_start, partners, law, f
             virial_xy += dx * fy
             if overlap > worst * sigma:
                 worst = overlap / sigma
-            if record:
-                contact_i[n_contacts] = i
-                contact_j[n_contacts] = j
-                contact_dy[n_contacts] = -dy
             n_contacts += 1
         forces[i, 0] += fxi
         forces[i, 1] += fyi
@@ -204,10 +198,6 @@ def list_forces(x, y, radii, box_length, shift, first, partners, law, forces, sc
     return deep
 
 
-_EMPTY_I = np.zeros(0, dtype=np.int64)
-_EMPTY_F = np.zeros(0, dtype=np.float64)
-
-
 def system_forces(positions, radii, box_length, shift, contact_law="durian", pairs=None):
     """Forces (N, 2), energy per particle and shear stress σ_xy of a configuration.
 
@@ -219,8 +209,7 @@ def system_forces(positions, radii, box_length, shift, contact_law="durian", pai
         pairs = neighbors.build(positions, radii, box_length, shift)
     forces = np.empty_like(positions)
     _, energy, virial_xy, _ = pair_forces(
-        positions, radii, float(box_length), float(shift), pairs[0], pairs[1], law_code(contact_law),
-        forces, False, _EMPTY_I, _EMPTY_I, _EMPTY_F,
+        positions, radii, float(box_length), float(shift), pairs[0], pairs[1], law_code(contact_law), forces
     )
     n = len(radii)
     return forces, energy / n, -virial_xy / box_length**2

@@ -72,8 +72,6 @@ def _fire(positions, radii, rank, box_length, law, skin, force_tolerance, max_it
     forces = np.zeros((n, 2))
     velocity = np.zeros((n, 2))
     moved = np.zeros((n, 2))  # displacement since the last list build
-    empty_i = np.zeros(0, dtype=np.int64)
-    empty_f = np.zeros(0)
     dt, dt_max, alpha = 0.05, 0.5, 0.1
     n_positive = 0
     row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length, 0.0, skin)
@@ -83,8 +81,7 @@ def _fire(positions, radii, rank, box_length, law, skin, force_tolerance, max_it
             row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length, 0.0, skin)
             moved[:, :] = 0.0
             max_moved = 0.0
-        pair_forces(positions, radii, box_length, 0.0, row_start, partners, law, forces,
-                    False, empty_i, empty_i, empty_f)
+        pair_forces(positions, radii, box_length, 0.0, row_start, partners, law, forces)
         power = 0.0
         f2_max = 0.0
         v2 = 0.0
