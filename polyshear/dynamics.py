@@ -439,14 +439,15 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
             velocities[i, 1] = wy
             x = positions[i, 0] + dt * (rate * positions[i, 1] + wx)
             y = positions[i, 1] + dt * wy
-            n_x = images[i, 0] + crossed * images[i, 1]
-            x, y, n_x, n_y = box.wrap_one(x, y, n_x, images[i, 1], box_length, new_shift)
+            if crossed != 0:
+                images[i, 0] += crossed * images[i, 1]
+            if not (0.0 <= x < box_length and 0.0 <= y < box_length):  # rare: skip the image loads
+                x, y, images[i, 0], images[i, 1] = box.wrap_one(x, y, images[i, 0], images[i, 1], box_length,
+                                                                new_shift)
             positions[i, 0] = x
             positions[i, 1] = y
             xy[0, i] = x
             xy[1, i] = y
-            images[i, 0] = n_x
-            images[i, 1] = n_y
             ex = drift[i, 0] + dt * wx
             ey = drift[i, 1] + dt * wy
             drift[i, 0] = ex
