@@ -11,13 +11,15 @@ pair would make every small disk scan ~(2 R_max)² / <R>² times too many candid
 
 Lees–Edwards: a cell row reached across the y boundary belongs to an image displaced
 by n_y·s in x, so its search window is shifted by -n_y·s before the columns are
-wrapped; the pair test itself uses `box.minimum_image`, so a window that is too wide
-can add nothing wrong. When the window would wrap onto itself (a box not much larger
+wrapped; the pair test itself takes the minimum image (as `box.minimum_image`), so a
+window that is too wide can add nothing wrong. When the window would wrap onto itself (a box not much larger
 than the search range) every cell is scanned instead, which stays correct.
 
 Output (sorted, hence deterministic): CSR arrays ``row_start`` (N + 1,) int64 and
-``partners`` (P,) uint32 (unsigned: kernels index without wrap-around checks); the partners j > i of particle i are
-``partners[row_start[i]:row_start[i + 1]]`` in increasing order.
+``partners`` (P,) uint32 (unsigned, so kernels index without wrap-around checks); the
+partners j > i of particle i are ``partners[row_start[i]:row_start[i + 1]]``, increasing.
+The box must be wider than twice the largest cutoff plus drift (`check_box`), else
+`InputError` (e.g. N = 40 at α = 10).
 
 Validity and rebuild rule (used by `polyshear.dynamics`): the list holds every pair
 with d < R_i + R_j + skin at build time. Later, a pair's separation has changed by at
