@@ -47,6 +47,14 @@ def _finite(x):
     return x if math.isfinite(x) else None
 
 
+def value_error(value: float, error: float | None, digits: int = 3) -> str:
+    """``value ± error`` with the error to two significant digits and the value to match."""
+    if error is None or not math.isfinite(error) or error <= 0:
+        return f"{value:.{digits}g}"
+    decimals = max(0, 1 - math.floor(math.log10(error)))
+    return f"{value:.{decimals}f} ± {error:.{decimals}f}"
+
+
 def fmt(m: dict | None, digits: int = 3, percent: bool = False) -> str:
     """``value ± error`` (or ``unresolved``) for the Markdown table."""
     if m is None:
@@ -55,10 +63,8 @@ def fmt(m: dict | None, digits: int = 3, percent: bool = False) -> str:
     unit = " %" if percent else ""
     if m["value"] is None:
         return f"unresolved ({m['reason']})"
-    text = f"{m['value'] * scale:.{digits}g}"
-    if m["uncertainty"] is not None:
-        text += f" ± {m['uncertainty'] * scale:.{max(digits - 1, 1)}g}"
-    text += unit
+    err = None if m["uncertainty"] is None else m["uncertainty"] * scale
+    text = value_error(m["value"] * scale, err, digits) + unit
     if not m["resolved"]:
         text += f" (unresolved: {m['reason']})"
     return text
@@ -98,12 +104,17 @@ def system_numbers(res) -> dict:
     if reason is None and math.isfinite(rstar) and math.isfinite(rstar_err) and rstar_err > 0.25 * span:
         reason = f"error {rstar_err:.2g} exceeds a quarter of the fitted radius range {span:.3g}"
     frac_reason = None if reason is None else "R* unresolved"
+    coef = res["rstar_fit_coefficients"].values
+    slope = float(np.polyval(np.polyder(coef), rstar)) if math.isfinite(rstar) and np.all(np.isfinite(coef)) else None
     dist, alpha = res.attrs["trajectory_distribution"], float(res.attrs["trajectory_alpha"])
     return dict(
         delta=dict(distribution=sizes.moments(dist, alpha)["delta"],
                    sampled=measured(float(res["delta_sampled"]), res.attrs.get("delta_sampled_error"))),
         beta=measured(beta, beta_err, beta_reason),
         r_star=measured(rstar, rstar_err, reason),
+        # the paper's picture: <A2,far> falls through zero (small disks weak, large strong)
+        r_star_crossing=None if slope is None else ("falling, as in the paper" if slope < 0 else
+                                                   "rising: the opposite of the paper's sign structure"),
         fraction_above_r_star=dict(
             sampled=measured(float(res["fraction_above_rstar_sampled"]),
                              res.attrs.get("fraction_above_rstar_sampled_error"), frac_reason),
@@ -134,15 +145,15 @@ def draw(results, settings, layout, provenance) -> list:
         systems[name] = entry
     doc = dict(provenance, systems=systems, paper_notes=__doc__.split("The paper's values: ")[1].strip())
     cache.write_json(layout.numbers_json, doc)
-    rows = ["| system | N | δ (distribution) | δ (sampled) | δ paper | β | β paper | R* | R* paper "
+    rows = ["| system | N | δ (distribution) | δ (sampled) | δ paper | β | β paper | R* | crossing | R* paper "
             "| above R* (sampled) | above R* (distribution) | paper |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, e in systems.items():
         f = e["fraction_above_r_star"]
         rows.append(" | ".join([
             f"| {SYSTEMS[name].label}", str(e["n_disks"]), f"{e['delta']['distribution']:.3f}",
             fmt(e["delta"]["sampled"]), paper_value("delta", name), fmt(e["beta"], 2), paper_value("beta", name),
-            fmt(e["r_star"]), paper_value("r_star", name), fmt(f["sampled"], 2, percent=True),
+            fmt(e["r_star"]), (e["r_star_crossing"] or "—").split(",")[0].split(":")[0], paper_value("r_star", name), fmt(f["sampled"], 2, percent=True),
             fmt(f["distribution"], 2, percent=True), paper_value("fraction_above", name, percent=True)]) + " |")
     s = settings
     header = (f"# Quoted numbers, preset `{s.preset}`\n\n"

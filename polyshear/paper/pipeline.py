@@ -21,6 +21,7 @@ import datetime
 import importlib
 import json
 import logging
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -169,6 +170,9 @@ def run(targets, layout: Layout, client=None, progress: bool = True) -> Report:
             pending.append(step)
     if not pending:
         return report
+    models = sorted({(s.params["dissipation"], s.params["contact_law"]) for s in pending if s.kind == "simulate"})
+    if models or any(s.kind == "accumulate" for s in pending):
+        _warm_up(client, models, progress)
     bar = _bar(len(pending), progress)
     try:
         if client is None:
@@ -182,6 +186,18 @@ def run(targets, layout: Layout, client=None, progress: bool = True) -> Report:
     finally:
         bar.close()
     return report
+
+
+def _warm_up(client, models, progress: bool) -> None:
+    """Compile the kernels on every worker first (keeps compilation out of recorded wall times)."""
+    from polyshear.paper.steps import warm_up
+
+    if progress:
+        print("polyshear.paper: compiling / loading the Numba kernels on the workers", file=sys.stderr)
+    if client is None:
+        warm_up(models)
+    else:
+        client.run(warm_up, models)
 
 
 def _run_distributed(pending: list[Step], layout: Layout, client, report: Report, bar) -> None:

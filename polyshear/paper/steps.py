@@ -135,6 +135,32 @@ def _write_nc(ds: xr.Dataset, out) -> None:
         ds.to_netcdf(tmp)
 
 
+def warm_up(models=(("contact", "durian"),), analysis: bool = True) -> None:
+    """Compile (or load from Numba's cache) the simulator and analysis kernels in this process.
+
+    Run on every worker before the real steps so that no step's recorded wall time (the
+    trade study's cost axis) includes compilation.
+    """
+    import tempfile
+    from pathlib import Path
+
+    from polyshear.simulate import run_simulation
+
+    with tempfile.TemporaryDirectory(prefix="polyshear-warm-up-") as tmp:
+        for dissipation, law in models:
+            spec = SimulationSpec(distribution="exponential", alpha=2.0, n=30, strain=0.03, transient=0.01,
+                                  strain_rate=1e-2, dissipation=dissipation, contact_law=law)
+            run_simulation(spec, Path(tmp) / f"{dissipation}-{law}.nc", progress=False)
+        if analysis:
+            from polyshear.analysis import accumulate as accumulate_sums
+            from polyshear.synthetic import synthetic_trajectory
+
+            ds = synthetic_trajectory(n=200, n_frames=4, distribution="exponential", alpha=2.0, noise=0.01)
+            small = dict(window=0.005, r_max=4.0, far_offset=1.0, field_extent=2.0, field_bin=1.0, radial_bin=1.0,
+                         angular_bins=8, size_bins=3, n_blocks=2)
+            accumulate_sums(ds, analysis_options(small, "exponential", 2.0), num_workers=1)
+
+
 # --- step functions -------------------------------------------------------------------
 
 
@@ -176,7 +202,9 @@ def accumulate(params, inputs, out):
 
     with _open(inputs[0]) as ds:
         options = analysis_options(params, ds.attrs["distribution"], float(ds.attrs["alpha"]))
-        acc = accumulate_sums(ds, options)
+        # num_workers=1: local threads, never the distributed client this task runs on (a task
+        # waiting on tasks of its own one-thread worker would deadlock)
+        acc = accumulate_sums(ds, options, num_workers=1)
         attrs = {k: (v.item() if hasattr(v, "item") else v) for k, v in ds.attrs.items()}
     arrays = {f"sums.{k}": v for k, v in acc["sums"].items()}
     arrays.update(edges=acc["edges"], ranges=np.asarray(acc["ranges"], dtype=float).reshape(-1, 2),

@@ -111,6 +111,10 @@ def table(results, settings: Settings) -> dict:
                 wall_relative=wall / ref_wall if ref_wall > 0 else None,
                 msd_change=_f(_rms_relative(res["msd"].values, ref.data["msd"].values)),
                 a2_far_change=_f(_rms_difference(res["a2_far"].values, ref.data["a2_far"].values)),
+                # the same measures of this row's own statistical error: a change below them is noise
+                msd_noise=_f(_rms_relative(res["msd"].values + res["msd_error"].values, res["msd"].values)),
+                a2_far_noise=_f(_rms_difference(res["a2_far"].values + res["a2_far_error"].values,
+                                                res["a2_far"].values)),
                 rstar=_f(res["rstar"]), rstar_error=_f(res["rstar_error"]),
                 rstar_shift=_f(float(res["rstar"]) - float(ref.data["rstar"])),
                 rstar_reason=str(res["rstar"].attrs.get("reason", "")),
@@ -196,6 +200,8 @@ def markdown(tab: dict, settings: Settings) -> str:
         return "—" if x is None else format(x, spec)
 
     lines = [f"# Speed–accuracy trade at α = 10, preset `{settings.preset}`", "",
+             "Δ columns: change from the knob's reference (see `polyshear/paper/trade.py`); in brackets the "
+             "same measure of the row's own statistical error, below which a change is noise.", "",
              "| knob | value | wall (s) | wall / ref | Δ⟨Δr²_NA⟩(R) | Δ⟨A₂,far⟩(R) | R* | ΔR* | β |",
              "|---|---|---|---|---|---|---|---|---|"]
     for r in tab["rows"]:
@@ -203,7 +209,8 @@ def markdown(tab: dict, settings: Settings) -> str:
                  else f"none ({r['rstar_reason']})")
         beta = f"{num(r['beta'])} ± {num(r['beta_error'], '.2g')}"
         lines.append(f"| {r['knob']} | {r['value']}{' (ref)' if r['reference'] else ''} | {r['wall_seconds']:.1f} "
-                     f"| {num(r['wall_relative'])} | {num(r['msd_change'])} | {num(r['a2_far_change'])} | {rstar} "
+                     f"| {num(r['wall_relative'])} | {num(r['msd_change'], '.2g')} ({num(r['msd_noise'], '.2g')}) "
+                     f"| {num(r['a2_far_change'], '.2g')} ({num(r['a2_far_noise'], '.2g')}) | {rstar} "
                      f"| {num(r['rstar_shift'])} | {beta} |")
     lines += ["", f"R* to ±{TARGET} (fit σ = c γ^(−1/2) over the analysed strain γ; one run of this preset "
               f"analyses γ = {tab['per_run_strain']:g}):", ""]

@@ -40,6 +40,16 @@ def errorbar_curve(ax, res, var: str, system: str, **kwargs):
     return ax.errorbar(x[ok], y[ok], yerr=np.where(np.isfinite(err[ok]), err[ok], 0.0), **kw)
 
 
+def log_radius_axis(ax):
+    """Log x axis of radii with plain tick labels (0.5, 1, 2, 5)."""
+    from matplotlib.ticker import NullFormatter, ScalarFormatter
+
+    ax.set_xscale("log")
+    ax.xaxis.set_major_formatter(ScalarFormatter())
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.set_xticks([t for t in (0.5, 1, 2, 3, 5) if ax.get_xlim()[0] <= t <= ax.get_xlim()[1]])
+
+
 def reference_disk(ax, radius: float, **kwargs):
     kw = dict(facecolor="0.85", edgecolor="0.3", linewidth=0.6, zorder=3)
     kw.update(kwargs)

@@ -19,7 +19,7 @@ def draw(results, settings):
     fig, ax = style.figure()
     for system in common.ALL_SYSTEMS:
         common.errorbar_curve(ax, results[system].data, "d2min", system)
-    ax.set_xscale("log")
+    common.log_radius_axis(ax)
     ax.set_yscale("log")
     ax.set_xlabel("R / ⟨R⟩")
     ax.set_ylabel("⟨D²_min⟩ / ⟨R⟩²")

@@ -29,7 +29,7 @@ def draw(results, settings):
         r = np.geomspace(np.nanmin(r), np.nanmax(r), 50)
         ax.plot(r, a * r**beta, "--", color=style.COLORS[BROADEST], linewidth=0.8,
                 label=f"α = 10 fit: β = {beta:.3f} ± {err:.3f}")
-    ax.set_xscale("log")
+    common.log_radius_axis(ax)
     ax.set_yscale("log")
     ax.set_xlabel("R / ⟨R⟩")
     ax.set_ylabel("⟨Δr²_NA⟩ / ⟨R⟩²")

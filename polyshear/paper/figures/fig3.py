@@ -28,7 +28,7 @@ def draw(results, settings):
     disks at (x, y) from reference disks (light red outward, dark blue inward). Top:
     α = 10 references 0.80–0.84 and 2.0–2.8 (opposite signs expected); bottom: the
     small and large disks of the bidisperse system (rings, a vanishing far field)."""
-    fig, axes = style.figure(style.WIDE * 0.75, style.WIDE * 0.68, nrows=2, ncols=2)
+    fig, axes = style.figure(style.WIDE, style.WIDE * 0.8, nrows=2, ncols=2)
     for ax, (system, where, title) in zip(axes.flat, PANELS):
         res = results[system].data
         k = common.reference_index(res, **where)
@@ -49,7 +49,7 @@ def draw(results, settings):
         ax.set_aspect("equal")
         ax.set_xlim(-r_e[-1], r_e[-1])
         ax.set_ylim(-r_e[-1], r_e[-1])
-        ax.set_title(f"{title} ({int(res['reference_disk_count'][k])} refs)")
+        ax.set_title(f"{title}\n({int(res['reference_disk_count'][k])} reference disks)")
         ax.set_xlabel("x / ⟨R⟩")
         ax.set_ylabel("y / ⟨R⟩")
     fig.tight_layout()

@@ -35,10 +35,10 @@ def draw(results, settings):
         if np.isfinite(rstar):
             ax.plot([rstar], [0.0], marker="|", markersize=9, color=style.COLORS[system])
     ax.axhline(0, color="0.5", linewidth=0.5)
-    ax.set_xscale("log")
+    common.log_radius_axis(ax)
     ax.set_xlabel("R / ⟨R⟩")
     ax.set_ylabel("⟨A₂,far⟩ / ⟨R⟩")
-    ax.legend(loc="lower left")
+    ax.legend(loc="upper left")
     inset = ax.inset_axes([0.62, 0.62, 0.35, 0.33])
     missing = []
     for system in common.ALL_SYSTEMS:

@@ -1,0 +1,116 @@
+"""Every scene end to end on synthetic trajectories (inline, seconds): outputs, numbers.json,
+recomputing only what a changed parameter touches, interrupted figure writes."""
+
+import json
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from polyshear.paper import make, presets, scenes, steps, style
+from polyshear.paper.paths import Layout
+
+SYNTH = ["source=synthetic", "n=150", "strain=0.3", "strain_rate=1e-2", "transient=0.1", "r_max=8", "far_offset=2",
+         "field_extent=5", "size_bins=6", "n_blocks=4", "trade_n=150,170", "trade_dt=0.1,0.2", "trade_strain=0.25,0.3",
+         "trade_tolerance=1e-6,1e-4", "trade_seeds=2"]
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    layout = Layout(tmp_path_factory.mktemp("paper"))
+    settings = presets.resolve("quick", SYNTH)
+    summary = make.make(settings, scenes.select(None), layout, progress=False)
+    return layout, settings, summary
+
+
+def test_every_scene_writes_its_files(built):
+    layout, _, summary = built
+    names = {p.name for p in summary.outputs}
+    for scene in scenes.registry().values():
+        if scene.kind == "figure":
+            assert {f"{scene.name}.png", f"{scene.name}.pdf"} <= names
+    assert {"numbers.json", "numbers.md", "trade.png", "trade.pdf", "trade.json", "trade.md"} <= names
+    assert all(p.is_file() and p.stat().st_size > 200 for p in summary.outputs)
+    assert not [p for p in layout.out.rglob(".*tmp*")]  # no temporary files left
+
+
+def test_numbers_json_structure(built):
+    layout, settings, _ = built
+    doc = json.loads(layout.numbers_json.read_text())
+    assert set(doc["systems"]) == set(presets.SYSTEMS)
+    assert doc["settings"]["n"] == settings.n and doc["preset"] == "quick"
+    for name, entry in doc["systems"].items():
+        measured = [entry["delta"]["sampled"], entry["beta"], entry["r_star"],
+                    entry["fraction_above_r_star"]["sampled"], entry["fraction_above_r_star"]["distribution"]]
+        for m in measured:
+            assert set(m) == {"value", "uncertainty", "resolved", "reason"}
+            assert m["resolved"] == (m["reason"] is None)
+            if m["resolved"]:
+                assert m["value"] is not None and m["uncertainty"] is not None and m["uncertainty"] >= 0
+        assert abs(entry["delta"]["distribution"] - entry["paper"]["delta"]) < 5e-4
+        assert entry["run"]["n"] == (settings.n_bidisperse if name == "bidisperse" else settings.n)
+    assert doc["systems"]["alpha10"]["paper"] == {"delta": 0.498, "beta": -0.18, "r_star": 1.7, "fraction_above": 0.09}
+    table = layout.numbers_md.read_text()
+    assert table.count("\n| ") == 7  # header + six systems
+    unresolved = [m for e in doc["systems"].values() for m in (e["beta"], e["r_star"]) if not m["resolved"]]
+    assert all("unresolved" in table for _ in unresolved)
+
+
+def test_second_run_hits_the_cache(built):
+    layout, settings, summary = built
+    again = make.make(settings, scenes.select(None), layout, progress=False)
+    assert again.report.count("computed") == 0
+    assert again.report.count("hits") == summary.report.count("computed")
+
+
+def test_changed_analysis_parameter_recomputes_only_analyses(built):
+    layout, settings, _ = built
+    changed = presets.resolve("quick", [*SYNTH, "size_bins=5"])
+    report = make.make(changed, scenes.select(["fig2a", "fig1a"]), layout, progress=False).report
+    assert report.count("computed", "synthetic") == 0 and report.count("computed", "snapshot") == 0
+    assert report.count("computed", "accumulate") == 6 and report.count("computed", "results") == 6
+    with xr.open_dataset(steps.results(changed, "alpha10").data(layout)) as res:
+        assert res.sizes["radius_bin"] == 5
+
+
+def test_changed_run_parameter_recomputes_that_run_only(built):
+    layout, settings, _ = built
+    changed = presets.resolve("quick", [*SYNTH, "n_bidisperse=160"])
+    report = make.make(changed, scenes.select(["fig3"]), layout, progress=False).report
+    assert [s.params["distribution"] for s in report.computed if s.kind == "synthetic"] == ["bidisperse"]
+    assert report.count("computed", "accumulate") == 1 and report.count("hits", "accumulate") == 1
+
+
+def test_interrupted_figure_write_leaves_old_files_and_no_temporaries(built, monkeypatch):
+    layout, settings, _ = built
+    png = layout.figure("fig2a", "png")
+    before = png.read_bytes()
+
+    def crash(self, fname, *args, **kwargs):
+        with open(fname, "wb") as fh:
+            fh.write(b"half a figure")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("matplotlib.figure.Figure.savefig", crash)
+    with pytest.raises(KeyboardInterrupt):
+        make.make(settings, scenes.select(["fig2a"]), layout, progress=False)
+    assert png.read_bytes() == before
+    assert not [p for p in layout.out.glob(".*")]
+
+
+def test_pooling_and_prefixes_are_block_sums(built):
+    layout, settings, _ = built
+    acc0, attrs0 = steps.load_sums(steps.analysis(settings, "accumulate", "alpha10").data(layout))
+    acc1, _ = steps.load_sums(steps.analysis(settings, "accumulate", "alpha10", sim_changes={"seed": 1}).data(layout))
+    pooled, attrs = steps.pool([(acc0, attrs0), (acc1, {**attrs0, "seed": 1})])
+    assert attrs["pooled_seeds"] == "0,1"
+    for key, val in acc0["sums"].items():
+        assert np.array_equal(pooled["sums"][key], np.concatenate([val, acc1["sums"][key]]))
+    assert pooled["n_windows"] == acc0["n_windows"] + acc1["n_windows"]
+    first, _ = steps.pool([(acc0, attrs0)], blocks=2)
+    assert first["n_windows"] == acc0["block_windows"][:2].sum()
+    assert np.array_equal(first["sums"]["msd"], acc0["sums"]["msd"][:2])
+
+
+def test_style_colours_cover_every_system():
+    assert set(style.COLORS) == set(presets.SYSTEMS) == set(style.MARKERS)
