@@ -125,7 +125,10 @@ def pair_forces(positions, radii, box_length, shift, row_start, partners, law, f
 # non-touching pairs the list holds (the bits of a step do not depend on when the list
 # was rebuilt), and memory traffic per step is the list itself: O(N) with no cache cliff.
 BLOCK = 512
-_FAST = {"nsz", "arcp", "contract"}
+# only "no signed zeros": no reassociation, contraction (FMA) or approximate reciprocals,
+# so the SIMD code gives the same bits as scalar code on any x86-64 CPU (a trajectory
+# resumed on another machine continues identically)
+_FAST = {"nsz"}
 
 
 @numba.njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
