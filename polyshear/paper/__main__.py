@@ -42,16 +42,24 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def writable_folder(out: Path) -> Path:
-    """Create ``out`` if needed and check that files can be written in it."""
+def check_folder(out: Path) -> Path:
+    """Refuse an ``out`` that cannot become a writable folder, without creating anything."""
     out = out.expanduser().resolve()
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out} exists and is not a folder")
     existing = out
     while not existing.exists():
         existing = existing.parent
+    if not existing.is_dir():
+        raise InputError(f"--out {out} is not writable ({existing} is a file)")
     if not os.access(existing, os.W_OK | os.X_OK):
         raise InputError(f"--out {out} is not writable")
+    return out
+
+
+def writable_folder(out: Path) -> Path:
+    """Create ``out`` if needed and check that files can be written in it."""
+    out = check_folder(out)
     try:
         out.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryFile(dir=out):
@@ -70,8 +78,9 @@ def run(args) -> int:
     if args.list:
         print(steps.describe(selected, plans, settings))
         return 0
-    layout = paths.Layout(writable_folder(args.out or paths.default_out()))
+    out = check_folder(args.out or paths.default_out())
     with pipeline.open_client(args.scheduler) as client:
+        layout = paths.Layout(writable_folder(out))
         summary = make.make(settings, selected, layout, client=client, progress=not args.no_progress)
     r = summary.report
     print(f"{PROG}: preset {settings.preset}: {len(r.computed)} step(s) computed, {len(r.hits)} from cache, "
