@@ -8,9 +8,9 @@ memory and wall time of a paper-scale ``analyze``.
    displacements), Lees–Edwards offset 0.37 L. Baseline (DESIGN §4): freud AABBQuery
    with r_max = 40 and three weighted numpy.histogram2d (count, v_x, v_y) on an 80 × 80
    grid over ±40 — the (x, y) field with every disk as a reference. polyshear does the
-   same job (one reference class = all disks, Cartesian grid ±40, 80 × 80) and, fused
-   into the same pass, the polar (r, θ) grid for the A₂ fit; and the paper's
-   configuration (10 radius bins + 2 named ranges, Cartesian ±20). Both on one core,
+   same job (one reference class = all disks, Cartesian grid ±40, 80 × 80), then the
+   same job with the polar (r, θ) grid for the A₂ fit fused into the pass, and the
+   configuration `analyze` uses (10 radius bins + 2 named ranges, Cartesian ±20). Both on one core,
    medians of repeated runs in this process; the pair counts are checked equal (to
    freud's float32 rounding at r_max).
 2. `accumulate` over a 60-frame trajectory with 1 and 2 dask threads.
@@ -62,6 +62,7 @@ def median_time(fn, repeat):
 def freud_baseline(pos, disp, L, shift):
     import freud
 
+    freud.parallel.set_num_threads(1)  # one core, like the Numba kernel
     box = freud.box.Box(Lx=L, Ly=L, xy=shift / L, is2D=True)
     pts = np.zeros((pos.shape[0], 3))
     pts[:, :2] = pos - L / 2
@@ -106,6 +107,10 @@ def bench_frame(repeat):
     assert abs(ours - pairs) <= 1e-5 * pairs, f"pair counts differ: polyshear {ours}, freud {pairs}"
     rows.append(["polyshear fused kernel, same job (+ polar r,theta grid)", f"{t_same * 1e3:.1f}", ours,
                  f"{ours / t_same / 1e6:.1f}", f"{t_freud / t_same:.0f}"])
+    cartesian = fields.FieldGrid(r_max=R_MAX, xy_extent=R_MAX, n_xy=80, polar=False)
+    t_cart, sums = median_time(lambda: fields.bin_pairs(pos, disp, L, [shift], everyone, cartesian), repeat)
+    rows.insert(1, ["polyshear kernel, same job (Cartesian grid only)", f"{t_cart * 1e3:.1f}",
+                    int(sums["xy"][..., 0].sum()), f"{pairs / t_cart / 1e6:.1f}", f"{t_freud / t_cart:.0f}"])
     edges = np.geomspace(radius.min(), radius.max(), 11)
     paper = fields.reference_classes(radius, [(0.80, 0.84), (2.0, 2.8)], edges)
     t_paper, sums = median_time(lambda: fields.bin_pairs(pos, disp, L, [shift], paper, fields.FieldGrid()), repeat)
@@ -160,10 +165,13 @@ def bench_full(n_frames=2001, workers=None):
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="skip the 2000-frame analyze")
+    p.add_argument("--frame-only", action="store_true", help="only the one-frame comparison with freud")
     p.add_argument("--repeat", type=int, default=7)
     args = p.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     bench_frame(args.repeat)
+    if args.frame_only:
+        return
     bench_workers()
     if not args.quick:
         bench_full()

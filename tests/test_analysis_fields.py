@@ -17,11 +17,11 @@ def _frame(seed, n):
 
 
 @given(seed=st.integers(0, 10_000), n=st.integers(2, 60), shift=st.floats(0, L, exclude_max=True),
-       relative=st.booleans(), n_theta=st.sampled_from([12, 7, 1]))
-def test_numba_binning_equals_the_numpy_reference(seed, n, shift, relative, n_theta):
+       relative=st.booleans(), n_theta=st.sampled_from([12, 7, 1]), polar=st.booleans())
+def test_numba_binning_equals_the_numpy_reference(seed, n, shift, relative, n_theta, polar):
     # odd n_theta takes the kernel's other path for the reverse direction of a pair
     pos, disp, radius = _frame(seed, n)
-    grid = fields.FieldGrid(r_max=9.0, n_r=6, n_theta=n_theta, xy_extent=6.0, n_xy=8)
+    grid = fields.FieldGrid(r_max=9.0, n_r=6, n_theta=n_theta, xy_extent=6.0, n_xy=8, polar=polar)
     classes = fields.reference_classes(radius, [(radius.min(), np.median(radius))], [0.5, 1.2, 2.5])
     fast = fields.bin_pairs(pos, disp, L, [shift], classes, grid, relative)
     slow = fields.bin_pairs_reference(pos, disp, L, shift, classes, grid, relative)

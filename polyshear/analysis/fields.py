@@ -40,6 +40,7 @@ class FieldGrid:
     n_theta: int = 36
     xy_extent: float = 20.0
     n_xy: int = 40
+    polar: bool = True  # False: only the Cartesian grid (polar sums stay zero)
 
     def check(self, box_length: float) -> None:
         for name in ("n_r", "n_theta", "n_xy"):
@@ -144,7 +145,7 @@ def bin_pairs(pos, disp, box_length: float, shifts, classes: ReferenceClasses, g
     if sums is None:
         sums = empty_sums(classes.n_classes, classes.n_named, grid)
     kernels.bin_pairs_frames(pos, disp, float(box_length), shifts, classes.class_ptr, classes.class_idx,
-                             bool(relative), float(grid.r_max), int(grid.n_r), int(grid.n_theta),
+                             bool(relative), bool(grid.polar), float(grid.r_max), int(grid.n_r), int(grid.n_theta),
                              float(grid.xy_extent), int(grid.n_xy), int(classes.n_named),
                              cell_count(box_length, grid), sums["polar"], sums["xy"])
     return sums
@@ -176,7 +177,8 @@ def bin_pairs_reference(pos, disp, box_length: float, shift: float, classes: Ref
         ix = np.minimum(((d[xy, 0] + grid.xy_extent) / (2 * grid.xy_extent) * grid.n_xy).astype(int), grid.n_xy - 1)
         iy = np.minimum(((d[xy, 1] + grid.xy_extent) / (2 * grid.xy_extent) * grid.n_xy).astype(int), grid.n_xy - 1)
         for c in cls:
-            np.add.at(sums["polar"][c], (ir, it), np.stack([np.ones_like(vr), vr, s2], axis=1))
+            if grid.polar:
+                np.add.at(sums["polar"][c], (ir, it), np.stack([np.ones_like(vr), vr, s2], axis=1))
             if c < classes.n_named:
                 np.add.at(sums["xy"][c], (ix, iy), np.column_stack([np.ones(ix.size), v[xy]]))
     return sums

@@ -79,14 +79,15 @@ def _angle_bin(dx, dy, inv_dth, n_theta, edge_cos, edge_sin):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _add_pair(polar, xy, c0, c1, class_idx, n_xy_classes, ir, it, vr, s2, with_xy, dx, dy, vx, vy,
+def _add_pair(polar, xy, c0, c1, class_idx, n_xy_classes, with_polar, ir, it, vr, s2, with_xy, dx, dy, vx, vy,
               xy_extent, inv_dxy, n_xy):
     """Add neighbour (separation dx, dy, displacement vx, vy) to every class of one reference."""
-    for q in range(c0, c1):
-        c = class_idx[q]
-        polar[c, ir, it, 0] += 1.0
-        polar[c, ir, it, 1] += vr
-        polar[c, ir, it, 2] += s2
+    if with_polar:
+        for q in range(c0, c1):
+            c = class_idx[q]
+            polar[c, ir, it, 0] += 1.0
+            polar[c, ir, it, 1] += vr
+            polar[c, ir, it, 2] += s2
     if with_xy and abs(dx) < xy_extent and abs(dy) < xy_extent:
         ix = min(int((dx + xy_extent) * inv_dxy), n_xy - 1)
         iy = min(int((dy + xy_extent) * inv_dxy), n_xy - 1)
@@ -99,7 +100,7 @@ def _add_pair(polar, xy, c0, c1, class_idx, n_xy_classes, ir, it, vr, s2, with_x
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True)
-def _bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative,
+def _bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative, with_polar,
                    r_max, n_r, n_theta, xy_extent, n_xy, n_xy_classes, nc, edge_cos, edge_sin,
                    polar, xy):
     """Each unordered pair once (j after i in cell order), added for i → j and for j → i.
@@ -170,12 +171,12 @@ def _bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative,
                     ux, uy = dx * inv_r, dy * inv_r
                     s2 = 2.0 * ux * uy
                     ir = min(int(r * inv_dr), n_r - 1)
-                    it = _angle_bin(dx, dy, inv_dth, n_theta, edge_cos, edge_sin)
+                    it = _angle_bin(dx, dy, inv_dth, n_theta, edge_cos, edge_sin) if with_polar else 0
                     vxj, vyj = sdisp[k, 0], sdisp[k, 1]
                     if a_ref:  # a is the reference, k the neighbour at +d
                         vx = vxj - vxi if relative else vxj
                         vy = vyj - vyi if relative else vyj
-                        _add_pair(polar, xy, a0, a1, class_idx, n_xy_classes, ir, it, vx * ux + vy * uy, s2,
+                        _add_pair(polar, xy, a0, a1, class_idx, n_xy_classes, with_polar, ir, it, vx * ux + vy * uy, s2,
                                   a_xy, dx, dy, vx, vy, xy_extent, inv_dxy, n_xy)
                     if b_ref:  # k is the reference, a the neighbour at −d
                         vx = vxi - vxj if relative else vxi
@@ -185,14 +186,16 @@ def _bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative,
                         else:
                             it_back = _angle_bin(-dx, -dy, inv_dth, n_theta, edge_cos, edge_sin)
                         b_xy = class_idx[b0] < n_xy_classes
-                        _add_pair(polar, xy, b0, b1, class_idx, n_xy_classes, ir, it_back,
+                        _add_pair(polar, xy, b0, b1, class_idx, n_xy_classes, with_polar, ir, it_back,
                                   -(vx * ux + vy * uy), s2, b_xy, -dx, -dy, vx, vy, xy_extent, inv_dxy, n_xy)
 
 
 @numba.njit(cache=True, nogil=True)
-def bin_pairs_frames(pos, disp, box_length, shifts, class_ptr, class_idx, relative,
+def bin_pairs_frames(pos, disp, box_length, shifts, class_ptr, class_idx, relative, with_polar,
                      r_max, n_r, n_theta, xy_extent, n_xy, n_xy_classes, nc, polar, xy):
     """Accumulate the pair binning of every window: pos, disp (W, N, 2), shifts (W,).
+
+    ``with_polar`` False fills only the Cartesian grid (the polar sums stay untouched).
 
     polar (C, n_r, n_theta, 3) holds [count, Σ v·r̂, Σ sin 2θ];
     xy (C_xy, n_xy, n_xy, 3) holds [count, Σ v_x, Σ v_y] (counts as exact floats).
@@ -210,7 +213,7 @@ def bin_pairs_frames(pos, disp, box_length, shifts, class_ptr, class_idx, relati
             edge_cos[k] = -edge_cos[k - h]
             edge_sin[k] = -edge_sin[k - h]
     for w in range(pos.shape[0]):
-        _bin_one_frame(pos[w], disp[w], box_length, shifts[w], class_ptr, class_idx, relative,
+        _bin_one_frame(pos[w], disp[w], box_length, shifts[w], class_ptr, class_idx, relative, with_polar,
                        r_max, n_r, n_theta, xy_extent, n_xy, n_xy_classes, nc, edge_cos, edge_sin,
                        polar, xy)
 
