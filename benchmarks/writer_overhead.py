@@ -3,8 +3,9 @@
 For each N: the median wall time of one frame's worth of integration (``steps_per_frame``
 steps, the paper's γ̇ = 1e-4, dt = 0.1, record_every = 0.005) for each dissipation
 model, beside the median cost of committing one sample to the partial run (sample file
-+ checkpoint, each written to a temporary file, fsynced and renamed), and the cost per
-frame of writing the finished NetCDF4 file from the partial run.
++ checkpoint, each written to a temporary file, fsynced and renamed; the worst case,
+``--checkpoint-every 0``), and the cost per frame of writing the finished NetCDF4 file
+from the partial run.
 
     python benchmarks/writer_overhead.py [--n 2500 10000] [--frames 200] [--repeats 5]
 """
@@ -48,8 +49,8 @@ def writing_per_frame(spec: SimulationSpec, radii, positions, box_length, frames
         for i in range(frames):
             moved = positions + 1e-3 * i
             start = time.perf_counter()
-            run.commit(i, dict(step=np.int64(i), potential_energy=np.float64(i), shear_stress=np.float64(i),
-                               position=moved, image=images),
+            run.commit({i: dict(step=np.int64(i), potential_energy=np.float64(i), shear_stress=np.float64(i),
+                                position=moved, image=images)},
                        dict(positions=moved, images=images, velocities=velocities, step=np.int64(i)))
             commits.append(time.perf_counter() - start)
         start = time.perf_counter()

@@ -25,16 +25,19 @@ unless ``overwrite`` (the old target is then replaced only when the new one is c
 a partial run with the same parameters is resumed either way). A file that is not a
 trajectory is never replaced, ``overwrite`` or not.
 
-Cost: committing one sample (two small files, each fsynced) takes about 2.5 ms at
-N = 2500, i.e. ~5 % of a mean-field frame and ~0.4 % of a contact frame; the finished
-file takes ~2.5 ms per frame to write (``benchmarks/writer_overhead.py``).
+Cost: a commit (two files, each fsynced) takes 2.5 ms at N = 2500 on a quiet disk but
+15 ms on a busy one, i.e. up to ~40 % of a mean-field frame, so samples are committed
+in groups, at most every ``checkpoint_every`` seconds (default 1 s); the finished file
+takes ~2.5 ms per frame to write (``benchmarks/writer_overhead.py``).
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import math
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +46,8 @@ from polyshear import trajectory
 from polyshear.errors import InputError
 from polyshear.spec import CONTACT_LAWS, DISSIPATIONS, SimulationSpec
 from polyshear.sizes import DISTRIBUTIONS
+
+CHECKPOINT_EVERY = 1.0  # seconds of wall time between commits: fsync is slow on a busy disk
 
 
 def schedule(spec: SimulationSpec) -> list[tuple[int, int]]:
@@ -97,14 +102,21 @@ def check_output(spec: SimulationSpec, out, overwrite: bool = False) -> bool:
     return False
 
 
-def run_simulation(spec: SimulationSpec, out, overwrite: bool = False, progress: bool = True) -> Path:
+def run_simulation(spec: SimulationSpec, out, overwrite: bool = False, progress: bool = True,
+                   checkpoint_every: float = CHECKPOINT_EVERY) -> Path:
     """Run (or resume) the simulation ``spec`` and write its trajectory to ``out``; returns the path.
+
+    Samples are committed (with a checkpoint) at most every ``checkpoint_every`` seconds
+    of wall time (0: after every sample); a kill loses at most that much work. It does
+    not change the results.
 
     Raises `InputError` for bad output paths or a conflicting existing file (before any
     work), and `polyshear.dynamics.UnstableError` (an `InputError`) when the run blows up
     (the partial run is then removed: rerunning would fail identically).
     """
     out = Path(out)
+    if not (isinstance(checkpoint_every, (int, float)) and 0 <= checkpoint_every < math.inf):
+        raise InputError(f"checkpoint_every must be a finite number of seconds >= 0 (got {checkpoint_every})")
     if check_output(spec, out, overwrite):
         _say(progress, f"{out} is already complete with these parameters; nothing to do")
         leftover = trajectory.PartialRun(out)
@@ -131,7 +143,9 @@ def run_simulation(spec: SimulationSpec, out, overwrite: bool = False, progress:
             state = State(positions=checkpoint["positions"], images=checkpoint["images"],
                           velocities=checkpoint["velocities"], step=int(checkpoint["step"]))
             _say(progress, f"resuming {out} at strain {state.step * spec.strain_per_step:.6g}")
+        partial.discard_uncommitted(first)
         integrator = Integrator(spec, radii, box_length)
+        pending, last_commit = {}, time.monotonic()
         with _progress_bar(spec, state.step, progress) as bar:
             for index in range(first, len(samples)):
                 step, frame = samples[index]
@@ -139,9 +153,12 @@ def run_simulation(spec: SimulationSpec, out, overwrite: bool = False, progress:
                 sample = dict(step=np.int64(state.step), potential_energy=np.float64(integrator.potential_energy(state)),
                               shear_stress=np.float64(integrator.shear_stress(state)))
                 if frame >= 0:
-                    sample.update(position=state.positions, image=state.images)
-                partial.commit(index, sample, dict(positions=state.positions, images=state.images,
-                                                   velocities=state.velocities, step=np.int64(state.step)))
+                    sample.update(position=state.positions.copy(), image=state.images.copy())
+                pending[index] = sample
+                if index == len(samples) - 1 or time.monotonic() - last_commit >= checkpoint_every:
+                    partial.commit(pending, dict(positions=state.positions, images=state.images,
+                                                 velocities=state.velocities, step=np.int64(state.step)))
+                    pending, last_commit = {}, time.monotonic()
                 bar.update(state.step * spec.strain_per_step - bar.n)
         frames = [i for i, (_, frame) in enumerate(samples) if frame >= 0]
         partial.finish(spec, frames, list(range(len(samples))))
@@ -201,6 +218,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="trajectory file to write; rerunning resumes an interrupted run (default trajectory.nc)")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace a trajectory (or partial run) made with other parameters")
+    parser.add_argument("--checkpoint-every", type=float, default=CHECKPOINT_EVERY, metavar="SECONDS",
+                        help="commit frames and a resumable checkpoint at most this often; "
+                             f"does not change the results (default {CHECKPOINT_EVERY:g})")
     parser.add_argument("--quiet", action="store_true", help="no progress bar or messages")
 
 
@@ -211,7 +231,8 @@ def run(args: argparse.Namespace) -> int:
         flag = next((f for f, field, _, _ in sorted(_FLAGS, key=lambda x: -len(x[1])) if str(exc).startswith(field)), None)
         raise InputError(f"{flag}: {exc}" if flag else str(exc)) from None
     try:
-        run_simulation(spec, args.out, overwrite=args.overwrite, progress=not args.quiet)
+        run_simulation(spec, args.out, overwrite=args.overwrite, progress=not args.quiet,
+                       checkpoint_every=args.checkpoint_every)
     except KeyboardInterrupt:
         print(f"polyshear: interrupted; rerun the same command to resume {args.out}", file=sys.stderr)
         return 130

@@ -18,10 +18,12 @@ Crash safety (a run may be killed with SIGKILL at any instant):
 - ``packing.npz`` (radii, box side, initial positions) is written first, then
   ``spec.json`` (the parameters and polyshear version); a directory without
   ``spec.json`` holds nothing of value and is started afresh.
-- Each sample of the schedule is committed as ``sample-NNNNNN.npz`` and only then is
-  ``checkpoint.npz`` (the dynamical state and the index of the next sample) replaced.
-  A kill between the two leaves a sample beyond the checkpoint; the resumed run
-  recomputes it bit for bit and overwrites it.
+- Samples of the schedule are committed in groups of consecutive samples (one group
+  per checkpoint interval of wall time, or one per sample), each group as one file
+  ``samples-FIRST-LAST.npz``, and only then is ``checkpoint.npz`` (the dynamical state
+  and the index of the next sample) replaced. A kill between the two leaves a group
+  beyond the checkpoint; the resumed run deletes it (`PartialRun.discard_uncommitted`)
+  and recomputes those samples bit for bit.
 - The finished NetCDF4 file is written inside the partial directory, fsynced and
   renamed onto ``PATH`` in one step; only then is the partial directory removed. A
   target ``PATH`` therefore only ever exists complete.
@@ -219,7 +221,7 @@ def _load_npz(path: Path, keys=None) -> dict:
     try:
         with np.load(path, allow_pickle=False) as data:  # an npz member is read only when asked for
             return {k: data[k] for k in (data.files if keys is None else keys)}
-    except (OSError, EOFError, ValueError, zipfile.BadZipFile) as exc:  # only a disk fault or a foreign hand gets here
+    except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile) as exc:  # only a disk fault or a foreign hand gets here
         raise InputError(f"{path} is damaged ({type(exc).__name__}); remove {path.parent} to start the run again") from None
 
 
@@ -244,15 +246,19 @@ def check_writable_folder(path) -> Path:
     return path
 
 
-_PARTIAL_ENTRY = re.compile(r"(spec\.json|packing\.npz|checkpoint\.npz|sample-\d{6}\.npz|final\.nc|\..*\.tmp)$")
+_GROUP = re.compile(r"samples-(\d{6,})-(\d{6,})\.npz$")
+_PARTIAL_ENTRY = re.compile(r"(spec\.json|packing\.npz|checkpoint\.npz|samples-\d{6,}-\d{6,}\.npz|final\.nc|\..*\.tmp)$")
 
 
 class PartialRun:
     """The directory ``PATH.partial`` holding a run in progress (see the module docstring).
 
-    Samples are numbered 0, 1, ... in schedule order; each is a dict of arrays. The
-    checkpoint is a dict of arrays plus ``next_sample``, the number of samples committed.
+    Samples are numbered 0, 1, ... in schedule order; each is a dict of arrays. They are
+    committed in groups of consecutive samples, one file per group. The checkpoint is a
+    dict of arrays plus ``next_sample``, the number of samples committed.
     """
+
+    FRAME_KEYS = ("step", "position", "image", "potential_energy", "shear_stress")
 
     def __init__(self, target) -> None:
         self.target = Path(target)
@@ -288,12 +294,28 @@ class PartialRun:
         path = self.dir / "checkpoint.npz"
         return _load_npz(path) if path.is_file() else None
 
-    def sample(self, index: int, keys=None) -> dict:
-        """Sample ``index`` (only ``keys`` if given)."""
-        return _load_npz(self._sample_path(index), keys)
+    def groups(self) -> list[tuple[int, int, Path]]:
+        """``(first, last, path)`` of every stored group of samples, in order."""
+        found = ((_GROUP.match(p.name), p) for p in self.dir.iterdir())
+        return sorted((int(m[1]), int(m[2]), p) for m, p in found if m)
 
-    def _sample_path(self, index: int) -> Path:
-        return self.dir / f"sample-{index:06d}.npz"
+    def samples(self, indices, keys=None) -> list[dict]:
+        """Samples ``indices`` (only ``keys`` of each, if given), opening each group file once."""
+        where = {}
+        for first, last, path in self.groups():
+            where.update({i: path for i in range(first, last + 1)})
+        missing = [i for i in indices if i not in where]
+        if missing:
+            raise InputError(f"{self.dir} lacks sample {missing[0]}; remove it to start the run again")
+        found, by_file = {}, {}
+        for i in indices:
+            by_file.setdefault(where[i], []).append(i)
+        for path, wanted in by_file.items():
+            members = _load_npz(path, [f"{i}.{k}" for i in wanted for k in keys]) if keys else _load_npz(path)
+            for name, value in members.items():
+                index, _, key = name.partition(".")
+                found.setdefault(int(index), {})[key] = value
+        return [found[i] for i in indices]
 
     # writing
     def lock(self) -> None:
@@ -323,10 +345,20 @@ class PartialRun:
         meta = dict(spec=spec.to_attrs(), polyshear_version=__version__, schema=schema.schema_tag("trajectory"))
         atomic_write(self.dir / "spec.json", lambda f: f.write(json.dumps(meta, indent=1).encode()))
 
-    def commit(self, index: int, sample: dict, checkpoint: dict) -> None:
-        """Store sample ``index``, then the checkpoint from which sample ``index + 1`` follows."""
-        _save_npz(self._sample_path(index), sample)
-        _save_npz(self.dir / "checkpoint.npz", {**checkpoint, "next_sample": np.int64(index + 1)})
+    def commit(self, samples: dict[int, dict], checkpoint: dict) -> None:
+        """Store consecutive samples (index → arrays) as one group, then the checkpoint that follows them."""
+        first, last = min(samples), max(samples)
+        if sorted(samples) != list(range(first, last + 1)):
+            raise InputError(f"samples committed together must be consecutive (got {sorted(samples)})")
+        arrays = {f"{i}.{key}": value for i, sample in samples.items() for key, value in sample.items()}
+        _save_npz(self.dir / f"samples-{first:06d}-{last:06d}.npz", arrays)
+        _save_npz(self.dir / "checkpoint.npz", {**checkpoint, "next_sample": np.int64(last + 1)})
+
+    def discard_uncommitted(self, next_sample: int) -> None:
+        """Delete groups written after the checkpoint (a kill between group and checkpoint)."""
+        for first, _, path in self.groups():
+            if first >= next_sample:
+                path.unlink()
 
     def finish(self, spec: SimulationSpec, frame_samples: list[int], log_samples: list[int]) -> Path:
         """Write the finished trajectory from the committed samples, rename it onto the target, clean up.
@@ -337,7 +369,7 @@ class PartialRun:
         radii, _, box_length = self.packing()
         blocks = self._frame_blocks(frame_samples, frames_per_chunk(radii.shape[0], len(frame_samples)))
         scalars = ("step", "potential_energy", "shear_stress")
-        logs = [self.sample(i, scalars) for i in log_samples]
+        logs = self.samples(log_samples, scalars)
         log = {k: np.array([s[k] for s in logs]) for k in scalars}
         final = self.dir / "final.nc"
         write_trajectory(final, spec, box_length, radii, blocks, len(frame_samples), log=log)
@@ -350,8 +382,8 @@ class PartialRun:
 
     def _frame_blocks(self, indices: list[int], size: int):
         for start in range(0, len(indices), size):
-            samples = [self.sample(i) for i in indices[start:start + size]]
-            yield {k: np.stack([s[k] for s in samples]) for k in samples[0]}
+            samples = self.samples(indices[start:start + size], self.FRAME_KEYS)
+            yield {k: np.stack([s[k] for s in samples]) for k in self.FRAME_KEYS}
 
     def remove(self) -> None:
         self.unlock()

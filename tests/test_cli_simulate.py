@@ -83,6 +83,7 @@ BAD = [
     (["--seed", "-1"], "seed"), (["--seed", "nan"], "--seed"),
     (["--dissipation", "viscous"], "--dissipation"), (["--contact-law", "hertz"], "--contact-law"),
     (["--distribution", "gaussian"], "--distribution"), (["--alpah", "3"], "unrecognized"),
+    (["--checkpoint-every", "nan"], "checkpoint_every"), (["--checkpoint-every=-1"], "checkpoint_every"),
 ]
 
 
@@ -154,7 +155,7 @@ def test_a_full_disk_is_one_line_and_the_run_resumes(tmp_path, capsys, monkeypat
         return original(path, arrays)
 
     monkeypatch.setattr(trajectory, "_save_npz", full_disk)
-    code, err = cli([*TINY, "--out", str(out), "--quiet"], capsys)
+    code, err = cli([*TINY, "--out", str(out), "--quiet", "--checkpoint-every", "0"], capsys)
     assert code == 1 and err.count("\n") == 1 and "No space left" in err and "resume" in err, err
     monkeypatch.setattr(trajectory, "_save_npz", original)
     code, err = cli([*TINY, "--out", str(out), "--quiet"], capsys)

@@ -65,7 +65,7 @@ elif where == "final_write":
     trajectory.PartialRun._frame_blocks = dying_blocks(trajectory.PartialRun._frame_blocks)
 elif where == "cleanup":
     shutil.rmtree = kill_on_call(shutil.rmtree)
-simulate.run_simulation(spec, out, progress=False)
+simulate.run_simulation(spec, out, progress=False, checkpoint_every=0)
 """
 
 
@@ -78,7 +78,7 @@ def run_driver(out, spec, point, wait_for_samples=None):
     partial = trajectory.PartialRun(out).dir
     deadline = time.monotonic() + 60
     while proc.poll() is None and time.monotonic() < deadline:
-        if partial.is_dir() and len(list(partial.glob("sample-*.npz"))) >= wait_for_samples:
+        if partial.is_dir() and len(list(partial.glob("samples-*.npz"))) >= wait_for_samples:
             break
         time.sleep(0.001)
     proc.send_signal(signal.SIGKILL)
@@ -201,9 +201,12 @@ def test_in_process_interruption_then_resume(tmp_path, reference, monkeypatch):
 
     monkeypatch.setattr(dynamics.Integrator, "advance", interrupted)
     with pytest.raises(KeyboardInterrupt):
-        simulate.run_simulation(SPEC, out, progress=False)
+        simulate.run_simulation(SPEC, out, progress=False, checkpoint_every=0)
     assert not out.exists()
-    assert int(trajectory.PartialRun(out).checkpoint()["next_sample"]) == 11
+    partial = trajectory.PartialRun(out)
+    assert int(partial.checkpoint()["next_sample"]) == 11
+    # as if killed after storing a group of other bounds but before its checkpoint: must be discarded
+    trajectory._save_npz(partial.dir / "samples-000011-000040.npz", {"11.step": np.int64(-1)})
     calls.clear()
     monkeypatch.setattr(dynamics.Integrator, "advance", lambda self, state, n: calls.append(n) or original(self, state, n))
     simulate.run_simulation(SPEC, out, progress=False)
@@ -283,7 +286,7 @@ def test_damaged_partial_run_is_reported_in_one_line(tmp_path, monkeypatch):
 
     monkeypatch.setattr(dynamics.Integrator, "advance", interrupted)
     with pytest.raises(KeyboardInterrupt):
-        simulate.run_simulation(SPEC, out, progress=False)
+        simulate.run_simulation(SPEC, out, progress=False, checkpoint_every=0)
     monkeypatch.setattr(dynamics.Integrator, "advance", original)
     checkpoint = trajectory.PartialRun(out).dir / "checkpoint.npz"
     checkpoint.write_bytes(checkpoint.read_bytes()[:100])  # a disk fault
@@ -322,6 +325,6 @@ def test_interrupted_anywhere_then_resumed_equals_uninterrupted(tmp_path_factory
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(dynamics.Integrator, "advance", interrupted)
         with pytest.raises(KeyboardInterrupt):
-            simulate.run_simulation(spec, folder / "t.nc", progress=False)
+            simulate.run_simulation(spec, folder / "t.nc", progress=False, checkpoint_every=0)
     simulate.run_simulation(spec, folder / "t.nc", progress=False)
     assert_same_trajectory(folder / "t.nc", reference)

@@ -142,21 +142,44 @@ def test_partial_run_commits_checkpoints_and_finishes(tmp_path):
     np.testing.assert_array_equal(r, radii)
     np.testing.assert_array_equal(p, positions)
     assert L == 7.5 and run.checkpoint() is None
-    steps = [0, 10, 20]
-    for i, step in enumerate(steps):
-        sample = dict(step=np.int64(step), potential_energy=np.float64(i), shear_stress=np.float64(-i))
-        if i:
-            sample.update(position=positions + i, image=np.full((5, 2), i, dtype=np.int64))
-        run.commit(i, sample, dict(positions=positions + i, step=np.int64(step)))
-        assert int(run.checkpoint()["next_sample"]) == i + 1
-    np.testing.assert_array_equal(run.checkpoint()["positions"], positions + 2)
+
+    def sample(i):
+        s = dict(step=np.int64(10 * i), potential_energy=np.float64(i), shear_stress=np.float64(-i))
+        if i:  # sample 0 is a transient log sample, the others are frames
+            s.update(position=positions + i, image=np.full((5, 2), i, dtype=np.int64))
+        return s
+
+    for group in ([0], [1, 2, 3], [4]):  # groups of any size
+        run.commit({i: sample(i) for i in group}, dict(positions=positions + group[-1], step=np.int64(group[-1])))
+        assert int(run.checkpoint()["next_sample"]) == group[-1] + 1
+    assert [(a, b) for a, b, _ in run.groups()] == [(0, 0), (1, 3), (4, 4)]
+    np.testing.assert_array_equal(run.checkpoint()["positions"], positions + 4)
+    assert run.samples([3, 0], ["step"]) == [dict(step=30), dict(step=0)]
+    with pytest.raises(InputError, match="consecutive"):
+        run.commit({5: sample(5), 7: sample(7)}, {})
     assert run.is_ours()
-    run.finish(SPEC, [1, 2], [0, 1, 2])
+    run.finish(SPEC, [1, 2, 3, 4], [0, 1, 2, 3, 4])
     assert not run.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["t.nc"]
     with trajectory.open_trajectory(target) as ds:
-        np.testing.assert_array_equal(ds.step.values, [10, 20])
-        np.testing.assert_array_equal(ds.position.values, [positions + 1, positions + 2])
-        np.testing.assert_array_equal(ds.log_potential_energy.values, [0.0, 1.0, 2.0])
+        np.testing.assert_array_equal(ds.step.values, [10, 20, 30, 40])
+        np.testing.assert_array_equal(ds.position.values, [positions + i for i in (1, 2, 3, 4)])
+        np.testing.assert_array_equal(ds.image.values[:, 0, 0], [1, 2, 3, 4])
+        np.testing.assert_array_equal(ds.log_potential_energy.values, [0.0, 1.0, 2.0, 3.0, 4.0])
+
+
+def test_groups_after_the_checkpoint_are_discarded(tmp_path):
+    run = trajectory.PartialRun(tmp_path / "t.nc")
+    run.lock()
+    run.start(SPEC, np.ones(5), np.zeros((5, 2)), 7.5)
+    scalars = lambda i: dict(step=np.int64(i), potential_energy=np.float64(i), shear_stress=np.float64(i))  # noqa: E731
+    run.commit({0: scalars(0), 1: scalars(1)}, dict(step=np.int64(1)))
+    # a kill after storing a group but before its checkpoint
+    trajectory._save_npz(run.dir / "samples-000002-000006.npz", {"2.step": np.int64(-1)})
+    run.discard_uncommitted(int(run.checkpoint()["next_sample"]))
+    assert [(a, b) for a, b, _ in run.groups()] == [(0, 1)]
+    with pytest.raises(InputError, match="lacks sample 2"):
+        run.samples([2], ["step"])
+    run.remove()
 
 
 def test_partial_run_lock_is_exclusive(tmp_path):
