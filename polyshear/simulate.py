@@ -10,8 +10,8 @@ Schedule (all in integration steps from the start of shear, strain = step ×
   image counts, energy and stress. Frames enter the ``log_*`` variables too, so the log
   covers the whole run from strain 0.
 
-Each sample is committed to the partial run ``PATH.partial`` together with a checkpoint
-of the dynamical state (positions, images, velocities, step), see
+Samples are committed to the partial run ``PATH.partial`` in groups, each followed by a
+checkpoint of the dynamical state (positions, images, velocities, step), see
 `polyshear.trajectory`. Re-running the same parameters on the same ``--out`` resumes
 from the last checkpoint: the integrator's advances are deterministic and split advances
 give identical bits, so the finished file equals that of an uninterrupted run bit for
