@@ -99,6 +99,8 @@ def system_numbers(res) -> dict:
         beta_reason = "within two standard errors of zero"
     rstar, rstar_err = float(res["rstar"]), float(res["rstar_error"])
     reason = str(res["rstar"].attrs.get("reason", "")) or None
+    if reason is None and not math.isfinite(rstar_err):
+        reason = str(res["rstar_error"].attrs.get("note", "")) or None
     r = res["radius_mean"].values
     span = float(np.nanmax(r) - np.nanmin(r)) if np.isfinite(r).any() else float("nan")
     if reason is None and math.isfinite(rstar) and math.isfinite(rstar_err) and rstar_err > 0.25 * span:
