@@ -34,7 +34,11 @@ def draw(results, settings):
     window = float(res.attrs["window"])
     ux = window * y[:, None] + fx
     speed = np.hypot(fx, fy)
-    strm = ax.streamplot(x, y, ux, fy, color=speed, cmap="magma_r", density=1.2, linewidth=0.7, arrowsize=0.6)
+    from matplotlib.colors import Normalize
+
+    top = np.percentile(speed[speed > 0], 95) if np.any(speed > 0) else 1.0  # a few edge bins would set the scale
+    strm = ax.streamplot(x, y, ux, fy, color=speed, cmap="magma_r", norm=Normalize(0.0, top), density=1.2,
+                         linewidth=0.7, arrowsize=0.6)
     fig.colorbar(strm.lines, ax=ax, shrink=0.8, label="|⟨Δr_NA⟩| / ⟨R⟩")
     common.reference_disk(ax, float(res["reference_radius_mean"].values[k]))
     ax.set_aspect("equal")
