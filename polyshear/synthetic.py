@@ -24,7 +24,7 @@ import math
 import numpy as np
 import xarray as xr
 
-from polyshear import schema, sizes
+from polyshear import box, schema, sizes
 from polyshear.errors import InputError
 from polyshear.spec import SimulationSpec
 from polyshear.trajectory import global_attrs
@@ -64,8 +64,7 @@ def from_unwrapped(u: np.ndarray, strain: np.ndarray, radius: np.ndarray, box_le
     if not np.allclose(spacing, record_every, rtol=1e-9, atol=1e-12) or record_every <= 0:
         raise InputError("synthetic frames must be equally spaced in increasing strain")
     L = float(box_length)
-    shifts = np.array([L * (g - math.floor(g)) for g in strain])
-    shifts[shifts >= L] = 0.0
+    shifts = np.array([box.offset(g, L) for g in strain])
     pos = np.empty_like(u)
     img = np.empty(u.shape, dtype=np.int64)
     for k in range(n_frames):
@@ -163,7 +162,7 @@ def synthetic_trajectory(n: int = 300, n_frames: int = 11, record_every: float =
     for k in range(n_frames - 1):
         inc = noise * rng.standard_normal((n, 2))
         if sources.size:
-            shift = L * (strain[k] % 1.0)
+            shift = box.offset(strain[k], L)
             inc += quadrupole_increments(wrap_unwrapped(u[k], L, shift)[0], L, shift, sources, a2)
         u[k + 1] = u[k] + inc
         u[k + 1, :, 0] += (strain[k + 1] - strain[k]) * u[k, :, 1]

@@ -12,6 +12,7 @@ inputs give NaN (never an error), with the number of points used returned alongs
 from __future__ import annotations
 
 import numpy as np
+import xarray as xr
 
 from polyshear import sizes
 from polyshear.errors import InputError
@@ -124,14 +125,12 @@ def fraction_above(radius: np.ndarray, rstar: float, distribution: str, alpha: f
     return float(np.mean(np.asarray(radius) > rstar)), float(1.0 - sizes.cdf(rstar, distribution, alpha))
 
 
-def rstar_versus_delta(results) -> "xr.Dataset":
+def rstar_versus_delta(results) -> xr.Dataset:
     """R* (with error and reason), δ (sampled and analytic) and fractions above R*, per system.
 
     ``results``: several analyze result Datasets (see `polyshear.analysis.pipeline.analyze`).
     Returns a Dataset along a ``system`` dimension, sorted by analytic δ.
     """
-    import xarray as xr
-
     results = list(results)
     if not results:
         raise InputError("rstar_versus_delta needs at least one result Dataset")

@@ -24,7 +24,7 @@ import xarray as xr
 
 from polyshear import __version__, schema, sizes
 from polyshear.analysis import d2min as d2min_mod
-from polyshear.analysis import fields, fits, kernels, nonaffine
+from polyshear.analysis import fields, fits, nonaffine
 from polyshear.errors import InputError
 
 PAPER_RANGES = ((0.80, 0.84), (2.0, 2.8))
