@@ -26,7 +26,7 @@ import json, os, shutil, signal, sys
 from polyshear import dynamics, packing, simulate, trajectory
 from polyshear.spec import SimulationSpec
 
-out, spec, point = sys.argv[1], SimulationSpec(**json.loads(sys.argv[2])), sys.argv[3]
+out, spec, point, every = sys.argv[1], SimulationSpec(**json.loads(sys.argv[2])), sys.argv[3], float(sys.argv[4])
 where, count = point.split(":")
 count, calls = int(count), [0]
 
@@ -65,20 +65,26 @@ elif where == "final_write":
     trajectory.PartialRun._frame_blocks = dying_blocks(trajectory.PartialRun._frame_blocks)
 elif where == "cleanup":
     shutil.rmtree = kill_on_call(shutil.rmtree)
-simulate.run_simulation(spec, out, progress=False, checkpoint_every=0)
+elif where == "slow":  # no kill: each advance call also sleeps count ms (the results do not change)
+    import time
+    fast = dynamics.Integrator.advance
+    dynamics.Integrator.advance = lambda self, state, n: time.sleep(count / 1000) or fast(self, state, n)
+simulate.run_simulation(spec, out, progress=False, checkpoint_every=every)
 """
 
 
-def run_driver(out, spec, point, wait_for_samples=None):
-    args = [sys.executable, "-c", DRIVER, str(out), json.dumps(spec.to_attrs()), point]
-    if wait_for_samples is None:
+def run_driver(out, spec, point, wait_for_groups=None, checkpoint_every=0.0):
+    """Run DRIVER (committing every ``checkpoint_every`` s); kill it at ``point`` or once
+    ``wait_for_groups`` groups of samples are on disk."""
+    args = [sys.executable, "-c", DRIVER, str(out), json.dumps(spec.to_attrs()), point, str(checkpoint_every)]
+    if wait_for_groups is None:
         return subprocess.run(args, capture_output=True, text=True, timeout=120)
     # kill from outside once enough samples are on disk: a moment not chosen by the code
     proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     partial = trajectory.PartialRun(out).dir
     deadline = time.monotonic() + 60
     while proc.poll() is None and time.monotonic() < deadline:
-        if partial.is_dir() and len(list(partial.glob("samples-*.npz"))) >= wait_for_samples:
+        if partial.is_dir() and len(list(partial.glob("samples-*.npz"))) >= wait_for_groups:
             break
         time.sleep(0.001)
     proc.send_signal(signal.SIGKILL)
@@ -179,12 +185,19 @@ def test_sigkill_at_many_moments_then_resume_equals_uninterrupted(tmp_path, refe
     assert_same_trajectory(out, reference)
 
 
-def test_sigkill_at_unplanned_moments_then_resume(tmp_path, reference):
+@pytest.mark.parametrize("checkpoint_every, kills", [(0.0, (1, 9, 20)), (0.03, (1, 3, 5))])
+def test_sigkill_at_unplanned_moments_then_resume(tmp_path, reference, checkpoint_every, kills):
+    """Kills from outside, at moments the code does not choose; with commits of one sample or of groups
+    (advances slowed to 10 ms so that groups hold a few samples and many groups follow the kills)."""
     out = tmp_path / "t.nc"
-    for samples_on_disk in (1, 9, 20):
-        assert run_driver(out, SPEC, "none:0", wait_for_samples=samples_on_disk).returncode == -signal.SIGKILL
+    sizes = set()
+    for groups_on_disk in kills:
+        proc = run_driver(out, SPEC, "slow:10", wait_for_groups=groups_on_disk, checkpoint_every=checkpoint_every)
+        assert proc.returncode == -signal.SIGKILL
         assert not out.exists()
-    assert run_driver(out, SPEC, "none:0").returncode == 0
+        sizes |= {b - a + 1 for a, b, _ in trajectory.PartialRun(out).groups()}
+    assert (max(sizes) > 1) == (checkpoint_every > 0)
+    assert run_driver(out, SPEC, "none:0", checkpoint_every=checkpoint_every).returncode == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["t.nc"]
     assert_same_trajectory(out, reference)
 
