@@ -130,7 +130,13 @@ def run_simulation(spec: SimulationSpec, out, overwrite: bool = False, progress:
     partial = trajectory.PartialRun(out)
     partial.lock()
     try:
-        if not (partial.has_spec() and partial.recorded() == (spec, trajectory.__version__)):
+        try:
+            resumable = partial.has_spec() and partial.recorded() == (spec, trajectory.__version__)
+        except InputError:  # damaged parameters: discarded only when asked to
+            if not overwrite:
+                raise
+            resumable = False
+        if not resumable:
             _say(progress, f"building the jammed packing (n={spec.n}, phi={spec.phi})")
             partial.start(spec, *jammed_packing(spec))
         radii, positions, box_length = partial.packing()

@@ -308,6 +308,9 @@ def test_damaged_partial_run_is_reported_in_one_line(tmp_path, monkeypatch):
     (trajectory.PartialRun(out).dir / "spec.json").write_text("{")
     with pytest.raises(InputError, match=r"spec.json is damaged"):
         simulate.run_simulation(SPEC, out, progress=False)
+    simulate.run_simulation(SPEC, out, progress=False, overwrite=True)  # discards the damaged run
+    with trajectory.open_trajectory(out) as ds:
+        assert trajectory.spec_of(ds) == SPEC
 
 
 @st.composite
