@@ -107,8 +107,8 @@ def run_simulation(spec: SimulationSpec, out, overwrite: bool = False, progress:
     """Run (or resume) the simulation ``spec`` and write its trajectory to ``out``; returns the path.
 
     Samples are committed (with a checkpoint) at most every ``checkpoint_every`` seconds
-    of wall time (0: after every sample); a kill loses at most that much work. It does
-    not change the results.
+    of wall time (0: after every sample); a kill loses the work since the last commit
+    (that long, or one sample when a sample takes longer). It does not change the results.
 
     Raises `InputError` for bad output paths or a conflicting existing file (before any
     work), and `polyshear.dynamics.UnstableError` (an `InputError`) when the run blows up
