@@ -97,3 +97,11 @@ def test_a_distributed_client_gives_the_same_result(traj):
         with Client(cluster):
             res = analyze(traj.chunk({"frame": 5}), AnalysisOptions(**OPTS, chunk_windows=2))
     xr.testing.assert_allclose(res, ref, rtol=1e-10, atol=1e-14)
+
+
+@pytest.mark.parametrize("window, stride, expected", [(0.01, None, 6), (0.01, 1, 11), (0.015, 2, 5)])
+def test_longer_and_overlapping_windows_are_counted(traj, window, stride, expected):
+    res = analyze(traj, AnalysisOptions(**OPTS, window=window, stride=stride))
+    assert res.attrs["n_windows"] == expected
+    assert int(res["msd_count"].sum()) == expected * traj.sizes["particle"]
+    assert int(res["block_windows"].sum()) == expected
