@@ -7,6 +7,10 @@ model, beside the median cost of committing one sample to the partial run (sampl
 ``--checkpoint-every 0``), and the cost per frame of writing the finished NetCDF4 file
 from the partial run.
 
+Then whole runs (`run_simulation`, mean-field, N = 2500, strain 0.4: packing, 81
+samples, final file) with a commit after every sample beside the default grouped
+commits (``checkpoint_every`` = 1 s), alternating, medians.
+
     python benchmarks/writer_overhead.py [--n 2500 10000] [--frames 200] [--repeats 5]
 """
 
@@ -20,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from polyshear import trajectory
+from polyshear import simulate, trajectory
 from polyshear.dynamics import Integrator, State
 from polyshear.packing import jammed_packing
 from polyshear.spec import SimulationSpec
@@ -76,6 +80,20 @@ def main() -> None:
                                         args.repeats if model == "mean-field" else max(1, args.repeats // 2))
             print(f"{n:>6} {model:>10} {physics * 1e3:>17.1f} {commit * 1e3:>16.2f} {commit / physics:>14.1%} "
                   f"{final * 1e3:>15.2f}")
+    print()
+    spec = SimulationSpec(dissipation="mean-field", strain=0.4)
+    walls = {0.0: [], simulate.CHECKPOINT_EVERY: []}
+    with tempfile.TemporaryDirectory(dir=".") as folder:
+        for repeat in range(max(1, args.repeats // 2)):
+            for every in walls:
+                out = Path(folder) / f"run-{repeat}-{every}.nc"
+                start = time.perf_counter()
+                simulate.run_simulation(spec, out, progress=False, checkpoint_every=every)
+                walls[every].append(time.perf_counter() - start)
+    base = statistics.median(walls[simulate.CHECKPOINT_EVERY])
+    print(f"{'checkpoint_every s':>18} {'run wall s':>11} {'vs default':>11}")
+    for every, times in walls.items():
+        print(f"{every:>18g} {statistics.median(times):>11.2f} {statistics.median(times) / base:>10.2f}x")
 
 
 if __name__ == "__main__":
