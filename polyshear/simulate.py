@@ -25,10 +25,11 @@ unless ``overwrite`` (the old target is then replaced only when the new one is c
 a partial run with the same parameters is resumed either way). A file that is not a
 trajectory is never replaced, ``overwrite`` or not.
 
-Cost: a commit (two files, each fsynced) takes 2.5 ms at N = 2500 on a quiet disk but
-15 ms on a busy one, i.e. up to ~40 % of a mean-field frame, so samples are committed
-in groups, at most every ``checkpoint_every`` seconds (default 1 s); the finished file
-takes ~2.5 ms per frame to write (``benchmarks/writer_overhead.py``).
+Cost (``benchmarks/writer_overhead.py``): a commit (two files, each fsynced) took
+2.5 ms at N = 2500 on a quiet disk and 14 ms on a busy one, against 24 ms for a
+mean-field frame, so samples are committed in groups, at most every
+``checkpoint_every`` seconds (default 1 s): a whole mean-field run committing every
+sample took 1.33× as long as with the default. The finished file takes ~2 ms per frame.
 """
 
 from __future__ import annotations
