@@ -381,21 +381,28 @@ def _velocities_once(positions, radii, rank, box_length, shift, skin, law, conta
 @numba.njit(cache=True, error_model="numpy")
 def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, box_length, strain_per_step, dt,
                     rate, law, skin, r_max, contact_model, b0, tol, max_iter, work, diag, warm_start, jacobi):
-    """The whole step loop. Returns (status, steps done, CG iterations, list builds)."""
+    """The whole step loop. Returns (status, steps done, CG iterations, list builds).
+
+    Inside the loop the positions live in ``xy`` (x and y rows, what the force gathers
+    read); ``positions`` is written back once, at the end or before a failure return.
+    """
     n = positions.shape[0]
-    drift = work[6]  # nonaffine displacement since the last build
     max_step2 = MAX_STEP_DISPLACEMENT * MAX_STEP_DISPLACEMENT
     build_step = step0
     builds = 0
     iterations = 0
+    # bound on the nonaffine displacement of any disk since the build: Σ_steps dt max_i |w_i|
+    # (no per-disk bookkeeping; measured: as few rebuilds as the exact per-disk maximum)
     max_drift = 0.0
     row_start, partners = neighbors.build_kernel(positions[:0], radii[:0], rank[:0], box_length, 0.0, skin)
     first = neighbors.row_of_pairs(row_start)
     buffers = _pair_buffers(0)
     scratch = np.empty((5, forces_module.BLOCK))
-    xy = np.empty((2, n))  # the positions as x and y rows, kept equal to ``positions``
+    xy = np.empty((2, n))
     xy[0] = positions[:, 0]
     xy[1] = positions[:, 1]
+    status = 0
+    done = n_steps
     for k in range(n_steps):
         step = step0 + k
         gamma = step * strain_per_step
@@ -403,6 +410,8 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
         # rebuild when affine + nonaffine motion since the build could reach the skin
         sheared = (step - build_step) * strain_per_step
         if k == 0 or sheared * (2.0 * r_max + 2.0 * max_drift) + 2.0 * max_drift >= skin:
+            if k > 0:
+                _store_rows(xy, positions)
             row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length, shift, skin)
             first = neighbors.row_of_pairs(row_start)
             if partners.shape[0] > buffers[0].shape[0]:
@@ -410,12 +419,12 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
             build_step = step
             builds += 1
             max_drift = 0.0
-            drift[:, :] = 0.0
         status, it = _step_velocities(xy, radii, box_length, shift, law, contact_model, b0, rate, tol,
                                       max_iter, first, partners, buffers, scratch,
                                       work, diag, velocities, True, warm_start, jacobi)
         if status:
-            return status, k, iterations, builds
+            done = k
+            break
         iterations += it
         w = work[0]
         # check the whole step before moving anything
@@ -425,33 +434,36 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
             if not v2 <= fastest:  # also catches NaN
                 fastest = v2
         if not math.isfinite(fastest):
-            return 1, k, iterations, builds
+            status, done = 1, k
+            break
         if fastest * dt * dt > max_step2:
-            return 2, k, iterations, builds
+            status, done = 2, k
+            break
         new_gamma = (step + 1) * strain_per_step
         crossed = int(math.floor(new_gamma) - math.floor(gamma))  # box.advance_strain: n_x += n_y
+        if crossed != 0:
+            for i in range(n):
+                images[i, 0] += crossed * images[i, 1]
         new_shift = _offset(new_gamma, box_length)
-        drift2 = 0.0
         for i in range(n):
             wx = w[i, 0]
             wy = w[i, 1]
             velocities[i, 0] = wx
             velocities[i, 1] = wy
-            x = positions[i, 0] + dt * (rate * positions[i, 1] + wx)
-            y = positions[i, 1] + dt * wy
-            if crossed != 0:
-                images[i, 0] += crossed * images[i, 1]
+            x = xy[0, i] + dt * (rate * xy[1, i] + wx)
+            y = xy[1, i] + dt * wy
             if not (0.0 <= x < box_length and 0.0 <= y < box_length):  # rare: skip the image loads
                 x, y, images[i, 0], images[i, 1] = box.wrap_one(x, y, images[i, 0], images[i, 1], box_length,
                                                                 new_shift)
-            positions[i, 0] = x
-            positions[i, 1] = y
             xy[0, i] = x
             xy[1, i] = y
-            ex = drift[i, 0] + dt * wx
-            ey = drift[i, 1] + dt * wy
-            drift[i, 0] = ex
-            drift[i, 1] = ey
-            drift2 = max(drift2, ex * ex + ey * ey)
-        max_drift = math.sqrt(drift2)
-    return 0, n_steps, iterations, builds
+        max_drift += dt * math.sqrt(fastest)
+    _store_rows(xy, positions)
+    return status, done, iterations, builds
+
+
+@numba.njit(cache=True)
+def _store_rows(xy, positions):
+    for i in range(positions.shape[0]):
+        positions[i, 0] = xy[0, i]
+        positions[i, 1] = xy[1, i]
