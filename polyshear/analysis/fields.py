@@ -142,12 +142,15 @@ def bin_pairs(pos, disp, box_length: float, shifts, classes: ReferenceClasses, g
     if pos.size and (pos.min() < 0 or pos.max() >= box_length):
         raise InputError("positions must be wrapped into [0, L)^2")
     grid.check(box_length)
-    if sums is None:
-        sums = empty_sums(classes.n_classes, classes.n_named, grid)
+    part = empty_sums(classes.n_classes, classes.n_named, grid)  # C-contiguous, so flat views
     kernels.bin_pairs_frames(pos, disp, float(box_length), shifts, classes.class_ptr, classes.class_idx,
                              bool(relative), bool(grid.polar), float(grid.r_max), int(grid.n_r), int(grid.n_theta),
                              float(grid.xy_extent), int(grid.n_xy), int(classes.n_named),
-                             cell_count(box_length, grid), sums["polar"], sums["xy"])
+                             cell_count(box_length, grid), part["polar"].reshape(-1), part["xy"].reshape(-1))
+    if sums is None:
+        return part
+    for key in part:
+        sums[key] += part[key]
     return sums
 
 

@@ -7,11 +7,12 @@ Plain loops, no Python per pair. Arrays (float64 unless said):
 - Reference classes in CSR form: the classes of disk i are
   ``class_idx[class_ptr[i]:class_ptr[i + 1]]`` (int64), so one pass over the pairs fills
   every reference range at once (a disk may belong to several ranges).
-- Accumulators are added to in place (sums over frames and pairs), interleaved so that
-  one pair touches one cache line: polar ``(C, n_r, n_theta, 3)`` = [pair count,
-  Σ v·r̂, Σ sin 2θ]; Cartesian ``(C_xy, n_xy, n_xy, 3)`` = [count, Σ v_x,
-  Σ v_y], for the first ``C_xy`` classes only. Both grids take pairs with 0 < r < r_max
-  (the Cartesian one those of them with |x|, |y| < xy_extent ≤ r_max). Counts are floats (exact below 2⁵³).
+- Accumulators are flat float64 arrays, added to in place (sums over frames and pairs),
+  channels interleaved so that one pair's add touches one cache line: polar in the C
+  order of ``(C, n_r, n_theta, 3)`` = [pair count, Σ v·r̂, Σ sin 2θ]; Cartesian in the C
+  order of ``(C_xy, n_xy, n_xy, 3)`` = [count, Σ v_x, Σ v_y], for the first ``C_xy``
+  classes only. Both grids take pairs with 0 < r < r_max (the Cartesian one those of
+  them with |x|, |y| < xy_extent ≤ r_max). Counts are floats (exact below 2⁵³).
 
 Cell traversal: the box is cut into nc × nc cells of side L/nc. For a disk i and a search
 radius rv (= r_max for the binning) we visit the rows of cells spanning [y_i − rv, y_i + rv] in unwrapped row
@@ -79,24 +80,12 @@ def _angle_bin(dx, dy, inv_dth, n_theta, edge_cos, edge_sin):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _add_pair(polar, xy, c0, c1, class_idx, n_xy_classes, with_polar, ir, it, vr, s2, with_xy, dx, dy, vx, vy,
-              xy_extent, inv_dxy, n_xy):
-    """Add neighbour (separation dx, dy, displacement vx, vy) to every class of one reference."""
-    if with_polar:
-        for q in range(c0, c1):
-            c = class_idx[q]
-            polar[c, ir, it, 0] += 1.0
-            polar[c, ir, it, 1] += vr
-            polar[c, ir, it, 2] += s2
-    if with_xy and abs(dx) < xy_extent and abs(dy) < xy_extent:
-        ix = min(int((dx + xy_extent) * inv_dxy), n_xy - 1)
-        iy = min(int((dy + xy_extent) * inv_dxy), n_xy - 1)
-        for q in range(c0, c1):
-            c = class_idx[q]
-            if c < n_xy_classes:
-                xy[c, ix, iy, 0] += 1.0
-                xy[c, ix, iy, 1] += vx
-                xy[c, ix, iy, 2] += vy
+def _add3(acc, base, a, b):
+    """acc[base : base + 3] += (1, a, b); unsigned indices skip the negative-index wrap."""
+    u = np.uint64(base)
+    acc[u] += 1.0
+    acc[u + np.uint64(1)] += a
+    acc[u + np.uint64(2)] += b
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True)
@@ -107,19 +96,29 @@ def _bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative,
 
     The reverse separation −d has the same r and sin 2θ and the angle bin shifted by
     n_theta/2 (the edge table is antisymmetric, so this is exact); odd n_theta computes it.
+    ``polar`` and ``xy`` are the flat (C-order) accumulators; every class's block starts at
+    a precomputed offset, so a pair's add is one index sum per class.
     """
     n = pos.shape[0]
     start, order = build_cells(pos, box_length, nc)
-    # cell-ordered copies: a row of cells is one contiguous run of particles
     spos = np.empty((n, 2))
     sdisp = np.empty((n, 2))
     sc0 = np.empty(n, dtype=np.int64)
     sc1 = np.empty(n, dtype=np.int64)
+    sxy = np.zeros(n, dtype=np.bool_)
+    # cell-ordered copies: a row of cells is one contiguous run of particles
     for k in range(n):
         o = order[k]
         spos[k, 0], spos[k, 1] = pos[o, 0], pos[o, 1]
         sdisp[k, 0], sdisp[k, 1] = disp[o, 0], disp[o, 1]
         sc0[k], sc1[k] = class_ptr[o], class_ptr[o + 1]
+        sxy[k] = class_ptr[o + 1] > class_ptr[o] and class_idx[class_ptr[o]] < n_xy_classes
+    n_q = class_idx.shape[0]
+    q_polar = np.empty(n_q, dtype=np.int64)
+    q_xy = np.empty(n_q, dtype=np.int64)
+    for q in range(n_q):
+        q_polar[q] = class_idx[q] * (n_r * n_theta * 3)
+        q_xy[q] = class_idx[q] * (n_xy * n_xy * 3) if class_idx[q] < n_xy_classes else -1
     cs = box_length / nc
     r_visit = r_max
     rv2 = rmax2 = r_max * r_max
@@ -131,7 +130,7 @@ def _bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative,
     for a in range(n):
         a0, a1 = sc0[a], sc1[a]
         a_ref = a1 > a0
-        a_xy = a_ref and class_idx[a0] < n_xy_classes  # class_idx is sorted per disk
+        a_xy = sxy[a]
         xi, yi = spos[a, 0], spos[a, 1]
         vxi, vyi = sdisp[a, 0], sdisp[a, 1]
         row_lo = int(math.floor((yi - r_visit) / cs)) - 1
@@ -171,23 +170,44 @@ def _bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative,
                     ux, uy = dx * inv_r, dy * inv_r
                     s2 = 2.0 * ux * uy
                     ir = min(int(r * inv_dr), n_r - 1)
-                    it = _angle_bin(dx, dy, inv_dth, n_theta, edge_cos, edge_sin) if with_polar else 0
                     vxj, vyj = sdisp[k, 0], sdisp[k, 1]
-                    if a_ref:  # a is the reference, k the neighbour at +d
-                        vx = vxj - vxi if relative else vxj
-                        vy = vyj - vyi if relative else vyj
-                        _add_pair(polar, xy, a0, a1, class_idx, n_xy_classes, with_polar, ir, it, vx * ux + vy * uy, s2,
-                                  a_xy, dx, dy, vx, vy, xy_extent, inv_dxy, n_xy)
-                    if b_ref:  # k is the reference, a the neighbour at −d
-                        vx = vxi - vxj if relative else vxi
-                        vy = vyi - vyj if relative else vyi
+                    in_xy = abs(dx) < xy_extent and abs(dy) < xy_extent
+                    if with_polar:
+                        it = _angle_bin(dx, dy, inv_dth, n_theta, edge_cos, edge_sin)
                         if even:
                             it_back = it + half_turn if it < half_turn else it - half_turn
                         else:
                             it_back = _angle_bin(-dx, -dy, inv_dth, n_theta, edge_cos, edge_sin)
-                        b_xy = class_idx[b0] < n_xy_classes
-                        _add_pair(polar, xy, b0, b1, class_idx, n_xy_classes, with_polar, ir, it_back,
-                                  -(vx * ux + vy * uy), s2, b_xy, -dx, -dy, vx, vy, xy_extent, inv_dxy, n_xy)
+                        p_fwd = (ir * n_theta + it) * 3
+                        p_back = (ir * n_theta + it_back) * 3
+                    if a_ref:  # a is the reference, k the neighbour at +d
+                        vx = vxj - vxi if relative else vxj
+                        vy = vyj - vyi if relative else vyj
+                        if with_polar:
+                            vr = vx * ux + vy * uy
+                            for q in range(a0, a1):
+                                _add3(polar, q_polar[q] + p_fwd, vr, s2)
+                        if a_xy and in_xy:
+                            ix = min(int((dx + xy_extent) * inv_dxy), n_xy - 1)
+                            iy = min(int((dy + xy_extent) * inv_dxy), n_xy - 1)
+                            cell = (ix * n_xy + iy) * 3
+                            for q in range(a0, a1):
+                                if q_xy[q] >= 0:
+                                    _add3(xy, q_xy[q] + cell, vx, vy)
+                    if b_ref:  # k is the reference, a the neighbour at −d
+                        vx = vxi - vxj if relative else vxi
+                        vy = vyi - vyj if relative else vyi
+                        if with_polar:
+                            vr = -(vx * ux + vy * uy)
+                            for q in range(b0, b1):
+                                _add3(polar, q_polar[q] + p_back, vr, s2)
+                        if sxy[k] and in_xy:
+                            ix = min(int((xy_extent - dx) * inv_dxy), n_xy - 1)
+                            iy = min(int((xy_extent - dy) * inv_dxy), n_xy - 1)
+                            cell = (ix * n_xy + iy) * 3
+                            for q in range(b0, b1):
+                                if q_xy[q] >= 0:
+                                    _add3(xy, q_xy[q] + cell, vx, vy)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -197,8 +217,9 @@ def bin_pairs_frames(pos, disp, box_length, shifts, class_ptr, class_idx, relati
 
     ``with_polar`` False fills only the Cartesian grid (the polar sums stay untouched).
 
-    polar (C, n_r, n_theta, 3) holds [count, Σ v·r̂, Σ sin 2θ];
-    xy (C_xy, n_xy, n_xy, 3) holds [count, Σ v_x, Σ v_y] (counts as exact floats).
+    polar, flat (C · n_r · n_theta · 3,), holds [count, Σ v·r̂, Σ sin 2θ] in C order of
+    (C, n_r, n_theta, 3); xy, flat (C_xy · n_xy · n_xy · 3,), holds [count, Σ v_x, Σ v_y]
+    in C order of (C_xy, n_xy, n_xy, 3) (counts as exact floats).
     """
     # edges padded by one on each side; edge k + n/2 is exactly minus edge k (even n)
     step = 2.0 * math.pi / n_theta
