@@ -216,64 +216,63 @@ def _offset(gamma, box_length):
 @numba.njit(cache=True)
 def _pair_buffers(count):
     """Per-pair scratch for ``count`` pairs (allocated only when a list is built): touching
-    flags, minimum-image Δy, and the compacted contacts (i, j, Δy) of the contact model."""
+    flags, minimum-image Δy, and the contacts (i, j) of the contact model."""
     m = max(count, 1)
-    return (np.empty(m), np.empty(m), np.empty(m, dtype=np.uint32), np.empty(m, dtype=np.uint32), np.empty(m))
+    return (np.empty(m), np.empty(m), np.empty(m, dtype=np.uint32), np.empty(m, dtype=np.uint32))
 
 
 @numba.njit(cache=True, error_model="numpy")
-def compact_contacts(first, partners, touching, dy, contact_i, contact_j, contact_dy):
-    """The touching pairs, in list order, into contact_i/j/dy; returns their number.
+def contact_system(first, partners, touching, dy, forces, b0, rate, diag, rhs, contact_i, contact_j):
+    """Diagonal b0 + z_i (N,) and right-hand side F_i + γ̇ Σ_j Δy_ji x̂ (N, 2) of the solve
+    (b = 1), and the touching pairs in list order into contact_i/j; returns their number.
 
-    Only the touching pairs enter the solve, in the same order whatever else the list
-    holds, so the solve's bits do not depend on when the list was built.
-    """
-    m = 0
-    for p in range(partners.shape[0]):
-        if touching[p] > 0.0:
-            contact_i[m] = first[p]
-            contact_j[m] = partners[p]
-            contact_dy[m] = dy[p]
-            m += 1
-    return m
-
-
-@numba.njit(cache=True, error_model="numpy")
-def contact_system(contact_i, contact_j, contact_dy, forces, b0, rate, diag, rhs):
-    """Diagonal b0 + z_i (N,) and right-hand side F_i + γ̇ Σ_j Δy_ji x̂ (N, 2) of the solve (b = 1).
-
-    ``contact_dy`` holds the minimum-image y_i - y_j of each contact (i, j).
+    ``dy`` holds the minimum-image y_i - y_j of each listed pair. Only the touching pairs
+    enter, in the same order whatever else the list holds, so the solve's bits do not
+    depend on when the list was built.
     """
     for i in range(forces.shape[0]):
         diag[i] = b0
         rhs[i, 0] = forces[i, 0]
         rhs[i, 1] = forces[i, 1]
-    for c in range(contact_i.shape[0]):
-        i = contact_i[c]
-        j = contact_j[c]
-        diag[i] += 1.0
-        diag[j] += 1.0
-        rhs[i, 0] -= rate * contact_dy[c]  # γ̇ (y_j - y_i)
-        rhs[j, 0] += rate * contact_dy[c]
+    m = 0
+    for p in range(partners.shape[0]):
+        if touching[p] > 0.0:
+            i = first[p]
+            j = partners[p]
+            contact_i[m] = i
+            contact_j[m] = j
+            m += 1
+            diag[i] += 1.0
+            diag[j] += 1.0
+            rhs[i, 0] -= rate * dy[p]  # γ̇ (y_j - y_i)
+            rhs[j, 0] += rate * dy[p]
+    return m
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _apply(contact_i, contact_j, diag, v, out):
-    """out = (diag - contact adjacency) v; returns v·out."""
-    for i in range(v.shape[0]):
-        out[i, 0] = diag[i] * v[i, 0]
-        out[i, 1] = diag[i] * v[i, 1]
-    for c in range(contact_i.shape[0]):
+def _subtract_adjacency(contact_i, contact_j, v, out):
+    """out -= (contact adjacency) v, contacts in order (sorted by i: out_i stays in registers along a row)."""
+    m = contact_i.shape[0]
+    if m == 0:
+        return
+    row = contact_i[0]
+    ax = out[row, 0]
+    ay = out[row, 1]
+    for c in range(m):
         i = contact_i[c]
         j = contact_j[c]
-        out[i, 0] -= v[j, 0]
-        out[i, 1] -= v[j, 1]
+        if i != row:
+            out[row, 0] = ax
+            out[row, 1] = ay
+            row = i
+            ax = out[i, 0]
+            ay = out[i, 1]
+        ax -= v[j, 0]
+        ay -= v[j, 1]
         out[j, 0] -= v[i, 0]
         out[j, 1] -= v[i, 1]
-    dot = 0.0
-    for i in range(v.shape[0]):
-        dot += v[i, 0] * out[i, 0] + v[i, 1] * out[i, 1]
-    return dot
+    out[row, 0] = ax
+    out[row, 1] = ay
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -282,18 +281,22 @@ def solve_nonaffine(contact_i, contact_j, diag, rhs, w, residual, direction, pro
 
     Stops at ‖r‖ <= tol·‖rhs‖. Returns the iteration count, or -1 if it did not converge.
     ``jacobi=False`` (plain CG) is only there to measure what the preconditioner buys;
-    ``inverse`` (N,) is scratch for the preconditioner.
+    ``inverse`` (N,) is scratch for the preconditioner. An iteration is four passes: the
+    contacts (A p = diag p - adjacency p), p·Ap, the w / r update with the norms, and the
+    new direction together with the diagonal part of the next A p.
     """
     n = w.shape[0]
     norm_rhs2 = 0.0
     for i in range(n):
         norm_rhs2 += rhs[i, 0] * rhs[i, 0] + rhs[i, 1] * rhs[i, 1]
         inverse[i] = 1.0 / diag[i] if jacobi else 1.0
+        product[i, 0] = diag[i] * w[i, 0]
+        product[i, 1] = diag[i] * w[i, 1]
     if norm_rhs2 == 0.0:
         w[:, :] = 0.0
         return 0
     goal2 = tol * tol * norm_rhs2
-    _apply(contact_i, contact_j, diag, w, product)
+    _subtract_adjacency(contact_i, contact_j, w, product)
     r2 = 0.0
     rz = 0.0
     for i in range(n):
@@ -301,12 +304,16 @@ def solve_nonaffine(contact_i, contact_j, diag, rhs, w, residual, direction, pro
             r = rhs[i, a] - product[i, a]
             residual[i, a] = r
             direction[i, a] = r * inverse[i]
+            product[i, a] = diag[i] * direction[i, a]
             r2 += r * r
             rz += r * r * inverse[i]
     if r2 <= goal2:
         return 0
     for it in range(1, max_iter + 1):
-        pap = _apply(contact_i, contact_j, diag, direction, product)
+        _subtract_adjacency(contact_i, contact_j, direction, product)
+        pap = 0.0
+        for i in range(n):
+            pap += direction[i, 0] * product[i, 0] + direction[i, 1] * product[i, 1]
         step = rz / pap
         r2 = 0.0
         rz_new = 0.0
@@ -325,7 +332,9 @@ def solve_nonaffine(contact_i, contact_j, diag, rhs, w, residual, direction, pro
         rz = rz_new
         for i in range(n):
             for a in range(2):
-                direction[i, a] = residual[i, a] * inverse[i] + beta * direction[i, a]
+                d = residual[i, a] * inverse[i] + beta * direction[i, a]
+                direction[i, a] = d
+                product[i, a] = diag[i] * d
     return -1
 
 
@@ -350,10 +359,9 @@ def _step_velocities(xy, radii, box_length, shift, law, contact_model, b0, rate,
     if not contact_model:  # b = 1: w = F, already in place
         return 0, 0
     rhs = work[2]
-    m = compact_contacts(first, partners, touching, dy, buffers[2], buffers[3], buffers[4])
+    m = contact_system(first, partners, touching, dy, forces, b0, rate, diag[0], rhs, buffers[2], buffers[3])
     contact_i = buffers[2][:m]
     contact_j = buffers[3][:m]
-    contact_system(contact_i, contact_j, buffers[4][:m], forces, b0, rate, diag[0], rhs)
     for i in range(w.shape[0]):
         w[i, 0] = velocities[i, 0] if warm_start else 0.0
         w[i, 1] = velocities[i, 1] if warm_start else 0.0
