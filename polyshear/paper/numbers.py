@@ -20,6 +20,8 @@ import math
 
 import numpy as np
 
+from polyshear.paper.scenes import Scene
+
 PAPER = {
     "delta": {"alpha2": 0.199, "alpha3": 0.311, "alpha4": 0.385, "alpha5": 0.433, "alpha10": 0.498,
               "bidisperse": 0.167},
@@ -173,8 +175,5 @@ def _closure(step):
     return closure([step])
 
 
-def _scene():
-    from polyshear.paper.scenes import Scene
-
-    return Scene("numbers", "numbers.json + numbers.md: delta, beta, R*, fraction above R* beside the paper",
-                 draw, needs, kind="table")
+SCENE = Scene("numbers", "numbers.json + numbers.md: delta, beta, R*, fraction above R* beside the paper",
+              draw, needs, kind="table")

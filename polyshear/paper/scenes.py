@@ -15,7 +15,7 @@ heavy.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 from polyshear.errors import InputError
@@ -42,7 +42,6 @@ class Scene:
     draw: Callable
     needs: Callable  # settings -> tuple[Need, ...] or dict[name, Step]
     kind: str = "figure"  # "figure" (PNG + PDF) or "table" (draw writes its own files)
-    extra: dict = field(default_factory=dict)
 
 
 def registry() -> dict[str, Scene]:

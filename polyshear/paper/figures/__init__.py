@@ -8,4 +8,4 @@ from polyshear.paper import numbers, trade
 from polyshear.paper.figures import d2min, fig1a, fig1b, fig2a, fig2b, fig3, fig4a, fig4b
 
 ALL = [fig1a.SCENE, fig1b.SCENE, fig2a.SCENE, fig2b.SCENE, fig3.SCENE, fig4a.SCENE, fig4b.SCENE, d2min.SCENE,
-       numbers._scene(), trade.SCENE]
+       numbers.SCENE, trade.SCENE]
