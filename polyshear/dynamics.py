@@ -436,16 +436,9 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
         iterations += it
         w = work[0]
         # check the whole step before moving anything
-        fastest = 0.0
-        for i in range(n):
-            v2 = w[i, 0] * w[i, 0] + w[i, 1] * w[i, 1]
-            if not v2 <= fastest:  # also catches NaN
-                fastest = v2
-        if not math.isfinite(fastest):
-            status, done = 1, k
-            break
-        if fastest * dt * dt > max_step2:
-            status, done = 2, k
+        fastest, status = _largest_square(w, max_step2 / (dt * dt))
+        if status:
+            done = k
             break
         new_gamma = (step + 1) * strain_per_step
         crossed = int(math.floor(new_gamma) - math.floor(gamma))  # box.advance_strain: n_x += n_y
@@ -453,18 +446,15 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
             for i in range(n):
                 images[i, 0] += crossed * images[i, 1]
         new_shift = _offset(new_gamma, box_length)
-        for i in range(n):
-            wx = w[i, 0]
-            wy = w[i, 1]
-            velocities[i, 0] = wx
-            velocities[i, 1] = wy
-            x = xy[0, i] + dt * (rate * xy[1, i] + wx)
-            y = xy[1, i] + dt * wy
-            if not (0.0 <= x < box_length and 0.0 <= y < box_length):  # rare: skip the image loads
-                x, y, images[i, 0], images[i, 1] = box.wrap_one(x, y, images[i, 0], images[i, 1], box_length,
-                                                                new_shift)
-            xy[0, i] = x
-            xy[1, i] = y
+        if _move(xy, w, velocities, dt, rate, box_length):
+            for i in range(n):  # rare: only then the image counts are touched
+                x = xy[0, i]
+                y = xy[1, i]
+                if not (0.0 <= x < box_length and 0.0 <= y < box_length):
+                    x, y, images[i, 0], images[i, 1] = box.wrap_one(x, y, images[i, 0], images[i, 1], box_length,
+                                                                    new_shift)
+                    xy[0, i] = x
+                    xy[1, i] = y
         max_drift += dt * math.sqrt(fastest)
     _store_rows(xy, positions)
     return status, done, iterations, builds
@@ -475,3 +465,57 @@ def _store_rows(xy, positions):
     for i in range(positions.shape[0]):
         positions[i, 0] = xy[0, i]
         positions[i, 1] = xy[1, i]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _largest_square(w, limit2):
+    """(max |w_i|², status): status 0 if every |w_i|² <= limit2, else 1 (some w non-finite)
+    or 2 (too fast). Four running maxima break the dependency chain; a maximum does not
+    depend on the order."""
+    b0 = 0.0
+    b1 = 0.0
+    b2 = 0.0
+    b3 = 0.0
+    bad = 0
+    n = w.shape[0]
+    i = 0
+    while i + 4 <= n:
+        v0 = w[i, 0] * w[i, 0] + w[i, 1] * w[i, 1]
+        v1 = w[i + 1, 0] * w[i + 1, 0] + w[i + 1, 1] * w[i + 1, 1]
+        v2 = w[i + 2, 0] * w[i + 2, 0] + w[i + 2, 1] * w[i + 2, 1]
+        v3 = w[i + 3, 0] * w[i + 3, 0] + w[i + 3, 1] * w[i + 3, 1]
+        bad += (not v0 <= limit2) + (not v1 <= limit2) + (not v2 <= limit2) + (not v3 <= limit2)  # NaN counts
+        b0 = max(b0, v0)
+        b1 = max(b1, v1)
+        b2 = max(b2, v2)
+        b3 = max(b3, v3)
+        i += 4
+    while i < n:
+        v0 = w[i, 0] * w[i, 0] + w[i, 1] * w[i, 1]
+        bad += not v0 <= limit2
+        b0 = max(b0, v0)
+        i += 1
+    if bad:
+        for i in range(n):
+            if not (math.isfinite(w[i, 0]) and math.isfinite(w[i, 1])):
+                return math.inf, 1
+        return max(max(b0, b1), max(b2, b3)), 2
+    return max(max(b0, b1), max(b2, b3)), 0
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _move(xy, w, velocities, dt, rate, box_length):
+    """r += dt (u(y) + w) on the x, y rows, w into ``velocities``; whether a disk left [0, L)²."""
+    outside = 0
+    for i in range(xy.shape[1]):
+        wx = w[i, 0]
+        wy = w[i, 1]
+        velocities[i, 0] = wx
+        velocities[i, 1] = wy
+        x = xy[0, i] + dt * (rate * xy[1, i] + wx)
+        y = xy[1, i] + dt * wy
+        outside += not (0.0 <= x < box_length and 0.0 <= y < box_length)
+        xy[0, i] = x
+        xy[1, i] = y
+    return outside > 0
+

@@ -112,48 +112,64 @@ def build_kernel(positions, radii, rank, box_length, shift, skin):
     capacity = 8 * n + 16
     first = np.empty(capacity, dtype=np.int64)
     second = np.empty(capacity, dtype=np.int64)
+    # partners of one particle: appended without branches (the rank and distance tests
+    # are unpredictable), and the pair arrays grown only between particles (a growth
+    # inside the candidate loop costs reference counting on every candidate)
+    found = np.empty(n + 1, dtype=np.int64)
     count = 0
     for i in range(n):
-        xi, yi, ri = positions[i, 0], positions[i, 1], radii[i]
+        xi, yi, ri, rank_i = positions[i, 0], positions[i, 1], radii[i], rank[i]
         reach = 2.0 * ri + skin
         cy_lo = int(math.floor((yi - reach) / cell))
         cy_hi = int(math.floor((yi + reach) / cell))
         span_x = int(math.floor(2.0 * reach / cell)) + 2
         scan_all = cy_hi - cy_lo + 1 >= ncell or span_x >= ncell
         n_rows = ncell if scan_all else cy_hi - cy_lo + 1
+        n_found = 0
         for row in range(n_rows):
             if scan_all:
                 cyw = row
                 cx_lo = 0
-                cx_hi = ncell - 1
+                width = ncell
             else:
                 cyu = cy_lo + row
                 ny = cyu // ncell
                 cyw = cyu - ny * ncell
                 xc = xi - ny * shift  # this row's image is displaced by ny·s
                 cx_lo = int(math.floor((xc - reach) / cell))
-                cx_hi = int(math.floor((xc + reach) / cell))
-            for cxu in range(cx_lo, cx_hi + 1):
-                cxw = cxu % ncell
-                c = cyw * ncell + cxw
-                for t in range(cell_start[c], cell_start[c + 1]):
+                width = int(math.floor((xc + reach) / cell)) - cx_lo + 1  # < ncell here
+            # the cells of a row are contiguous in ``items``: the window is one run of
+            # them, or two when it wraps around x (no per-cell work)
+            lo = cx_lo % ncell
+            base = cyw * ncell
+            for run in range(2):
+                if run == 0:
+                    a = lo
+                    b = min(lo + width, ncell)
+                else:
+                    a = 0
+                    b = lo + width - ncell
+                    if b <= 0:
+                        break
+                for t in range(cell_start[base + a], cell_start[base + b]):
                     j = items[t]
-                    if rank[j] >= rank[i]:
-                        continue
                     dx, dy = _nearest(xi - positions[j, 0], yi - positions[j, 1], box_length, inverse, shift)
                     cut = ri + radii[j] + skin
-                    if dx * dx + dy * dy < cut * cut:
-                        if count == capacity:
-                            capacity *= 2
-                            grown = np.empty(capacity, dtype=np.int64)
-                            grown[:count] = first[:count]
-                            first = grown
-                            grown = np.empty(capacity, dtype=np.int64)
-                            grown[:count] = second[:count]
-                            second = grown
-                        first[count] = min(i, j)
-                        second[count] = max(i, j)
-                        count += 1
+                    found[n_found] = j
+                    n_found += (rank[j] < rank_i) & (dx * dx + dy * dy < cut * cut)
+        if count + n_found > capacity:
+            capacity = 2 * (count + n_found)
+            grown = np.empty(capacity, dtype=np.int64)
+            grown[:count] = first[:count]
+            first = grown
+            grown = np.empty(capacity, dtype=np.int64)
+            grown[:count] = second[:count]
+            second = grown
+        for k in range(n_found):
+            j = found[k]
+            first[count] = min(i, j)
+            second[count] = max(i, j)
+            count += 1
 
     # CSR by the lower index, each row sorted
     row_start = np.zeros(n + 1, dtype=np.int64)
