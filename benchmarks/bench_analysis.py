@@ -13,7 +13,11 @@ memory and wall time of a paper-scale ``analyze``.
    configuration `analyze` uses (10 radius bins + 2 named ranges, Cartesian ±20). Both on one core,
    medians of repeated runs in this process; the pair counts are checked equal (to
    freud's float32 rounding at r_max).
-2. `accumulate` over a 60-frame trajectory with 1 and 2 dask threads.
+2. `accumulate` over a 60-frame trajectory with 1 and 2 dask threads, in memory and read
+   lazily from a NetCDF file, beside the machine's own ceiling measured in the same run:
+   a GIL-free Numba loop split into the same number of equal tasks. On a shared machine
+   other people's processes take cores, so the ceiling, not 2, is what the pipeline's
+   speed-up is to be judged against.
 3. A 2000-frame × 2500-disk synthetic trajectory written to a temporary folder and
    analysed by ``python -m polyshear analyze`` in a subprocess: wall time and peak RSS.
 
@@ -32,14 +36,26 @@ import tempfile
 import time
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from polyshear import sizes
 from polyshear.analysis import fields
 from polyshear.analysis.pipeline import AnalysisOptions, accumulate
 from polyshear.synthetic import synthetic_trajectory
+from polyshear.trajectory import open_trajectory
 
 N, ALPHA, PHI, R_MAX = 2500, 10.0, 0.93, 40.0
+
+# Recorded on this machine before the flat-accumulator kernel (commit af77e5e, loaded,
+# freud 4.3 s/frame that run): printed beside this run's numbers for comparison.
+EARLIER = [
+    ["freud AABBQuery + 3 histogram2d (x,y field, all refs)", "4339", "2976827", "0.7", "1.0"],
+    ["polyshear kernel, same job (Cartesian grid only)", "25.5", "2976828", "116.9", "170"],
+    ["polyshear fused kernel, same job (+ polar r,theta grid)", "49.9", "2976828", "59.6", "87"],
+    ["polyshear, analyze's classes (10 bins + 2 ranges)", "42.2", "3214114", "76.1", "103"],
+]
+EARLIER_WORKERS = "accumulate over 60 windows: 1 thread 3.48 s, 2 threads 2.96 s (1.18x)"
 
 
 def paper_frame(seed=0):
@@ -47,16 +63,6 @@ def paper_frame(seed=0):
     radius = sizes.sample(N, "exponential", ALPHA, rng)
     L = math.sqrt(np.pi * np.sum(radius**2) / PHI)
     return rng.random((N, 2)) * L, rng.normal(scale=0.05, size=(N, 2)), radius, L
-
-
-def median_time(fn, repeat):
-    fn()  # warm-up (compilation, caches)
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t)
-    return float(np.median(times)), out
 
 
 def freud_baseline(pos, disp, L, shift):
@@ -91,47 +97,111 @@ def table(rows, header):
     print()
 
 
-def bench_frame(repeat):
+def bench_frame(repeat, rounds):
+    """freud and the polyshear variants timed in interleaved rounds (a changing machine
+    load then hits all alike); speed-ups are ratios of medians, and their spread over
+    the rounds (freud's time of the round over the variant's median in that round)."""
     pos, disp, radius, L = paper_frame()
     shift = 0.37 * L
-    rows = []
-    t_freud, (count, _, _) = median_time(freud_baseline(pos, disp, L, shift), max(1, repeat // 3))
-    pairs = int(count.sum())
-    rows.append(["freud AABBQuery + 3 histogram2d (x,y field, all refs)", f"{t_freud * 1e3:.0f}", pairs,
-                 f"{pairs / t_freud / 1e6:.1f}", "1.0"])
     everyone = fields.reference_classes(radius, [(0.0, radius.max())])
-    grid = fields.FieldGrid(r_max=R_MAX, xy_extent=R_MAX, n_xy=80)
-    t_same, sums = median_time(lambda: fields.bin_pairs(pos, disp, L, [shift], everyone, grid), repeat)
-    ours = int(sums["xy"][..., 0].sum())
-    # freud works in float32: pairs within ~1e-5 of r_max may fall on either side
-    assert abs(ours - pairs) <= 1e-5 * pairs, f"pair counts differ: polyshear {ours}, freud {pairs}"
-    rows.append(["polyshear fused kernel, same job (+ polar r,theta grid)", f"{t_same * 1e3:.1f}", ours,
-                 f"{ours / t_same / 1e6:.1f}", f"{t_freud / t_same:.0f}"])
-    cartesian = fields.FieldGrid(r_max=R_MAX, xy_extent=R_MAX, n_xy=80, polar=False)
-    t_cart, sums = median_time(lambda: fields.bin_pairs(pos, disp, L, [shift], everyone, cartesian), repeat)
-    rows.insert(1, ["polyshear kernel, same job (Cartesian grid only)", f"{t_cart * 1e3:.1f}",
-                    int(sums["xy"][..., 0].sum()), f"{pairs / t_cart / 1e6:.1f}", f"{t_freud / t_cart:.0f}"])
     edges = np.geomspace(radius.min(), radius.max(), 11)
     paper = fields.reference_classes(radius, [(0.80, 0.84), (2.0, 2.8)], edges)
-    t_paper, sums = median_time(lambda: fields.bin_pairs(pos, disp, L, [shift], paper, fields.FieldGrid()), repeat)
-    contrib = int(sums["polar"][..., 0].sum())
-    rows.append(["polyshear, analyze's classes (10 bins + 2 ranges)", f"{t_paper * 1e3:.1f}", contrib,
-                 f"{contrib / t_paper / 1e6:.1f}", f"{t_freud / t_paper:.0f}"])
-    print(f"One frame: N = {N}, alpha = {ALPHA:g}, L = {L:.2f}, r_max = {R_MAX:g}, LE offset {shift:.1f}, one core")
-    table(rows, ["method", "ms/frame", "pairs binned", "Mpairs/s/core", "speed-up"])
+    grid = fields.FieldGrid(r_max=R_MAX, xy_extent=R_MAX, n_xy=80)
+    cartesian = fields.FieldGrid(r_max=R_MAX, xy_extent=R_MAX, n_xy=80, polar=False)
+    variants = {
+        "polyshear kernel, same job (Cartesian grid only)": (lambda: fields.bin_pairs(pos, disp, L, [shift], everyone, cartesian), "xy"),
+        "polyshear fused kernel, same job (+ polar r,theta grid)": (lambda: fields.bin_pairs(pos, disp, L, [shift], everyone, grid), "xy"),
+        "polyshear, analyze's classes (10 bins + 2 ranges)": (lambda: fields.bin_pairs(pos, disp, L, [shift], paper, fields.FieldGrid()), "polar"),
+    }
+    freud_run = freud_baseline(pos, disp, L, shift)
+    count, _, _ = freud_run()  # warm-up
+    pairs = int(count.sum())
+    binned = {}
+    for name, (fn, key) in variants.items():
+        binned[name] = int(fn()[key][..., 0].sum())  # warm-up (compilation)
+    ours = binned["polyshear fused kernel, same job (+ polar r,theta grid)"]
+    # freud works in float32: pairs within ~1e-5 of r_max may fall on either side
+    assert abs(ours - pairs) <= 1e-5 * pairs, f"pair counts differ: polyshear {ours}, freud {pairs}"
+    t_freud = []
+    t_ours = {name: [[] for _ in range(rounds)] for name in variants}
+    for k in range(rounds):
+        t = time.perf_counter()
+        freud_run()
+        t_freud.append(time.perf_counter() - t)
+        for _ in range(repeat):
+            for name, (fn, _) in variants.items():
+                t = time.perf_counter()
+                fn()
+                t_ours[name][k].append(time.perf_counter() - t)
+    tf = float(np.median(t_freud))
+    rows = [["freud AABBQuery + 3 histogram2d (x,y field, all refs)", f"{tf * 1e3:.0f}", pairs,
+             f"{pairs / tf / 1e6:.1f}", "1.0", f"{min(t_freud) * 1e3:.0f}-{max(t_freud) * 1e3:.0f} ms"]]
+    for name in variants:
+        t = float(np.median(np.concatenate(t_ours[name])))
+        per_round = [t_freud[k] / np.median(t_ours[name][k]) for k in range(rounds)]
+        rows.append([name, f"{t * 1e3:.1f}", binned[name], f"{binned[name] / t / 1e6:.1f}", f"{tf / t:.0f}",
+                     f"{min(per_round):.0f}-{max(per_round):.0f}"])
+    header = ["method", "ms/frame", "pairs binned", "Mpairs/s/core", "speed-up"]
+    print("Earlier (recorded, not measured in this run):")
+    table(EARLIER, header)
+    print(f"This run: one frame, N = {N}, alpha = {ALPHA:g}, L = {L:.2f}, r_max = {R_MAX:g}, LE offset {shift:.1f}, "
+          f"one core; {rounds} rounds of freud x1 + each polyshear variant x{repeat}, medians; "
+          f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    table(rows, header + ["range over rounds"])
 
 
-def bench_workers(n_frames=61):
+@numba.njit(nogil=True, cache=True)
+def _spin(n):
+    """GIL-free busy loop: what two threads can get on this machine right now."""
+    acc = 0.0
+    for i in range(n):
+        acc += math.sqrt(i + acc * 1e-9)
+    return acc
+
+
+def parallel_ceiling(tasks, workers, n=20_000_000):
+    from concurrent.futures import ThreadPoolExecutor
+
+    _spin(10)
+    with ThreadPoolExecutor(workers) as pool:
+        t = time.perf_counter()
+        list(pool.map(_spin, [n] * tasks))
+        return time.perf_counter() - t
+
+
+def bench_workers(n_frames=61, repeat=3):
     ds = synthetic_trajectory(n=N, n_frames=n_frames, alpha=ALPHA, noise=0.05, seed=1)
     opts = AnalysisOptions(n_blocks=6, chunk_windows=5)
+    n_tasks = 12  # chunks of this plan
+    with tempfile.TemporaryDirectory(prefix="polyshear-bench-") as tmp:
+        path = Path(tmp) / "traj.nc"
+        ds.to_netcdf(path, encoding={v: {"chunksizes": (5, N, 2)} for v in ("position", "image")})
+        lazy = open_trajectory(path, chunks={"frame": 5})
+        jobs = {"accumulate, in memory": lambda w: accumulate(ds, opts, num_workers=w),
+                "accumulate, lazy from NetCDF": lambda w: accumulate(lazy, opts, num_workers=w),
+                "ceiling: GIL-free loop, same task count": lambda w: parallel_ceiling(n_tasks, w)}
+        times = {(name, w): [] for name in jobs for w in (1, 2)}
+        for name, fn in jobs.items():
+            fn(1)  # warm-up
+        for _ in range(repeat):  # interleaved, so that the load of the machine hits all alike
+            for name, fn in jobs.items():
+                for w in (1, 2):
+                    t = time.perf_counter()
+                    fn(w)
+                    times[name, w].append(time.perf_counter() - t)
+        lazy.close()
+    med = {k: float(np.median(v)) for k, v in times.items()}
+    ceiling = med["ceiling: GIL-free loop, same task count", 1] / med["ceiling: GIL-free loop, same task count", 2]
     rows = []
-    base = None
-    for workers in (1, 2):
-        t, _ = median_time(lambda: accumulate(ds, opts, num_workers=workers), 2)
-        base = base or t
-        rows.append([workers, f"{t:.2f}", f"{t / (n_frames - 1) * 1e3:.0f}", f"{base / t:.2f}"])
-    print(f"accumulate (all analyses) over {n_frames - 1} windows, N = {N}, chunks of 5 windows")
-    table(rows, ["dask threads", "seconds", "ms/window", "speed-up"])
+    for name in jobs:
+        t1, t2 = med[name, 1], med[name, 2]
+        speed = t1 / t2
+        rows.append([name, f"{t1:.2f}", f"{t2:.2f}", f"{speed:.2f}", f"{speed / ceiling:.2f}"])
+    print(f"1 vs 2 dask threads: accumulate (all analyses) over {n_frames - 1} windows, N = {N}, "
+          f"{n_tasks} chunks of 5 windows; medians of {repeat}; load average now {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    table(rows, ["job", "1 thread s", "2 threads s", "speed-up", "of ceiling"])
+    print(f"earlier: {EARLIER_WORKERS}, no ceiling measured")
+    print()
 
 
 def bench_full(n_frames=2001, workers=None):
@@ -166,10 +236,11 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="skip the 2000-frame analyze")
     p.add_argument("--frame-only", action="store_true", help="only the one-frame comparison with freud")
-    p.add_argument("--repeat", type=int, default=7)
+    p.add_argument("--repeat", type=int, default=5, help="polyshear runs per round")
+    p.add_argument("--rounds", type=int, default=5, help="freud runs (one per round)")
     args = p.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    bench_frame(args.repeat)
+    bench_frame(args.repeat, args.rounds)
     if args.frame_only:
         return
     bench_workers()
