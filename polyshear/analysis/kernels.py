@@ -56,7 +56,8 @@ def build_cells(pos, box_length, nc):
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def _angle_bin(dx, dy, inv_dth, n_theta, edge_cos, edge_sin):
-    """Bin k of θ = atan2(dy, dx) among edges θ_k = −π + k·2π/n_theta, without atan2.
+    """Bin k of θ = atan2(dy, dx) among edges θ_k = −π + k·2π/n_theta, without atan2
+    (one pair at a time: the reverse direction at odd n_theta).
 
     A polynomial arctangent (error < 1e-5 rad, below any bin width allowed) gives a
     guess; one cross-product test against each neighbouring edge makes the bin exact.
@@ -88,11 +89,18 @@ def _add3(acc, base, a, b):
     acc[u + np.uint64(2)] += b
 
 
-@numba.njit(cache=True, nogil=True, fastmath=True)
+@numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
 def _bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative, with_polar,
                    r_max, n_r, n_theta, xy_extent, n_xy, n_xy_classes, nc, edge_cos, edge_sin,
                    polar, xy):
     """Each unordered pair once (j after i in cell order), added for i → j and for j → i.
+
+    For every run of cells in a row, one branch-free loop (which the compiler turns into
+    SIMD; ``error_model="numpy"`` keeps division checks out of it) computes the geometry
+    of every candidate: separation, unit vector, r bin (−1 outside 0 < r < r_max), the
+    nearest angle edge from a polynomial arctangent (error < 1e-5 rad, far below half a
+    bin), both Cartesian bins. A second loop settles the angle bin exactly with one
+    cross-product test against that edge and does the adds.
 
     The reverse separation −d has the same r and sin 2θ and the angle bin shifted by
     n_theta/2 (the edge table is antisymmetric, so this is exact); odd n_theta computes it.
@@ -101,16 +109,18 @@ def _bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative,
     """
     n = pos.shape[0]
     start, order = build_cells(pos, box_length, nc)
-    spos = np.empty((n, 2))
-    sdisp = np.empty((n, 2))
+    sx = np.empty(n)
+    sy = np.empty(n)
+    svx = np.empty(n)
+    svy = np.empty(n)
     sc0 = np.empty(n, dtype=np.int64)
     sc1 = np.empty(n, dtype=np.int64)
     sxy = np.zeros(n, dtype=np.bool_)
-    # cell-ordered copies: a row of cells is one contiguous run of particles
+    # cell-ordered copies, x and y apart: a row of cells is one contiguous run of particles
     for k in range(n):
         o = order[k]
-        spos[k, 0], spos[k, 1] = pos[o, 0], pos[o, 1]
-        sdisp[k, 0], sdisp[k, 1] = disp[o, 0], disp[o, 1]
+        sx[k], sy[k] = pos[o, 0], pos[o, 1]
+        svx[k], svy[k] = disp[o, 0], disp[o, 1]
         sc0[k], sc1[k] = class_ptr[o], class_ptr[o + 1]
         sxy[k] = class_ptr[o + 1] > class_ptr[o] and class_idx[class_ptr[o]] < n_xy_classes
     n_q = class_idx.shape[0]
@@ -119,6 +129,15 @@ def _bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative,
     for q in range(n_q):
         q_polar[q] = class_idx[q] * (n_r * n_theta * 3)
         q_xy[q] = class_idx[q] * (n_xy * n_xy * 3) if class_idx[q] < n_xy_classes else -1
+    # per-candidate geometry of one run of cells, computed in a branch-free (SIMD) pass
+    g_dx = np.empty(n)
+    g_dy = np.empty(n)
+    g_ux = np.empty(n)
+    g_uy = np.empty(n)
+    g_ir = np.empty(n, dtype=np.int64)
+    g_edge = np.empty(n, dtype=np.int64)
+    g_fwd = np.empty(n, dtype=np.int64)
+    g_back = np.empty(n, dtype=np.int64)
     cs = box_length / nc
     r_visit = r_max
     rv2 = rmax2 = r_max * r_max
@@ -131,8 +150,8 @@ def _bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative,
         a0, a1 = sc0[a], sc1[a]
         a_ref = a1 > a0
         a_xy = sxy[a]
-        xi, yi = spos[a, 0], spos[a, 1]
-        vxi, vyi = sdisp[a, 0], sdisp[a, 1]
+        xi, yi = sx[a], sy[a]
+        vxi, vyi = svx[a], svy[a]
         row_lo = int(math.floor((yi - r_visit) / cs)) - 1
         row_hi = int(math.floor((yi + r_visit) / cs)) + 1
         for ry_u in range(row_lo, row_hi + 1):
@@ -155,31 +174,58 @@ def _bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative,
                 rx_a = max(col_lo - m * nc, 0)
                 rx_b = min(col_hi - m * nc, nc - 1)
                 ox = m * box_length + cross * shift - xi
-                for k in range(max(start[ry * nc + rx_a], a + 1), start[ry * nc + rx_b + 1]):
-                    b0, b1 = sc0[k], sc1[k]
-                    b_ref = b1 > b0
-                    if not (a_ref or b_ref):
-                        continue
-                    dx = spos[k, 0] + ox
-                    dy = spos[k, 1] + oy
+                k0 = max(start[ry * nc + rx_a], a + 1)
+                k1 = start[ry * nc + rx_b + 1]
+                for k in range(k0, k1):
+                    dx = sx[k] + ox
+                    dy = sy[k] + oy
                     r2 = dx * dx + dy * dy
-                    if r2 >= rmax2 or r2 == 0.0:  # r2 == 0: coincident disks (direction undefined)
-                        continue
+                    ok = r2 < rmax2 and r2 > 0.0  # r2 == 0: coincident disks (direction undefined)
+                    r2 = r2 if ok else 1.0  # keeps the rejected lanes finite
                     r = math.sqrt(r2)
                     inv_r = 1.0 / r
-                    ux, uy = dx * inv_r, dy * inv_r
+                    ax, ay = abs(dx), abs(dy)
+                    t = min(ax, ay) / max(max(ax, ay), 1e-300)
+                    t2 = t * t
+                    ang = t * (0.9998660 + t2 * (-0.3302995 + t2 * (0.1801410 + t2 * (-0.0851330 + t2 * 0.0208351))))
+                    ang = 0.5 * math.pi - ang if ay > ax else ang
+                    ang = math.pi - ang if dx < 0.0 else ang
+                    ang = -ang if dy < 0.0 else ang
+                    in_xy = ax < xy_extent and ay < xy_extent
+                    ix = min(max(int((dx + xy_extent) * inv_dxy), 0), n_xy - 1)
+                    iy = min(max(int((dy + xy_extent) * inv_dxy), 0), n_xy - 1)
+                    jx = min(max(int((xy_extent - dx) * inv_dxy), 0), n_xy - 1)
+                    jy = min(max(int((xy_extent - dy) * inv_dxy), 0), n_xy - 1)
+                    g = k - k0
+                    g_dx[g] = dx
+                    g_dy[g] = dy
+                    g_ux[g] = dx * inv_r
+                    g_uy[g] = dy * inv_r
+                    g_ir[g] = min(int(r * inv_dr), n_r - 1) if ok else -1
+                    g_edge[g] = min(max(int((ang + math.pi) * inv_dth + 0.5), 0), n_theta)
+                    g_fwd[g] = (ix * n_xy + iy) * 3 if in_xy else -1
+                    g_back[g] = (jx * n_xy + jy) * 3
+                for g in range(k1 - k0):
+                    ir = g_ir[g]
+                    if ir < 0:
+                        continue
+                    k = k0 + g
+                    b0, b1 = sc0[k], sc1[k]
+                    b_ref = b1 > b0
+                    dx, dy, ux, uy = g_dx[g], g_dy[g], g_ux[g], g_uy[g]
                     s2 = 2.0 * ux * uy
-                    ir = min(int(r * inv_dr), n_r - 1)
-                    vxj, vyj = sdisp[k, 0], sdisp[k, 1]
-                    in_xy = abs(dx) < xy_extent and abs(dy) < xy_extent
+                    vxj, vyj = svx[k], svy[k]
                     if with_polar:
-                        it = _angle_bin(dx, dy, inv_dth, n_theta, edge_cos, edge_sin)
+                        e = g_edge[g]  # θ bin is e − 1 or e: which side of edge e is d on?
+                        it = e - np.int64(edge_cos[e + 1] * dy - edge_sin[e + 1] * dx < 0.0)
+                        it = min(max(it, 0), n_theta - 1)
                         if even:
                             it_back = it + half_turn if it < half_turn else it - half_turn
                         else:
                             it_back = _angle_bin(-dx, -dy, inv_dth, n_theta, edge_cos, edge_sin)
                         p_fwd = (ir * n_theta + it) * 3
                         p_back = (ir * n_theta + it_back) * 3
+                    cell = g_fwd[g]
                     if a_ref:  # a is the reference, k the neighbour at +d
                         vx = vxj - vxi if relative else vxj
                         vy = vyj - vyi if relative else vyj
@@ -187,10 +233,7 @@ def _bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative,
                             vr = vx * ux + vy * uy
                             for q in range(a0, a1):
                                 _add3(polar, q_polar[q] + p_fwd, vr, s2)
-                        if a_xy and in_xy:
-                            ix = min(int((dx + xy_extent) * inv_dxy), n_xy - 1)
-                            iy = min(int((dy + xy_extent) * inv_dxy), n_xy - 1)
-                            cell = (ix * n_xy + iy) * 3
+                        if a_xy and cell >= 0:
                             for q in range(a0, a1):
                                 if q_xy[q] >= 0:
                                     _add3(xy, q_xy[q] + cell, vx, vy)
@@ -201,13 +244,11 @@ def _bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative,
                             vr = -(vx * ux + vy * uy)
                             for q in range(b0, b1):
                                 _add3(polar, q_polar[q] + p_back, vr, s2)
-                        if sxy[k] and in_xy:
-                            ix = min(int((xy_extent - dx) * inv_dxy), n_xy - 1)
-                            iy = min(int((xy_extent - dy) * inv_dxy), n_xy - 1)
-                            cell = (ix * n_xy + iy) * 3
+                        if sxy[k] and cell >= 0:
+                            back = g_back[g]
                             for q in range(b0, b1):
                                 if q_xy[q] >= 0:
-                                    _add3(xy, q_xy[q] + cell, vx, vy)
+                                    _add3(xy, q_xy[q] + back, vx, vy)
 
 
 @numba.njit(cache=True, nogil=True)
