@@ -122,6 +122,7 @@ def _bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative,
         sx[k], sy[k] = pos[o, 0], pos[o, 1]
         svx[k], svy[k] = disp[o, 0], disp[o, 1]
         sc0[k], sc1[k] = class_ptr[o], class_ptr[o + 1]
+        # class_idx is sorted per disk: its first class says whether it has a Cartesian grid
         sxy[k] = class_ptr[o + 1] > class_ptr[o] and class_idx[class_ptr[o]] < n_xy_classes
     n_q = class_idx.shape[0]
     q_polar = np.empty(n_q, dtype=np.int64)
