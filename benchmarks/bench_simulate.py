@@ -1,6 +1,6 @@
 """Simulator speed, side by side with LAMMPS, and the solver / step-size trade-offs.
 
-    LD_LIBRARY_PATH=/work/venv/lib python benchmarks/bench_simulate.py [--quick] [--no-lammps]
+    LD_LIBRARY_PATH=/work/venv/lib python benchmarks/bench_simulate.py [--quick] [--no-lammps] [--baseline REV]
 
 Tables (medians of repeated timed chunks, after a warm-up that includes compilation):
 1. µs per step and ns per particle-step, N = 1000 ... 40 000, α = 10, φ = 0.93, both
@@ -12,14 +12,20 @@ Tables (medians of repeated timed chunks, after a warm-up that includes compilat
 4. Contact solve: warm start, Jacobi preconditioner and tolerance, each switched alone.
 5. Largest stable dt per model (short runs at growing dt until UnstableError).
 6. Verlet skin: pairs in the list against rebuilds.
+0. With ``--baseline REV``: before / after, the package at git revision REV (exported
+   to /tmp, run in subprocesses) against the working tree, interleaved round by round,
+   N = 2500 and 10 000, both models, plus the harmonic system of table 2.
 Packings are cached in /tmp (they are deterministic from the spec).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -100,22 +106,84 @@ def scaling_table(sizes, models=("mean-field", "contact")):
     return rows
 
 
-def lammps_table(steps: int):
+def measure_one(n: int, model: str, law: str) -> dict:
+    """One scaling-table measurement (for a subprocess running another revision's package)."""
+    spec = SimulationSpec(n=n, dissipation=model, contact_law=law)
+    radii, positions, box_length = cached_packing(spec.replace(dissipation="mean-field"))
+    cpu, wall, its = time_steps(Integrator(spec, radii, box_length), State.at_rest(positions),
+                                seconds=0.3 if model == "mean-field" else 0.6, repeats=5)
+    return {"cpu": cpu, "wall": wall, "iterations": its}
+
+
+def export_revision(rev: str) -> Path:
+    """The package ``polyshear`` as of git revision ``rev``, exported under /tmp (kept: numba caches there)."""
+    root = Path(__file__).resolve().parent.parent
+    sha = subprocess.run(["git", "rev-parse", "--short", rev], cwd=root, check=True, capture_output=True,
+                         text=True).stdout.strip()
+    target = Path(tempfile.gettempdir()) / f"polyshear_baseline_{sha}"
+    if not (target / "polyshear").exists():
+        target.mkdir(exist_ok=True)
+        archive = subprocess.run(["git", "archive", sha, "polyshear"], cwd=root, check=True, capture_output=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(target)], input=archive, check=True)
+    return target
+
+
+def run_measure(n: int, model: str, law: str, package_root: Path | None) -> dict:
+    env = dict(os.environ)
+    if package_root is not None:  # found before the installed (editable) package
+        env["PYTHONPATH"] = str(package_root) + os.pathsep + env.get("PYTHONPATH", "")
+    out = subprocess.run([sys.executable, __file__, "--measure", str(n), model, law], env=env, check=True,
+                         capture_output=True, text=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def before_after_table(rev: str, rounds: int = 3):
+    root = export_revision(rev)
+    print(f"\n## 0. before ({rev}) / after (working tree), alpha = 10, phi = 0.93, dt = 0.1;"
+          f" medians of {rounds} interleaved rounds, each a fresh process")
+    configs = [(2500, "mean-field", "harmonic"), (2500, "mean-field", "durian"), (2500, "contact", "durian"),
+               (10_000, "mean-field", "durian"), (10_000, "contact", "durian")]
+    results = {c: {"before": [], "after": []} for c in configs}
+    for _ in range(rounds):
+        for config in configs:
+            results[config]["before"].append(run_measure(*config, root))
+            results[config]["after"].append(run_measure(*config, None))
+    print(f"{'N':>7} {'model':>11} {'law':>9} {'before us/step':>15} {'after us/step':>14} {'speed-up':>9}"
+          f" {'CG it before':>13} {'CG it after':>12}")
+    for n, model, law in configs:
+        b = results[n, model, law]["before"]
+        a = results[n, model, law]["after"]
+        bc = float(np.median([r["cpu"] for r in b]))
+        ac = float(np.median([r["cpu"] for r in a]))
+        bi = float(np.median([r["iterations"] for r in b]))
+        ai = float(np.median([r["iterations"] for r in a]))
+        print(f"{n:>7} {model:>11} {law:>9} {bc * 1e6:>15.1f} {ac * 1e6:>14.1f} {bc / ac:>8.2f}x {bi:>13.1f} {ai:>12.1f}")
+    return root
+
+
+def lammps_table(steps: int, baseline: tuple[str, Path] | None = None):
     print("\n## 2. mean-field + harmonic vs LAMMPS, N = 2500, alpha = 10, phi = 0.93, dt = 0.1, rate 1e-4")
     sys.path.insert(0, str(Path(__file__).parent))
     import lammps_peer
 
     spec = SimulationSpec(n=2500, dissipation="mean-field", contact_law="harmonic")
     radii, positions, box_length = cached_packing(spec)
-    ours, theirs = [], []
-    for _ in range(5):  # interleaved, so both see the same machine load
+    ours, theirs, old = [], [], []
+    for _ in range(5):  # interleaved, so all see the same machine load
         ours.append(time_steps(Integrator(spec, radii, box_length), State.at_rest(positions), repeats=3)[:2])
         theirs.append(lammps_peer.run_lammps(radii, positions, box_length, steps)[:2])
+        if baseline is not None:
+            r = run_measure(2500, "mean-field", "harmonic", baseline[1])
+            old.append((r["cpu"], r["wall"]))
     a, aw = np.median(ours, axis=0)
     b, bw = np.median(theirs, axis=0)
-    print(f"{'code':>10} {'us/step':>10} {'(wall)':>9}")
-    print(f"{'polyshear':>10} {a * 1e6:>10.1f} {aw * 1e6:>9.1f}")
-    print(f"{'LAMMPS':>10} {b * 1e6:>10.1f} {bw * 1e6:>9.1f}")
+    print(f"{'code':>22} {'us/step':>10} {'(wall)':>9} {'LAMMPS/this CPU':>16} {'(wall)':>7}")
+    rows = [("polyshear", a, aw), ("LAMMPS", b, bw)]
+    if baseline is not None:
+        o, ow = np.median(old, axis=0)
+        rows.insert(1, (f"polyshear {baseline[0]}", o, ow))
+    for name, c, w in rows:
+        print(f"{name:>22} {c * 1e6:>10.1f} {w * 1e6:>9.1f} {b / c:>15.1f}x {bw / w:>6.1f}x")
     print(f"LAMMPS / polyshear = {b / a:.1f}x (CPU), {bw / aw:.1f}x (wall)")
     check = lammps_peer.trajectory_difference(radii, positions, box_length, 2000)
     print("same system? after 2000 steps: max |r_polyshear - r_LAMMPS| = {max_difference:.2e}, rms {rms_difference:.2e};"
@@ -251,13 +319,21 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="N = 1000, 2500 only")
     parser.add_argument("--no-lammps", action="store_true")
     parser.add_argument("--only", choices=["scaling", "lammps", "solver", "dt", "skin"], nargs="*")
+    parser.add_argument("--baseline", metavar="REV", help="also time the package at this git revision (table 0)")
+    parser.add_argument("--measure", nargs=3, metavar=("N", "MODEL", "LAW"), help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.measure:  # a subprocess of table 0
+        print(json.dumps(measure_one(int(args.measure[0]), args.measure[1], args.measure[2])))
+        return
     only = set(args.only or ["scaling", "lammps", "solver", "dt", "skin"])
     sizes = [1000, 2500] if args.quick else [1000, 2500, 10_000, 40_000]
     print(f"polyshear simulator benchmark, {time.strftime('%Y-%m-%d %H:%M')} UTC, {os.cpu_count()} cores (1 used)")
+    baseline = None
+    if args.baseline:
+        baseline = (args.baseline, before_after_table(args.baseline))
     rows = scaling_table(sizes) if "scaling" in only else {}
     if "lammps" in only and not args.no_lammps:
-        lammps_table(steps=1000)
+        lammps_table(steps=1000, baseline=baseline)
     paper_run_table(rows)
     if "solver" in only:
         solver_table(2500)

@@ -251,28 +251,18 @@ def contact_system(first, partners, touching, dy, forces, b0, rate, diag, rhs, c
 
 @numba.njit(cache=True, error_model="numpy")
 def _subtract_adjacency(contact_i, contact_j, v, out):
-    """out -= (contact adjacency) v, contacts in order (sorted by i: out_i stays in registers along a row)."""
-    m = contact_i.shape[0]
-    if m == 0:
-        return
-    row = contact_i[0]
-    ax = out[row, 0]
-    ay = out[row, 1]
-    for c in range(m):
+    """out -= (contact adjacency) v, contacts in order.
+
+    (Keeping out_i in registers along a row was measured slower: the row-change branch
+    mispredicts, 2.1 vs 1.9 ms for 20 iterations at N = 10 000.)
+    """
+    for c in range(contact_i.shape[0]):
         i = contact_i[c]
         j = contact_j[c]
-        if i != row:
-            out[row, 0] = ax
-            out[row, 1] = ay
-            row = i
-            ax = out[i, 0]
-            ay = out[i, 1]
-        ax -= v[j, 0]
-        ay -= v[j, 1]
+        out[i, 0] -= v[j, 0]
+        out[i, 1] -= v[j, 1]
         out[j, 0] -= v[i, 0]
         out[j, 1] -= v[i, 1]
-    out[row, 0] = ax
-    out[row, 1] = ay
 
 
 @numba.njit(cache=True, error_model="numpy")

@@ -187,27 +187,13 @@ def list_forces(x, y, radii, box_length, shift, first, partners, law, forces, sc
             dy[q] = y[i] - y[j]
             sigma[q] = radii[i] + radii[j]
         deep += _block_terms(dx, dy, sigma, m, box_length, shift, durian, fx, fy)
-        # the pairs come by rows of i: keep F_i in registers along a row (a chain of stores
-        # and reloads of the same element otherwise bounds the loop); every j > i of the row
-        # and every earlier row is already in forces[i], so the sums and their order are unchanged
-        row = first[p0]
-        ax = forces[row, 0]
-        ay = forces[row, 1]
         for q in range(m):
             i = first[p0 + q]
             j = partners[p0 + q]
-            if i != row:
-                forces[row, 0] = ax
-                forces[row, 1] = ay
-                row = i
-                ax = forces[i, 0]
-                ay = forces[i, 1]
-            ax += fx[q]
-            ay += fy[q]
+            forces[i, 0] += fx[q]
+            forces[i, 1] += fy[q]
             forces[j, 0] -= fx[q]
             forces[j, 1] -= fy[q]
-        forces[row, 0] = ax
-        forces[row, 1] = ay
         if record:
             for q in range(m):
                 touching[p0 + q] = sigma[q]
