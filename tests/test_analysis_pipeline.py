@@ -99,6 +99,17 @@ def test_a_distributed_client_gives_the_same_result(traj):
     xr.testing.assert_allclose(res, ref, rtol=1e-10, atol=1e-14)
 
 
+def test_analyze_inside_a_one_thread_worker_task_does_not_wait_on_itself(traj):
+    from dask.distributed import Client, LocalCluster
+
+    ref = analyze(traj, AnalysisOptions(**OPTS))
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0") as cluster:
+        with Client(cluster) as client:
+            future = client.submit(lambda ds: analyze(ds, AnalysisOptions(**OPTS, chunk_windows=2)), traj.chunk({"frame": 5}))
+            res = future.result(timeout=120)
+    xr.testing.assert_allclose(res, ref, rtol=1e-10, atol=1e-14)
+
+
 @pytest.mark.parametrize("window, stride, expected", [(0.01, None, 6), (0.01, 1, 11), (0.015, 2, 5)])
 def test_longer_and_overlapping_windows_are_counted(traj, window, stride, expected):
     res = analyze(traj, AnalysisOptions(**OPTS, window=window, stride=stride))

@@ -171,7 +171,7 @@ def _compute(tasks, progress: bool, num_workers: int | None):
     import dask
 
     client = None
-    if num_workers is None:
+    if num_workers is None and not _inside_dask_worker():
         try:
             from distributed import get_client
 
@@ -190,6 +190,18 @@ def _compute(tasks, progress: bool, num_workers: int | None):
     kwargs = {} if num_workers is None else dict(scheduler="threads", num_workers=num_workers)
     with _progress_bar(len(tasks), progress):
         return dask.compute(*tasks, **kwargs)
+
+
+def _inside_dask_worker() -> bool:
+    """True inside a dask.distributed task: submitting subtasks from there to the same
+    cluster would wait forever on a one-thread worker, so local threads are used instead."""
+    try:
+        from distributed import get_worker
+
+        get_worker()
+        return True
+    except (ImportError, ValueError):
+        return False
 
 
 class _progress_bar:
