@@ -9,7 +9,8 @@ Tables (medians of repeated timed chunks, after a warm-up that includes compilat
 2. polyshear mean-field + harmonic against LAMMPS on the same relaxed N = 2500 packing
    (benchmarks/lammps_peer.py), with a check that both follow the same trajectory.
 3. Projected wall time of one paper-scale run (N = 2500, strain 10, dt = 0.1).
-4. Contact solve: warm start, Jacobi preconditioner and tolerance, each switched alone.
+4. Contact solve: warm start, Jacobi preconditioner and tolerance, each switched alone;
+   4b background drag; 4c iterations under a two-level (coarse-grid) preconditioner.
 5. Largest stable dt per model (short runs at growing dt until UnstableError).
 6. Verlet skin: pairs in the list against rebuilds.
 0. With ``--baseline REV``: before / after, the package at git revision REV (exported
@@ -251,6 +252,65 @@ def background_drag_table(n: int):
         print(f"{b0:>8g} {its:>11.1f} {cpu * 1e6:>10.1f} {share:>30.2%}")
 
 
+def two_level_table(sizes):
+    """CG iterations (tolerance 1e-4, warm start) of the step's contact solve under Jacobi and
+    under an additive two-level preconditioner D^-1 + P A_c^-1 P^T (P: square spatial blocks,
+    A_c = P^T A P solved exactly), in SciPy: what a coarse grid would buy, not the kernel."""
+    import scipy.linalg
+    import scipy.sparse
+
+    from polyshear import dynamics, forces
+    print("\n## 4c. contact solve: iterations with a coarse-grid (two-level) preconditioner, measured in SciPy")
+    print(f"{'N':>7} {'Jacobi':>7}   two-level, block side in <R> (aggregates): iterations")
+    for n in sizes:
+        spec = SimulationSpec(n=n, dissipation="contact")
+        radii, positions, box_length = cached_packing(spec.replace(dissipation="mean-field"))
+        state = State.at_rest(positions)
+        Integrator(spec, radii, box_length).advance(state, 300)
+        shift = box.offset(strain(spec, state), box_length)
+        row_start, partners = neighbors.build(state.positions, radii, box_length, shift)
+        first = neighbors.row_of_pairs(row_start)
+        count = len(partners)
+        f, touching, dy = np.zeros((n, 2)), np.empty(count), np.empty(count)
+        forces.list_forces(state.positions[:, 0].copy(), state.positions[:, 1].copy(), radii, box_length, shift,
+                           first, partners, 0, f, np.empty((5, forces.BLOCK)), True, touching, dy)
+        diag, rhs = np.zeros(n), np.zeros((n, 2))
+        ci, cj = np.empty(count, np.uint32), np.empty(count, np.uint32)
+        m = dynamics.contact_system(first, partners, touching, dy, f, spec.background_drag, spec.strain_rate,
+                                    diag, rhs, ci, cj)
+        ci, cj = ci[:m].astype(np.int64), cj[:m].astype(np.int64)
+        adjacency = scipy.sparse.coo_matrix((np.ones(m), (ci, cj)), shape=(n, n))
+        a = (scipy.sparse.diags(diag) - adjacency - adjacency.T).tocsr()
+
+        def pcg(precondition):
+            w = state.velocities.copy()
+            r = rhs - a @ w
+            z = precondition(r)
+            p, rz, goal = z.copy(), float(np.sum(r * z)), spec.solver_tolerance * np.linalg.norm(rhs)
+            for it in range(1, 1000):
+                q = a @ p
+                step = rz / float(np.sum(p * q))
+                w += step * p
+                r -= step * q
+                if np.linalg.norm(r) <= goal:
+                    return it
+                z = precondition(r)
+                rz, old = float(np.sum(r * z)), rz
+                p = z + rz / old * p
+            return -1
+
+        cells = []
+        for side in (5.0, 8.0, 12.0, 20.0):
+            g = max(1, int(box_length / side))
+            block = (np.minimum((state.positions[:, 0] / box_length * g).astype(int), g - 1) * g
+                     + np.minimum((state.positions[:, 1] / box_length * g).astype(int), g - 1))
+            p_matrix = scipy.sparse.coo_matrix((np.ones(n), (np.arange(n), block)), shape=(n, g * g)).tocsr()
+            coarse = scipy.linalg.cho_factor((p_matrix.T @ a @ p_matrix).toarray())
+            its = pcg(lambda r, pm=p_matrix, c=coarse: r / diag[:, None] + pm @ scipy.linalg.cho_solve(c, pm.T @ r))
+            cells.append(f"{side:g} ({g * g}): {its}")
+        print(f"{n:>7} {pcg(lambda r: r / diag[:, None]):>7}   " + "; ".join(cells))
+
+
 def nonaffine_displacement(start: State, end: State, spec: SimulationSpec, box_length: float) -> np.ndarray:
     """Δr_NA = Δu - Δγ·u_y(start) x̂ from unwrapped positions u (box.py), (N, 2)."""
     u0 = box.unwrap(start.positions, start.images, box_length, box.offset(strain(spec, start), box_length))
@@ -338,6 +398,7 @@ def main() -> None:
     if "solver" in only:
         solver_table(2500)
         background_drag_table(2500)
+        two_level_table([1000, 2500, 10_000])
     if "dt" in only:
         stable_dt_table(1000, 3000)
     if "skin" in only:

@@ -21,6 +21,10 @@ Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
   displacements differ from a 1e-10 solve by 4e-4 of their rms (1e-3: 4e-3 at 2
   iterations; 1e-6: 2e-6 at 42 iterations, 4.5x the cost).
 - the warm start cuts iterations 54 -> 8, the Jacobi preconditioner 12 -> 8.
+- iterations grow with N (Jacobi cannot reach long-wavelength modes: 9 at N = 2500,
+  12 at 10 000). An additive two-level preconditioner over square blocks of side 8 <R>
+  holds them at 6 for every N (table 4c, measured in SciPy); it needs a coarse solve of
+  size ~N/17 every step, so it pays only with a multilevel coarse solve (not done).
 - b0/b = 0.01: the background drag takes 0.8 % of the dissipated power (b0/b = 0.1:
   6 %, 0.001: 0.08 %), so the paper's relative-velocity dissipation dominates, and the
   solve costs the same within noise from 0.1 to 0.001 (6.3 -> 8.7 CG iterations).
@@ -34,7 +38,7 @@ crosses an integer, see `box.advance_strain`) and positions are wrapped with s_{
 
 Neighbours: a half Verlet list (`polyshear.neighbors`) rebuilt at the start of every
 ``advance`` call and whenever the rebuild bound (affine + nonaffine motion since the
-build) reaches the skin. Forces and the solve only use the overlapping pairs, summed in
+build, the nonaffine part bounded by Σ_steps dt max_i |w_i|) reaches the skin. Forces and the solve only use the overlapping pairs, summed in
 the list's sorted order, so the bits do not depend on when the list was built:
 ``advance(s, a); advance(s, b)`` equals ``advance(s, a + b)`` bit for bit.
 
