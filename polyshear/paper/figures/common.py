@@ -56,6 +56,14 @@ def reference_disk(ax, radius: float, **kwargs):
     ax.add_patch(Circle((0.0, 0.0), radius, **kw))
 
 
+def around_reference(ax, radius: float, lower: float, upper: float):
+    """Square axes centred on a reference disk of ``radius`` drawn at the origin."""
+    reference_disk(ax, radius)
+    ax.set_aspect("equal")
+    ax.set_xlim(lower, upper)
+    ax.set_ylim(lower, upper)
+
+
 def no_data(ax, text: str):
     ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", fontsize=7, color="0.4", wrap=True)
     ax.set_xticks([])

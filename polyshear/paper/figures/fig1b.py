@@ -40,10 +40,7 @@ def draw(results, settings):
     strm = ax.streamplot(x, y, ux, fy, color=speed, cmap="magma_r", norm=Normalize(0.0, top), density=1.2,
                          linewidth=0.7, arrowsize=0.6)
     fig.colorbar(strm.lines, ax=ax, shrink=0.8, label="|⟨Δr_NA⟩| / ⟨R⟩")
-    common.reference_disk(ax, float(res["reference_radius_mean"].values[k]))
-    ax.set_aspect("equal")
-    ax.set_xlim(x[0], x[-1])
-    ax.set_ylim(y[0], y[-1])
+    common.around_reference(ax, float(res["reference_radius_mean"].values[k]), x[0], x[-1])
     ax.set_xlabel("x / ⟨R⟩ (flow)")
     ax.set_ylabel("y / ⟨R⟩ (gradient)")
     ax.set_title(f"mean flow around 2.0 ≤ R_i ≤ 2.8 (α = 10), Δγ = {window:g}")

@@ -53,10 +53,7 @@ def draw(results, settings):
     q = ax.quiver(X[ok], Y[ok], fx[ok], fy[ok], mag, cmap="viridis", angles="xy", scale_units="xy", scale=scale,
                   width=0.004)
     fig.colorbar(q, ax=ax, shrink=0.8, label="|⟨Δr_NA⟩| / ⟨R⟩")
-    common.reference_disk(ax, float(res["reference_radius_mean"].values[k]))
-    ax.set_aspect("equal")
-    ax.set_xlim(edges[0], edges[-1])
-    ax.set_ylim(edges[0], edges[-1])
+    common.around_reference(ax, float(res["reference_radius_mean"].values[k]), edges[0], edges[-1])
     ax.set_xlabel("x / ⟨R⟩")
     ax.set_ylabel("y / ⟨R⟩")
     ax.set_title(f"⟨Δr_NA⟩(x, y) around 2.0 ≤ R_i ≤ 2.8 (α = 10, {int(res['reference_disk_count'][k])} references)")
