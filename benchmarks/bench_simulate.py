@@ -4,8 +4,9 @@
 
 Tables (medians of repeated timed chunks, after a warm-up that includes compilation):
 1. µs per step and ns per particle-step, N = 1000 ... 40 000, α = 10, φ = 0.93, both
-   dissipation models (durian law); per-particle cost relative to N = 2500 and the
-   contact / mean-field ratio.
+   dissipation models (durian law), the contact model also under the two-level
+   preconditioner ("contact 2L", polyshear.coarse); per-particle cost relative to
+   N = 2500 and the contact / mean-field ratio.
 2. polyshear mean-field + harmonic against LAMMPS on the same relaxed N = 2500 packing
    (benchmarks/lammps_peer.py), with a check that both follow the same trajectory.
 3. Projected wall time of one paper-scale run (N = 2500, strain 10, dt = 0.1).
@@ -84,7 +85,7 @@ def time_steps(integ: Integrator, state: State, seconds: float = 0.25, repeats: 
     return cpu / chunk, wall / chunk, sum(iterations) / (repeats * chunk)
 
 
-def scaling_table(sizes, models=("mean-field", "contact")):
+def scaling_table(sizes, models=("mean-field", "contact", "contact 2L")):
     print("\n## 1. cost per step, alpha = 10, phi = 0.93, durian law, dt = 0.1")
     print(f"{'N':>7} {'model':>11} {'us/step':>10} {'(wall)':>9} {'ns/particle-step':>17} {'vs N=2500':>10}"
           f" {'contact/mf':>11} {'CG it/step':>11}")
@@ -92,8 +93,9 @@ def scaling_table(sizes, models=("mean-field", "contact")):
     for n in sizes:
         spec = SimulationSpec(n=n)
         radii, positions, box_length = cached_packing(spec)
-        for model in models:
-            integ = Integrator(spec.replace(dissipation=model), radii, box_length)
+        for model in models:  # "contact 2L": the contact model under the two-level preconditioner
+            integ = Integrator(spec.replace(dissipation=model.split()[0]), radii, box_length,
+                               preconditioner="two-level" if model.endswith("2L") else "jacobi")
             rows[n, model] = time_steps(integ, State.at_rest(positions),
                                         seconds=0.3 if model == "mean-field" else 0.6, repeats=7 if n <= 10_000 else 5)
     for n in sizes:
@@ -101,7 +103,8 @@ def scaling_table(sizes, models=("mean-field", "contact")):
             sec, wall, its = rows[n, model]
             per = sec / n
             ref = rows[2500, model][0] / 2500 if (2500, model) in rows else float("nan")
-            ratio = sec / rows[n, "mean-field"][0] if model == "contact" and (n, "mean-field") in rows else float("nan")
+            ratio = (sec / rows[n, "mean-field"][0] if model.startswith("contact") and (n, "mean-field") in rows
+                     else float("nan"))
             print(f"{n:>7} {model:>11} {sec * 1e6:>10.1f} {wall * 1e6:>9.1f} {per * 1e9:>17.2f} {per / ref:>10.2f}"
                   f" {ratio:>11.2f} {its:>11.1f}")
     return rows

@@ -12,7 +12,8 @@ time τ = b<R>/k). Explicit (forward Euler) steps of ``spec.dt_used``:
       (b0 + b z_i) w_i - b Σ_j w_j = F_i + b γ̇ Σ_j Δy_ji x̂ ,
   z_i the number of contacts of i and Δy_ji = y_j - y_i the minimum-image separation,
   which carries the velocity jump γ̇L of images across the y boundary. It is solved by
-  conjugate gradients with a Jacobi (diagonal) preconditioner, warm-started from the
+  conjugate gradients with a Jacobi (diagonal) preconditioner (or the two-level one
+  below), warm-started from the
   previous step's w (``State.velocities``), to relative residual
   ``spec.solver_tolerance`` (‖r‖ <= tol·‖rhs‖). Only touching pairs enter, in list order.
 
@@ -21,10 +22,14 @@ Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
   displacements differ from a 1e-10 solve by 4e-4 of their rms (1e-3: 4e-3 at 2
   iterations; 1e-6: 2e-6 at 42 iterations, 4.5x the cost).
 - the warm start cuts iterations 54 -> 8, the Jacobi preconditioner 12 -> 8.
-- iterations grow with N (Jacobi cannot reach long-wavelength modes: 9 at N = 2500,
-  12 at 10 000). An additive two-level preconditioner over square blocks of side 8 <R>
-  holds them at 6 for every N (table 4c, measured in SciPy); it needs a coarse solve of
-  size ~N/17 every step, so it pays only with a multilevel coarse solve (not done).
+- iterations grow with N (Jacobi cannot reach long-wavelength modes: 8 at N = 2500,
+  11-13 at 10 000, 15-20 at 40 000). ``Integrator(..., preconditioner="two-level")``
+  adds a coarse correction over square blocks of side 8 <R> (`polyshear.coarse`; A_c =
+  Pᵀ A P rebuilt every step, one symmetric Gauss–Seidel sweep pair as coarse solve):
+  5.3 / 7.0 / 8.3 iterations, but each costs more, so the step is 0.95x as fast at
+  N = 2500, 0.89x at 10 000 and 1.14x faster at 40 000 (interleaved runs, tolerance
+  1e-4). Jacobi stays the default; use the two-level option from N ~ 40 000 up (it
+  falls back to Jacobi below 8 blocks per side, L < 64 <R>).
 - b0/b = 0.01: the background drag takes 0.8 % of the dissipated power (b0/b = 0.1:
   6 %, 0.001: 0.08 %), so the paper's relative-velocity dissipation dominates, and the
   solve costs the same within noise from 0.1 to 0.001 (6.3 -> 8.7 CG iterations).
@@ -59,7 +64,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from polyshear import box, neighbors
+from polyshear import box, coarse, neighbors
 from polyshear import forces as forces_module
 from polyshear.errors import InputError
 from polyshear.forces import law_code, pair_forces
@@ -68,6 +73,7 @@ from polyshear.spec import SimulationSpec
 MAX_STEP_DISPLACEMENT = 0.25  # <R> per step: far beyond quasi-static motion (~γ̇ dt <R>)
 MAX_OVERLAP = 0.5  # overlap / σ_ij: no stable packing at φ < 1 comes close
 MAX_SOLVER_ITERATIONS = 20000
+PRECONDITIONERS = ("jacobi", "two-level")
 
 _REASONS = {
     1: "non-finite velocities",
@@ -111,7 +117,10 @@ def strain(spec: SimulationSpec, state: State) -> float:
 class Integrator:
     """Advances a `State` of these disks (radii (N,), box side L) under ``spec``'s shear."""
 
-    def __init__(self, spec: SimulationSpec, radii: np.ndarray, box_length: float, *, skin: float = neighbors.DEFAULT_SKIN):
+    def __init__(self, spec: SimulationSpec, radii: np.ndarray, box_length: float, *, skin: float = neighbors.DEFAULT_SKIN,
+                 preconditioner: str = "jacobi"):
+        """``preconditioner`` of the contact solve: "jacobi" (default) or "two-level"
+        (`polyshear.coarse`; fewer CG iterations at large N, see the module doc)."""
         radii = np.ascontiguousarray(radii, dtype=np.float64)
         if radii.ndim != 1 or len(radii) != spec.n:
             raise InputError(f"radii must have shape ({spec.n},) (got {radii.shape})")
@@ -128,7 +137,12 @@ class Integrator:
         self.law = law_code(spec.contact_law)
         self.contact_model = spec.dissipation == "contact"
         self._rank = neighbors.size_rank(radii)
-        self._work = np.zeros((7, len(radii), 2))  # w, forces, rhs, CG vectors, drift: no per-step allocation
+        if preconditioner not in PRECONDITIONERS:
+            raise InputError(f"preconditioner must be one of {', '.join(PRECONDITIONERS)} (got {preconditioner!r})")
+        self.preconditioner = preconditioner
+        self._sweeps = coarse.SWEEPS if preconditioner == "two-level" else 0
+        self._coarse = coarse.workspace(len(radii) if self._sweeps else 0, box_length)
+        self._work = np.zeros((7, len(radii), 2))  # w, forces, rhs, CG vectors: no per-step allocation
         self._zdiag = np.zeros((2, len(radii)))  # b0 + z_i and its inverse
         self.solver_iterations = 0  # total CG iterations of the last advance call (contact model)
         # solver choices, switchable only to measure what each buys (benchmarks/bench_simulate.py)
@@ -151,6 +165,7 @@ class Integrator:
             self.radii, self._rank, self.box_length, spec.strain_per_step, spec.dt_used, spec.strain_rate,
             self.law, self.skin, float(self.radii.max()), self.contact_model, spec.background_drag,
             spec.solver_tolerance, MAX_SOLVER_ITERATIONS, self._work, self._zdiag, self.warm_start, self.jacobi,
+            self._coarse, self._sweeps,
         )
         state.step = int(state.step) + int(done)
         self.solver_iterations = int(iterations)
@@ -184,7 +199,7 @@ class Integrator:
         status, it = _velocities_once(state.positions, self.radii, self._rank, self.box_length, s, self.skin,
                                       self.law, self.contact_model, spec.background_drag, spec.strain_rate,
                                       spec.solver_tolerance, MAX_SOLVER_ITERATIONS, state.velocities, work,
-                                      np.zeros((2, len(self.radii))))
+                                      np.zeros((2, len(self.radii))), self._coarse, self._sweeps)
         if status:
             raise UnstableError(f"{_REASONS[status]} at this state with {_dt_text(spec)}")
         return work[0].copy(), int(it)
@@ -333,9 +348,74 @@ def solve_nonaffine(contact_i, contact_j, diag, rhs, w, residual, direction, pro
 
 
 @numba.njit(cache=True, error_model="numpy")
+def solve_two_level(contact_i, contact_j, diag, rhs, w, residual, direction, product, preconditioned, inverse,
+                    space, sweeps, tol, max_iter):
+    """CG for the same system as `solve_nonaffine` under the two-level preconditioner of
+    `polyshear.coarse` (its ``space`` already built for these contacts); same stopping rule
+    and return value. ``preconditioned`` (N, 2) is scratch for M⁻¹ r. The restriction Pᵀ r
+    is summed in the residual update pass."""
+    n = w.shape[0]
+    aggregate = space[0]
+    rc = space[8][0]
+    xc = space[8][1]
+    norm_rhs2 = 0.0
+    for i in range(n):
+        norm_rhs2 += rhs[i, 0] * rhs[i, 0] + rhs[i, 1] * rhs[i, 1]
+        inverse[i] = 1.0 / diag[i]
+        product[i, 0] = diag[i] * w[i, 0]
+        product[i, 1] = diag[i] * w[i, 1]
+    if norm_rhs2 == 0.0:
+        w[:, :] = 0.0
+        return 0
+    goal2 = tol * tol * norm_rhs2
+    _subtract_adjacency(contact_i, contact_j, w, product)
+    r2 = 0.0
+    for i in range(n):
+        for a in range(2):
+            r = rhs[i, a] - product[i, a]
+            residual[i, a] = r
+            r2 += r * r
+    if r2 <= goal2:
+        return 0
+    rz = coarse.precondition(residual, inverse, space, sweeps, preconditioned)
+    for i in range(n):
+        for a in range(2):
+            direction[i, a] = preconditioned[i, a]
+            product[i, a] = diag[i] * preconditioned[i, a]
+    for it in range(1, max_iter + 1):
+        _subtract_adjacency(contact_i, contact_j, direction, product)
+        pap = 0.0
+        for i in range(n):
+            pap += direction[i, 0] * product[i, 0] + direction[i, 1] * product[i, 1]
+        step = rz / pap
+        r2 = 0.0
+        for i in range(n):
+            g = aggregate[i]
+            for a in range(2):
+                w[i, a] += step * direction[i, a]
+                r = residual[i, a] - step * product[i, a]
+                residual[i, a] = r
+                rc[g, a] += r
+                r2 += r * r
+        if r2 <= goal2 or not math.isfinite(r2):
+            coarse.coarse_solve(space, 0)  # leave r_c zeroed
+            return it if r2 <= goal2 else -1
+        coarse.coarse_solve(space, sweeps)
+        rz_new = coarse.prolong(residual, inverse, aggregate, xc, preconditioned)
+        beta = rz_new / rz
+        rz = rz_new
+        for i in range(n):
+            for a in range(2):
+                d = preconditioned[i, a] + beta * direction[i, a]
+                direction[i, a] = d
+                product[i, a] = diag[i] * d
+    return -1
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _step_velocities(xy, radii, box_length, shift, law, contact_model, b0, rate, tol, max_iter,
                      first, partners, buffers, scratch, work, diag, velocities,
-                     check_deep, warm_start, jacobi):
+                     check_deep, warm_start, jacobi, space, sweeps):
     """Nonaffine velocities of this configuration into work[0] (the forces are work[1]).
 
     ``xy`` (2, N) holds the positions as x and y rows.
@@ -359,8 +439,12 @@ def _step_velocities(xy, radii, box_length, shift, law, contact_model, b0, rate,
     for i in range(w.shape[0]):
         w[i, 0] = velocities[i, 0] if warm_start else 0.0
         w[i, 1] = velocities[i, 1] if warm_start else 0.0
-    it = solve_nonaffine(contact_i, contact_j, diag[0], rhs, w, work[3], work[4], work[5], diag[1], tol, max_iter,
-                         jacobi)
+    if sweeps > 0 and coarse.build_coarse(xy, box_length, shift, contact_i, contact_j, diag[0], space):
+        it = solve_two_level(contact_i, contact_j, diag[0], rhs, w, work[3], work[4], work[5], work[6], diag[1],
+                             space, sweeps, tol, max_iter)
+    else:
+        it = solve_nonaffine(contact_i, contact_j, diag[0], rhs, w, work[3], work[4], work[5], diag[1], tol,
+                             max_iter, jacobi)
     if it < 0:
         return 4, 0
     return 0, it
@@ -368,7 +452,7 @@ def _step_velocities(xy, radii, box_length, shift, law, contact_model, b0, rate,
 
 @numba.njit(cache=True)
 def _velocities_once(positions, radii, rank, box_length, shift, skin, law, contact_model, b0, rate, tol,
-                     max_iter, velocities, work, diag):
+                     max_iter, velocities, work, diag, space, sweeps):
     row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length, shift, skin)
     first = neighbors.row_of_pairs(row_start)
     buffers = _pair_buffers(partners.shape[0])
@@ -377,12 +461,13 @@ def _velocities_once(positions, radii, rank, box_length, shift, skin, law, conta
     xy[1] = positions[:, 1]
     return _step_velocities(xy, radii, box_length, shift, law, contact_model, b0, rate, tol, max_iter,
                             first, partners, buffers,
-                            np.empty((5, forces_module.BLOCK)), work, diag, velocities, False, True, True)
+                            np.empty((5, forces_module.BLOCK)), work, diag, velocities, False, True, True, space, sweeps)
 
 
 @numba.njit(cache=True, error_model="numpy")
 def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, box_length, strain_per_step, dt,
-                    rate, law, skin, r_max, contact_model, b0, tol, max_iter, work, diag, warm_start, jacobi):
+                    rate, law, skin, r_max, contact_model, b0, tol, max_iter, work, diag, warm_start, jacobi,
+                    space, sweeps):
     """The whole step loop. Returns (status, steps done, CG iterations, list builds).
 
     Inside the loop the positions live in ``xy`` (x and y rows, what the force gathers
@@ -423,7 +508,7 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
             max_drift = 0.0
         status, it = _step_velocities(xy, radii, box_length, shift, law, contact_model, b0, rate, tol,
                                       max_iter, first, partners, buffers, scratch,
-                                      work, diag, velocities, True, warm_start, jacobi)
+                                      work, diag, velocities, True, warm_start, jacobi, space, sweeps)
         if status:
             done = k
             break

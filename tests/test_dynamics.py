@@ -172,3 +172,97 @@ def test_bad_state_and_steps_are_refused():
         integ.advance(bad, 1)
     with pytest.raises(InputError, match="radii"):
         Integrator(spec, np.ones(3), 30.0)
+
+
+TWO_LEVEL = dict(n=1200, alpha=3.0)  # a box of >= 8 blocks per side (coarse.MIN_GRID)
+
+
+def two_level_state(**changes):
+    spec = SimulationSpec(**{**TWO_LEVEL, **changes})
+    radii, positions, box_length = reference.packing(**TWO_LEVEL)
+    return spec, Integrator(spec, radii, box_length, preconditioner="two-level"), State.at_rest(positions)
+
+
+@pytest.mark.parametrize("fraction", [0.0, 0.71])
+def test_two_level_coarse_matrix_is_the_galerkin_product_of_the_contact_matrix(fraction):
+    from polyshear import coarse, forces, neighbors
+
+    spec, integ, state = two_level_state(dissipation="contact")
+    state.step = round(fraction / spec.strain_per_step)
+    L = integ.box_length
+    shift = box.offset(dynamics.strain(spec, state), L)
+    assert coarse.grid_side(L) >= coarse.MIN_GRID
+    row_start, partners = neighbors.build(state.positions, integ.radii, L, shift)
+    first = neighbors.row_of_pairs(row_start)
+    n, count = len(integ.radii), len(partners)
+    f, touching, dy = np.zeros((n, 2)), np.empty(count), np.empty(count)
+    forces.list_forces(state.positions[:, 0].copy(), state.positions[:, 1].copy(), integ.radii, L, shift, first,
+                       partners, 0, f, np.empty((5, forces.BLOCK)), True, touching, dy)
+    diag, rhs = np.zeros(n), np.zeros((n, 2))
+    ci, cj = np.empty(count, np.uint32), np.empty(count, np.uint32)
+    m = dynamics.contact_system(first, partners, touching, dy, f, spec.background_drag, spec.strain_rate, diag, rhs,
+                                ci, cj)
+    space = coarse.workspace(n, L)
+    assert coarse.build_coarse(np.ascontiguousarray(state.positions.T), L, shift, ci[:m], cj[:m], diag, space)
+    a, _, _ = reference.contact_system(state.positions, integ.radii, L, shift, spec.strain_rate, spec.background_drag)
+    aggregate, _, cdiag, slot_block, slot_weight, slot_count = space[:6]
+    blocks = len(cdiag)
+    p = np.zeros((n, blocks))
+    p[np.arange(n), aggregate] = 1.0
+    expected = p.T @ a @ p
+    got = np.zeros((blocks, blocks))
+    for u in range(blocks):
+        got[u, u] = 1.0 / cdiag[u] if p[:, u].any() else 0.0  # kept inverted
+        for k in range(slot_count[u]):
+            got[u, slot_block[u, k]] += slot_weight[u, k]
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("fraction", [0.13, 0.96])
+def test_two_level_solve_agrees_with_dense_direct_solve_and_beats_jacobi(fraction):
+    spec, integ, state = two_level_state(dissipation="contact", solver_tolerance=1e-12, strain_rate=1e-3)
+    state.step = round(fraction / spec.strain_per_step)
+    shift = box.offset(dynamics.strain(spec, state), integ.box_length)
+    w, iterations = integ.nonaffine_velocity(state)
+    _, jacobi_iterations = Integrator(spec, integ.radii, integ.box_length).nonaffine_velocity(state)
+    assert 0 < iterations < jacobi_iterations  # the coarse correction was used and pays
+    v = reference.contact_velocities(state.positions, integ.radii, integ.box_length, shift, spec.strain_rate,
+                                     spec.background_drag)
+    affine = np.zeros_like(v)
+    affine[:, 0] = spec.strain_rate * state.positions[:, 1]
+    np.testing.assert_allclose(w + affine, v, rtol=0, atol=1e-9 * np.abs(v).max())
+
+
+@pytest.mark.parametrize("tolerance", [1e-3, 1e-6])
+def test_two_level_solve_meets_its_tolerance(tolerance):
+    spec, integ, state = two_level_state(dissipation="contact", solver_tolerance=tolerance)
+    state.step = round(0.3 / spec.strain_per_step)
+    shift = box.offset(dynamics.strain(spec, state), integ.box_length)
+    w, _ = integ.nonaffine_velocity(state)
+    a, rhs, affine = reference.contact_system(state.positions, integ.radii, integ.box_length, shift,
+                                              spec.strain_rate, spec.background_drag)
+    assert np.linalg.norm(a @ (w + affine) - rhs) <= tolerance * np.linalg.norm(rhs - a @ affine) * (1 + 1e-9)
+
+
+def test_two_level_split_and_restored_runs_give_the_same_bits():
+    spec = SimulationSpec(**TWO_LEVEL, dissipation="contact", strain_rate=2e-3)
+    radii, positions, box_length = reference.packing(**TWO_LEVEL)
+    whole_integ = Integrator(spec, radii, box_length, skin=0.1, preconditioner="two-level")
+    whole = State.at_rest(positions)
+    whole_integ.advance(whole, 200)
+    assert whole_integ.rebuilds > 2
+    split = State.at_rest(positions)
+    integ = Integrator(spec, radii, box_length, skin=0.1, preconditioner="two-level")
+    integ.advance(split, 70)
+    restored = split.copy()
+    integ.advance(split, 130)
+    Integrator(spec, radii, box_length, preconditioner="two-level").advance(restored, 130)
+    for other in (split, restored):
+        np.testing.assert_array_equal(other.positions, whole.positions)
+        np.testing.assert_array_equal(other.velocities, whole.velocities)
+
+
+def test_unknown_preconditioner_is_refused():
+    spec, integ, state = small_state()
+    with pytest.raises(InputError, match="preconditioner"):
+        Integrator(spec, integ.radii, integ.box_length, preconditioner="multigrid")

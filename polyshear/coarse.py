@@ -1,0 +1,197 @@
+"""Two-level preconditioner for the contact solve: Jacobi plus a coarse correction.
+
+The fine system is A w = rhs with A = diag(b0 + z_i) - adjacency (polyshear.dynamics).
+Aggregates are the square blocks of a g x g grid over the box (side ~``BLOCK_SIDE`` <R>),
+disk i belonging to the block holding its wrapped position, so the aggregates depend only
+on the state. With P the (N, g²) 0/1 aggregate matrix the preconditioner is additive,
+
+    M⁻¹ r = D⁻¹ r + P S Pᵀ r ,   A_c = Pᵀ A P (g², g²),
+
+S a fixed number (``SWEEPS``) of symmetric Gauss–Seidel sweep pairs on A_c from zero: a
+fixed linear SPD operator, so plain PCG stays valid and the bits depend only on the state.
+A_c is rebuilt at every solve (one pass over the disks, one over the contacts). Its rows
+are kept in ``SLOTS`` neighbour slots; if a row does not fit, two blocks share an offset
+key, or g < MIN_GRID, the solve uses Jacobi for that step (decided by the state alone).
+
+Arrays (``workspace``, G = g²): aggregate (N,) int64, block coordinates (2, N) int64,
+inverse coarse diagonal (G,), slot neighbours (G, SLOTS) int64 and weights (G, SLOTS),
+slot counts (G,) int64, per-key link count and block sum (G, KEYS, 2) and neighbour
+(G, KEYS + 1) int64 (last column: the bit mask of keys in use; all zero between builds),
+coarse vectors r_c, x_c (2, G, 2) (r_c zero between solves).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+BLOCK_SIDE = 8.0  # <R>: ~17 disks per block at phi = 0.93 (benchmarks table 4c: 6 CG iterations for every N)
+SLOTS = 25  # a block's neighbours: offsets (Δbx, Δby) in [-2, 2]², more only past the y boundary
+KEYS = 64  # offset keys (Δbx mod 8, Δby mod 8)
+MIN_GRID = 8  # blocks per side below which the offset keys could collide: Jacobi instead
+SWEEPS = 1  # symmetric Gauss–Seidel sweep pairs of the coarse solve (2: 6.3 instead of 6.5 CG iterations at N = 10 000, dearer)
+
+
+def grid_side(box_length: float, side: float = BLOCK_SIDE) -> int:
+    """Blocks per box side g (>= 1)."""
+    return max(1, int(box_length / side))
+
+
+def workspace(n: int, box_length: float):
+    """Scratch arrays of the two-level preconditioner for n disks in a box of side L."""
+    g = grid_side(box_length)
+    blocks = g * g
+    return (np.zeros(n, dtype=np.int64), np.zeros((2, n), dtype=np.int64), np.zeros(blocks),
+            np.zeros((blocks, SLOTS), dtype=np.int64), np.zeros((blocks, SLOTS)), np.zeros(blocks, dtype=np.int64),
+            np.zeros((blocks, KEYS, 2)), np.zeros((blocks, KEYS + 1), dtype=np.int64), np.zeros((2, blocks, 2)))
+
+
+@numba.njit(cache=True, inline="always")
+def _centred(d, g, half):
+    """d mod g in [-half, g - half) for |d| < 2g, without branches."""
+    d = d + g if d < -half else d
+    d = d + g if d < -half else d
+    d = d - g if d >= g - half else d
+    d = d - g if d >= g - half else d
+    return d
+
+
+@numba.njit(cache=True, error_model="numpy")
+def build_coarse(xy, box_length, shift, contact_i, contact_j, diag, space):
+    """Aggregates of the disks (positions as x, y rows ``xy``, Lees–Edwards offset ``shift``)
+    and A_c = Pᵀ A P into ``space``. Returns False (use Jacobi) if g < MIN_GRID or a row
+    does not fit its slots.
+
+    A neighbouring block is found without searching: its offset (Δbx, Δby) from the
+    block, Δby in [-2, 2] (contacts are shorter than 2 blocks) and Δbx in [-3, 3] once
+    the image offset s is taken off for contacts across the y boundary, is a 6-bit key
+    into a per-block table (zeroed after use). The weights are integer counts (exact in any
+    order) and the slots are filled in key order, so A_c depends only on the state.
+    """
+    aggregate, block_xy, cdiag, slot_block, slot_weight, slot_count, links, neighbour, _ = space
+    blocks = cdiag.shape[0]
+    g = int(math.sqrt(blocks) + 0.5)
+    if g < MIN_GRID:
+        return False
+    half = g // 2
+    scale = g / box_length
+    shift_blocks = int(shift * scale)
+    for a in range(blocks):
+        cdiag[a] = 0.0
+    for i in range(aggregate.shape[0]):
+        bx = min(int(xy[0, i] * scale), g - 1)
+        by = min(int(xy[1, i] * scale), g - 1)
+        block_xy[0, i] = bx
+        block_xy[1, i] = by
+        a = bx * g + by
+        aggregate[i] = a
+        cdiag[a] += diag[i]
+    for c in range(contact_i.shape[0]):
+        i = contact_i[c]
+        j = contact_j[c]
+        a = aggregate[i]
+        b = aggregate[j]
+        if a == b:
+            cdiag[a] -= 2.0
+            continue
+        dby = _centred(block_xy[1, j] - block_xy[1, i], g, half)
+        ybj = block_xy[1, i] + dby
+        # across the y boundary the neighbour's image sits s further along x
+        dbx = block_xy[0, j] - block_xy[0, i] - shift_blocks * (ybj < 0) + shift_blocks * (ybj >= g)
+        dbx = _centred(dbx, g, half)
+        key = (dbx & 7) * 8 + (dby & 7)
+        back = ((-dbx) & 7) * 8 + ((-dby) & 7)
+        # count and block sum per key: a second block on one key shows as sum != count * block
+        links[a, key, 0] += 1.0
+        links[a, key, 1] += b
+        neighbour[a, key] = b
+        neighbour[a, KEYS] |= 1 << key  # keys in use, so that compaction visits only those
+        links[b, back, 0] += 1.0
+        links[b, back, 1] += a
+        neighbour[b, back] = a
+        neighbour[b, KEYS] |= 1 << back
+    ok = True
+    for a in range(blocks):  # compact each row in key order, leaving the key table zeroed
+        count = 0
+        used = neighbour[a, KEYS]
+        neighbour[a, KEYS] = 0
+        for key in range(KEYS):
+            if not (used >> key) & 1:
+                continue
+            n_links = links[a, key, 0]
+            b = neighbour[a, key]
+            if links[a, key, 1] != n_links * b or count == slot_block.shape[1]:
+                ok = False
+            elif ok:
+                slot_block[a, count] = b
+                slot_weight[a, count] = -n_links
+                count += 1
+            links[a, key, 0] = 0.0
+            links[a, key, 1] = 0.0
+        slot_count[a] = count
+        # kept inverted for the sweeps; an empty block has r_c = 0, any value will do
+        cdiag[a] = 1.0 / cdiag[a] if cdiag[a] != 0.0 else 1.0
+    return ok
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _coarse_sweep(cdiag, slot_block, slot_weight, slot_count, rc, xc, a):
+    s0 = rc[a, 0]
+    s1 = rc[a, 1]
+    for k in range(slot_count[a]):
+        b = slot_block[a, k]
+        s0 -= slot_weight[a, k] * xc[b, 0]
+        s1 -= slot_weight[a, k] * xc[b, 1]
+    xc[a, 0] = s0 * cdiag[a]
+    xc[a, 1] = s1 * cdiag[a]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def coarse_solve(space, sweeps):
+    """x_c = S r_c on the coarse vectors of ``space`` (cvec[0] = r_c = Pᵀ r, filled by the
+    caller; cvec[1] = x_c); r_c is zeroed for the next restriction."""
+    _, _, cdiag, slot_block, slot_weight, slot_count, _, _, cvec = space
+    rc = cvec[0]
+    xc = cvec[1]
+    blocks = cdiag.shape[0]
+    for a in range(blocks):
+        xc[a, 0] = 0.0
+        xc[a, 1] = 0.0
+    for _ in range(sweeps):
+        for a in range(blocks):
+            _coarse_sweep(cdiag, slot_block, slot_weight, slot_count, rc, xc, a)
+        for a in range(blocks - 1, -1, -1):
+            _coarse_sweep(cdiag, slot_block, slot_weight, slot_count, rc, xc, a)
+    for a in range(blocks):
+        rc[a, 0] = 0.0
+        rc[a, 1] = 0.0
+
+
+@numba.njit(cache=True, error_model="numpy")
+def precondition(r, inverse, space, sweeps, z):
+    """z = D⁻¹ r + P S Pᵀ r (module doc); ``inverse`` (N,) = 1 / diag. Returns r·z."""
+    aggregate = space[0]
+    rc = space[8][0]
+    xc = space[8][1]
+    for i in range(r.shape[0]):
+        a = aggregate[i]
+        rc[a, 0] += r[i, 0]
+        rc[a, 1] += r[i, 1]
+    coarse_solve(space, sweeps)
+    return prolong(r, inverse, aggregate, xc, z)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def prolong(r, inverse, aggregate, xc, z):
+    """z = D⁻¹ r + P x_c; returns r·z."""
+    rz = 0.0
+    for i in range(r.shape[0]):
+        a = aggregate[i]
+        z0 = r[i, 0] * inverse[i] + xc[a, 0]
+        z1 = r[i, 1] * inverse[i] + xc[a, 1]
+        z[i, 0] = z0
+        z[i, 1] = z1
+        rz += r[i, 0] * z0 + r[i, 1] * z1
+    return rz
