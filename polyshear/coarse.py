@@ -11,12 +11,12 @@ S a fixed number (``SWEEPS``) of symmetric Gauss–Seidel sweep pairs on A_c fro
 fixed linear SPD operator, so plain PCG stays valid and the bits depend only on the state.
 A_c is rebuilt at every solve (one pass over the disks, one over the contacts). Its rows
 are kept in ``SLOTS`` neighbour slots; if a row does not fit, two blocks share an offset
-key, or g < MIN_GRID, the solve uses Jacobi for that step (decided by the state alone).
+key range, or g < MIN_GRID, the solve uses Jacobi for that step (decided by the state alone).
 
 Arrays (``workspace``, G = g²): aggregate (N,) int64, block coordinates (2, N) int64,
 inverse coarse diagonal (G,), slot neighbours (G, SLOTS) int64 and weights (G, SLOTS),
-slot counts (G,) int64, per-key link count and block sum (G, KEYS, 2) and neighbour
-(G, KEYS + 1) int64 (last column: the bit mask of keys in use; all zero between builds),
+slot counts (G,) int64, per-key link counts (G, KEYS) int32 and the bit mask of keys in
+use (G,) int64 (both zero between builds),
 coarse vectors r_c, x_c (2, G, 2) (r_c zero between solves).
 """
 
@@ -29,8 +29,8 @@ import numpy as np
 
 BLOCK_SIDE = 8.0  # <R>: ~17 disks per block at phi = 0.93 (benchmarks table 4c: 6 CG iterations for every N)
 SLOTS = 25  # a block's neighbours: offsets (Δbx, Δby) in [-2, 2]², more only past the y boundary
-KEYS = 64  # offset keys (Δbx mod 8, Δby mod 8)
-MIN_GRID = 8  # blocks per side below which the offset keys could collide: Jacobi instead
+KEYS = 35  # offset keys (Δbx + 3) * 5 + (Δby + 2), Δbx in [-3, 3], Δby in [-2, 2]
+MIN_GRID = 8  # blocks per side below which two offsets could name one block: Jacobi instead
 SWEEPS = 1  # symmetric Gauss–Seidel sweep pairs of the coarse solve (2: 6.3 instead of 6.5 CG iterations at N = 10 000, dearer)
 
 
@@ -45,7 +45,7 @@ def workspace(n: int, box_length: float):
     blocks = g * g
     return (np.zeros(n, dtype=np.int64), np.zeros((2, n), dtype=np.int64), np.zeros(blocks),
             np.zeros((blocks, SLOTS), dtype=np.int64), np.zeros((blocks, SLOTS)), np.zeros(blocks, dtype=np.int64),
-            np.zeros((blocks, KEYS, 2)), np.zeros((blocks, KEYS + 1), dtype=np.int64), np.zeros((2, blocks, 2)))
+            np.zeros((blocks, KEYS), dtype=np.int32), np.zeros(blocks, dtype=np.int64), np.zeros((2, blocks, 2)))
 
 
 @numba.njit(cache=True, inline="always")
@@ -66,11 +66,12 @@ def build_coarse(xy, box_length, shift, contact_i, contact_j, diag, space):
 
     A neighbouring block is found without searching: its offset (Δbx, Δby) from the
     block, Δby in [-2, 2] (contacts are shorter than 2 blocks) and Δbx in [-3, 3] once
-    the image offset s is taken off for contacts across the y boundary, is a 6-bit key
-    into a per-block table (zeroed after use). The weights are integer counts (exact in any
+    the image offset s is taken off for contacts across the y boundary, is one of KEYS
+    keys of a per-block count table (zeroed after use); an offset outside those ranges
+    means Jacobi for this step. The weights are integer counts (exact in any
     order) and the slots are filled in key order, so A_c depends only on the state.
     """
-    aggregate, block_xy, cdiag, slot_block, slot_weight, slot_count, links, neighbour, _ = space
+    aggregate, block_xy, cdiag, slot_block, slot_weight, slot_count, links, used, _ = space
     blocks = cdiag.shape[0]
     g = int(math.sqrt(blocks) + 0.5)
     if g < MIN_GRID:
@@ -88,48 +89,48 @@ def build_coarse(xy, box_length, shift, contact_i, contact_j, diag, space):
         a = bx * g + by
         aggregate[i] = a
         cdiag[a] += diag[i]
+    far = 0
     for c in range(contact_i.shape[0]):
         i = contact_i[c]
         j = contact_j[c]
         a = aggregate[i]
         b = aggregate[j]
-        if a == b:
+        if a == b:  # (measured: faster than sending these through the key table as offset (0, 0))
             cdiag[a] -= 2.0
             continue
         dby = _centred(block_xy[1, j] - block_xy[1, i], g, half)
         ybj = block_xy[1, i] + dby
         # across the y boundary the neighbour's image sits s further along x
-        dbx = block_xy[0, j] - block_xy[0, i] - shift_blocks * (ybj < 0) + shift_blocks * (ybj >= g)
-        dbx = _centred(dbx, g, half)
-        key = (dbx & 7) * 8 + (dby & 7)
-        back = ((-dbx) & 7) * 8 + ((-dby) & 7)
-        # count and block sum per key: a second block on one key shows as sum != count * block
-        links[a, key, 0] += 1.0
-        links[a, key, 1] += b
-        neighbour[a, key] = b
-        neighbour[a, KEYS] |= 1 << key  # keys in use, so that compaction visits only those
-        links[b, back, 0] += 1.0
-        links[b, back, 1] += a
-        neighbour[b, back] = a
-        neighbour[b, KEYS] |= 1 << back
-    ok = True
+        dbx = _centred(block_xy[0, j] - block_xy[0, i] - shift_blocks * (ybj < 0) + shift_blocks * (ybj >= g), g, half)
+        far += (dbx < -3) + (dbx > 3) + (dby < -2) + (dby > 2)
+        key = (min(max(dbx, -3), 3) + 3) * 5 + min(max(dby, -2), 2) + 2
+        links[a, key] += 1
+        used[a] |= 1 << key
+        links[b, KEYS - 1 - key] += 1  # the offset seen from b is the opposite one
+        used[b] |= 1 << (KEYS - 1 - key)
+    ok = far == 0
     for a in range(blocks):  # compact each row in key order, leaving the key table zeroed
+        bx = a // g
+        by = a - bx * g
         count = 0
-        used = neighbour[a, KEYS]
-        neighbour[a, KEYS] = 0
+        mask = used[a]
+        used[a] = 0
         for key in range(KEYS):
-            if not (used >> key) & 1:
+            if not (mask >> key) & 1:
                 continue
-            n_links = links[a, key, 0]
-            b = neighbour[a, key]
-            if links[a, key, 1] != n_links * b or count == slot_block.shape[1]:
+            n_links = links[a, key]
+            links[a, key] = 0
+            if count == slot_block.shape[1]:
                 ok = False
-            elif ok:
-                slot_block[a, count] = b
-                slot_weight[a, count] = -n_links
-                count += 1
-            links[a, key, 0] = 0.0
-            links[a, key, 1] = 0.0
+            if not ok:
+                continue
+            dbx = key // 5 - 3
+            dby = key - (key // 5) * 5 - 2
+            yb = by + dby
+            xb = (bx + dbx + shift_blocks * (yb < 0) - shift_blocks * (yb >= g)) % g
+            slot_block[a, count] = xb * g + (yb % g)
+            slot_weight[a, count] = -float(n_links)
+            count += 1
         slot_count[a] = count
         # kept inverted for the sweeps; an empty block has r_c = 0, any value will do
         cdiag[a] = 1.0 / cdiag[a] if cdiag[a] != 0.0 else 1.0
