@@ -26,10 +26,12 @@ Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
   11-13 at 10 000, 15-20 at 40 000). ``Integrator(..., preconditioner="two-level")``
   adds a coarse correction over square blocks of side 8 <R> (`polyshear.coarse`; A_c =
   Pᵀ A P rebuilt every step, one symmetric Gauss–Seidel sweep pair as coarse solve):
-  5.3 / 7.0 / 8.3 iterations, but each costs more, so the step is 0.95x as fast at
-  N = 2500, 0.89x at 10 000 and 1.14x faster at 40 000 (interleaved runs, tolerance
-  1e-4). Jacobi stays the default; use the two-level option from N ~ 40 000 up (it
-  falls back to Jacobi below 8 blocks per side, L < 64 <R>).
+  5.3-5.8 / 7.0 / 8.3-9.9 iterations at N = 2500 / 10 000 / 40 000, but each costs more
+  (building A_c ~3 fine CG iterations, a coarse correction ~1 contact pass), so the step
+  is 0.88-0.95x as fast at N = 2500, 0.9-1.08x at 10 000 and 1.0-1.2x at 40 000 (table 1
+  "contact 2L" and interleaved runs on a shared machine, tolerance 1e-4). Jacobi stays
+  the default; use the two-level option from N ~ 10 000 up, where it is no slower and
+  gains with N (it falls back to Jacobi below 8 blocks per side, L < 64 <R>).
 - b0/b = 0.01: the background drag takes 0.8 % of the dissipated power (b0/b = 0.1:
   6 %, 0.001: 0.08 %), so the paper's relative-velocity dissipation dominates, and the
   solve costs the same within noise from 0.1 to 0.001 (6.3 -> 8.7 CG iterations).
