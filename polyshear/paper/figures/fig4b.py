@@ -39,7 +39,8 @@ def draw(results, settings):
     ax.set_xlabel("R / ⟨R⟩")
     ax.set_ylabel("⟨A₂,far⟩ / ⟨R⟩")
     ax.legend(loc="upper left")
-    inset = ax.inset_axes([0.62, 0.62, 0.35, 0.33])
+    # lower left: small disks have ⟨A₂,far⟩ > 0, so that corner is empty in the paper's picture
+    inset = ax.inset_axes([0.14, 0.16, 0.3, 0.25])
     missing = []
     for system in common.ALL_SYSTEMS:
         res = results[system].data
