@@ -18,9 +18,11 @@ time τ = b<R>/k). Explicit (forward Euler) steps of ``spec.dt_used``:
   ``spec.solver_tolerance`` (‖r‖ <= tol·‖rhs‖). Only touching pairs enter, in list order.
 
 Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
-- tolerance 1e-4: 8 CG iterations per step; one frame's (Δγ = 0.005) nonaffine
-  displacements differ from a 1e-10 solve by 4e-4 of their rms (1e-3: 4e-3 at 2
-  iterations; 1e-6: 2e-6 at 42 iterations, 4.5x the cost).
+- tolerance (default 1e-6, see `polyshear.spec`): 1e-4 takes 8 CG iterations per step
+  and one frame's (Δγ = 0.005) nonaffine displacements differ from a 1e-10 solve by
+  only 4e-4 of their rms (1e-3: 4e-3 at 2 iterations; 1e-6: 2e-6 at 42 iterations,
+  4.5x the cost), yet 1e-4 biases the far field: R* at α = 10 fell from 1.65 ± 0.18
+  (1e-6) to 0.96 ± 0.12 (1e-4) in paper-scale runs.
 - the warm start cuts iterations 54 -> 8, the Jacobi preconditioner 12 -> 8.
 - iterations grow with N (Jacobi cannot reach long-wavelength modes: 8 at N = 2500,
   11-13 at 10 000, 15-20 at 40 000). ``Integrator(..., preconditioner="two-level")``

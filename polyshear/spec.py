@@ -37,11 +37,13 @@ class SimulationSpec:
     # Measured (N = 2500, alpha = 10): at 0.01 it takes 0.8 % of the dissipated power
     # (0.1: 6 %), and the velocity solve costs the same within noise from 0.1 to 0.001
     background_drag: float = 0.01
-    # contact model: relative residual at which the velocity solve stops. Measured
-    # (benchmarks/bench_simulate.py, N = 2500, alpha = 10): over one frame (Δγ = 0.005) the
-    # nonaffine displacements differ from a 1e-10 solve by 0.04 % rms at 1e-4 (0.4 % at
-    # 1e-3), at 7 CG iterations per step instead of 39 at 1e-6
-    solver_tolerance: float = 1e-4
+    # contact model: relative residual at which the velocity solve stops. 1e-6, not the
+    # cheaper 1e-4: over one frame 1e-4 changes the nonaffine displacements by only 0.04 %
+    # rms, but CG converges last in the long-wavelength modes, which are the far field
+    # that R* is read from. Measured at paper scale (alpha = 10, N = 2500, strain 10,
+    # dt = 0.4, one seed each): R* = 0.96 ± 0.12 at 1e-4 against 1.65 ± 0.18 at 1e-6
+    # (the paper: 1.7), at 4x the cost per step (benchmarks/bench_simulate.py, table 4)
+    solver_tolerance: float = 1e-6
 
     def __post_init__(self) -> None:
         validate(self)
