@@ -218,12 +218,12 @@ def solver_table(n: int):
     reference = None
     print(f"{'variant':>34} {'CG it/step':>11} {'us/step':>10}   rms error of the frame's nonaffine displacement")
     variants = [("tol 1e-10 (reference)", {"solver_tolerance": 1e-10}, True, True),
-                ("default (warm, Jacobi, tol 1e-4)", {}, True, True),
-                ("cold start (w0 = 0)", {}, False, True),
-                ("no preconditioner", {}, True, False),
+                ("warm, Jacobi, tol 1e-4", {"solver_tolerance": 1e-4}, True, True),
+                ("cold start (w0 = 0), tol 1e-4", {"solver_tolerance": 1e-4}, False, True),
+                ("no preconditioner, tol 1e-4", {"solver_tolerance": 1e-4}, True, False),
                 ("tol 1e-3", {"solver_tolerance": 1e-3}, True, True),
                 ("tol 1e-5", {"solver_tolerance": 1e-5}, True, True),
-                ("tol 1e-6", {"solver_tolerance": 1e-6}, True, True),
+                ("tol 1e-6 (default)", {"solver_tolerance": 1e-6}, True, True),
                 ("tol 1e-8", {"solver_tolerance": 1e-8}, True, True)]
     for name, changes, warm, jacobi in variants:
         integ = Integrator(spec.replace(**changes), radii, box_length)
