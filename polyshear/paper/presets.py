@@ -49,6 +49,9 @@ SOURCES = ("simulate", "synthetic")
 # belong to the system)
 _SPEC_KEYS = tuple(f.name for f in dataclasses.fields(SimulationSpec) if f.name not in ("distribution", "alpha"))
 
+# one source of truth for the simulation defaults
+_SPEC_DEFAULTS = SimulationSpec()
+
 
 @dataclass(frozen=True)
 class Settings:
@@ -56,20 +59,20 @@ class Settings:
     # where trajectories come from: "simulate" (the model) or "synthetic" (random disks
     # with a prescribed A2 pattern and noise: no physics, for checking figures in seconds)
     source: str = "simulate"
-    # simulation (defaults: the paper's)
-    n: int = 2500
+    # simulation (defaults: SimulationSpec's, which are the paper's)
+    n: int = _SPEC_DEFAULTS.n
     n_bidisperse: int = 3098
-    phi: float = 0.93
-    strain_rate: float = 1e-4
-    strain: float = 10.0
-    record_every: float = 0.005
-    transient: float = 0.2
-    dt: float = 0.1
-    dissipation: str = "contact"
-    contact_law: str = "durian"
-    seed: int = 0
-    background_drag: float = 0.01
-    solver_tolerance: float = 1e-6
+    phi: float = _SPEC_DEFAULTS.phi
+    strain_rate: float = _SPEC_DEFAULTS.strain_rate
+    strain: float = _SPEC_DEFAULTS.strain
+    record_every: float = _SPEC_DEFAULTS.record_every
+    transient: float = _SPEC_DEFAULTS.transient
+    dt: float = _SPEC_DEFAULTS.dt
+    dissipation: str = _SPEC_DEFAULTS.dissipation
+    contact_law: str = _SPEC_DEFAULTS.contact_law
+    seed: int = _SPEC_DEFAULTS.seed
+    background_drag: float = _SPEC_DEFAULTS.background_drag
+    solver_tolerance: float = _SPEC_DEFAULTS.solver_tolerance
     # analysis
     window: float = 0.005           # strain window Δγ of the nonaffine displacement
     r_max: float = 40.0             # largest distance from a reference disk (far field ends here)
