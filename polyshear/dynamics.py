@@ -18,11 +18,12 @@ time τ = b<R>/k). Explicit (forward Euler) steps of ``spec.dt_used``:
   ``spec.solver_tolerance`` (‖r‖ <= tol·‖rhs‖). Only touching pairs enter, in list order.
 
 Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
-- tolerance (default 1e-6, see `polyshear.spec`): 1e-4 takes 8 CG iterations per step
-  and one frame's (Δγ = 0.005) nonaffine displacements differ from a 1e-10 solve by
-  only 4e-4 of their rms (1e-3: 4e-3 at 2 iterations; 1e-6: 2e-6 at 42 iterations,
-  4.5x the cost), yet 1e-4 biases the far field: R* at α = 10 fell from 1.65 ± 0.18
-  (1e-6) to 0.96 ± 0.12 (1e-4) in paper-scale runs.
+- tolerance (default 1e-4, see `polyshear.spec`): 8 CG iterations per step at dt = 0.1
+  (21 at dt = 0.4), and one frame's (Δγ = 0.005) nonaffine displacements differ from a
+  1e-10 solve by 4e-4 of their rms (1e-3: 4e-3 at 2 iterations; 1e-6: 2e-6 at 42
+  iterations, 4.5x the cost). `polyshear.paired` measures what that does to the outputs
+  from the same recorded states: at paper scale 1e-4 changes ⟨A₂,far⟩(R) by 2e-7,
+  against a full run's statistical error of ~5e-5 (benchmarks/paired_windows.py).
 - the warm start cuts iterations 54 -> 8, the Jacobi preconditioner 12 -> 8.
 - iterations grow with N (Jacobi cannot reach long-wavelength modes: 8 at N = 2500,
   11-13 at 10 000, 15-20 at 40 000). ``Integrator(..., preconditioner="two-level")``
@@ -39,7 +40,7 @@ Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
   solve costs the same within noise from 0.1 to 0.001 (6.3 -> 8.7 CG iterations).
 - stability: from a relaxed packing (N = 1000, durian law) 3000 steps run at dt = 1.0
   (mean-field) and dt = 1.4 (contact); dt = 1.4 and 2.0 respectively blow up. The
-  default dt = 0.1 is 10x inside the limit.
+  default dt = 0.4 is 2.5x (mean-field) and 3.5x (contact) inside the limit.
 
 Step n (strain γ_n = n·spec.strain_per_step, offset s_n): forces at (positions, s_n),
 then r_i += dt (u(y_i) + w_i), then the strain becomes γ_{n+1} (n_x += n_y when it

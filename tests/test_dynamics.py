@@ -111,7 +111,7 @@ def test_same_spec_same_bits_from_packing_to_sheared_state():
 
 @pytest.mark.parametrize("dissipation", ["mean-field", "contact"])
 def test_strain_ten_thousand_keeps_positions_in_the_box_and_images_exact(dissipation):
-    spec = SimulationSpec(**SMALL, dissipation=dissipation)
+    spec = SimulationSpec(**SMALL, dissipation=dissipation, dt=0.1)
     radii, positions, box_length = reference.packing(**SMALL)
     rng = np.random.default_rng(0)
     images = rng.integers(-3, 4, size=(len(radii), 2))

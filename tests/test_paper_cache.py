@@ -61,3 +61,25 @@ def test_write_json_replaces_whole_file(tmp_path):
     cache.write_json(path, {"b": [1, 2]})
     assert cache.read_json(path) == {"b": [1, 2]}
     assert [p.name for p in tmp_path.iterdir()] == ["a.json"]
+
+
+def test_code_fingerprint_follows_code_not_comments_or_docstrings(tmp_path):
+    path = tmp_path / "m.py"
+    path.write_text('"""Module doc."""\n\ndef f(x):\n    """Doc."""\n    return x + 1  # one\n')
+    base = cache.source_fingerprint([path])
+    path.write_text('"""Other doc."""\n\n\ndef f(x):\n    """Changed doc."""\n    # a new comment\n    return x + 1\n')
+    assert cache.source_fingerprint([path]) == base
+    path.write_text('"""Module doc."""\n\ndef f(x):\n    """Doc."""\n    return x + 2\n')
+    assert cache.source_fingerprint([path]) != base
+
+
+def test_every_step_kind_has_code_and_the_simulator_is_not_analysis():
+    from polyshear.paper import pipeline
+
+    pipeline.kind("simulate")  # registers every kind
+    package_kinds = [k.name for k in pipeline.KINDS.values() if k.fn.__module__ == pipeline.STEP_MODULE]
+    assert len(package_kinds) >= 6
+    for name in package_kinds:
+        assert cache.code_fingerprint(name), name
+    assert cache.code_fingerprint("simulate") != cache.code_fingerprint("accumulate")
+    assert "analysis/*" not in cache.CODE["simulate"] and "dynamics" not in cache.CODE["accumulate"]

@@ -7,7 +7,8 @@ from polyshear.paper.paths import Layout
 
 TINY = ["n=150", "strain=0.3", "strain_rate=1e-2", "transient=0.1", "r_max=8", "far_offset=2", "field_extent=5",
         "size_bins=6", "n_blocks=4", "trade_n=150,200", "trade_dt=0.1,0.2", "trade_strain=0.2,0.3",
-        "trade_tolerance=1e-6,1e-4", "trade_seeds=2"]
+        "trade_tolerance=1e-6,1e-4", "trade_seeds=2", "paired_dt=0.1,0.2", "paired_tolerance=1e-6,1e-4",
+        "paired_windows=3"]
 
 
 @pytest.fixture(scope="module")

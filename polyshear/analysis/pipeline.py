@@ -234,7 +234,7 @@ class _progress_bar:
         return False
 
 
-def _jackknife(stat, total, blocks):
+def jackknife(stat, total, blocks):
     """(statistic of the total, jackknife standard error) for stat(sums) over leave-one-block-out sums."""
     value = stat(total)
     b = blocks.shape[0]
@@ -269,20 +269,20 @@ def results_dataset(acc: dict, options: AnalysisOptions, attrs: dict, source: st
     range_mean = np.array([radius[(radius >= lo) & (radius <= hi)].mean() for lo, hi in ranges])
     ref_radius = np.concatenate([range_mean, radius_mean])
 
-    msd, msd_err = _jackknife(lambda t: fits.bin_means(t)[..., 0], total["msd"], blocks["msd"])
-    d2, d2_err = _jackknife(lambda t: fits.bin_means(t)[..., 0], total["d2min"], blocks["d2min"])
+    msd, msd_err = jackknife(lambda t: fits.bin_means(t)[..., 0], total["msd"], blocks["msd"])
+    d2, d2_err = jackknife(lambda t: fits.bin_means(t)[..., 0], total["d2min"], blocks["d2min"])
     beta, beta_err, prefactor = fits.power_law(radius_mean, msd, msd_err)
 
-    field_mean, field_err = _jackknife(lambda t: fits.bin_means(t)[..., 0], total["polar"], blocks["polar"])
+    field_mean, field_err = jackknife(lambda t: fits.bin_means(t)[..., 0], total["polar"], blocks["polar"])
     a2, a2_se, _ = fits.fit_a2(total["polar"])
-    _, a2_jk = _jackknife(lambda t: fits.fit_a2(t)[0], total["polar"], blocks["polar"])
+    _, a2_jk = jackknife(lambda t: fits.fit_a2(t)[0], total["polar"], blocks["polar"])
 
     def far(t):
         return fits.far_field(fits.fit_a2(t)[0], r_c, ref_radius, options.far_offset, options.far_max)[0]
 
-    a2_far, a2_far_err = _jackknife(far, total["polar"], blocks["polar"])
+    a2_far, a2_far_err = jackknife(far, total["polar"], blocks["polar"])
     far_bins = fits.far_field(a2, r_c, ref_radius, options.far_offset, options.far_max)[1]
-    xy_mean, xy_err = _jackknife(fits.bin_means, total["xy"], blocks["xy"])
+    xy_mean, xy_err = jackknife(fits.bin_means, total["xy"], blocks["xy"])
 
     bin_far, bin_far_err = a2_far[n_named:], a2_far_err[n_named:]
     weights_err = np.where(np.isfinite(bin_far_err) & (bin_far_err > 0), bin_far_err, np.nan)
@@ -295,7 +295,7 @@ def results_dataset(acc: dict, options: AnalysisOptions, attrs: dict, source: st
 
     error_note = ""
     if np.isfinite(rstar) and s["polar"].shape[0] >= 2:
-        _, rstar_err = _jackknife(rstar_of, total["polar"], blocks["polar"])
+        _, rstar_err = jackknife(rstar_of, total["polar"], blocks["polar"])
         rstar_err = float(rstar_err)
         if not np.isfinite(rstar_err):
             error_note = "R* is missing from some leave-one-block-out samples: no jackknife error"

@@ -14,6 +14,7 @@ from pathlib import Path
 import xarray as xr
 
 from polyshear import __version__
+from polyshear.errors import InputError
 from polyshear.paper import cache, pipeline, steps, style
 from polyshear.paper.paths import Layout
 from polyshear.paper.presets import Settings
@@ -61,6 +62,10 @@ def make(settings: Settings, scenes: list[Scene], layout: Layout, client=None, p
     summary = Summary(report)
     for scene in scenes:
         results = {name: open_result(step, layout, report.records) for name, step in plans[scene.name].items()}
+        if not scene.reports_unstable:
+            for r in results.values():
+                if getattr(r.data, "attrs", {}).get("unstable"):
+                    raise InputError(f"{scene.name} needs {r.step.describe()}, which {r.data.attrs['unstable']}")
         provenance = dict(figure=scene.name, preset=settings.preset, polyshear_version=__version__,
                           settings=settings.to_dict(), steps={n: r.step.key for n, r in results.items()})
         if scene.kind == "figure":

@@ -89,6 +89,10 @@ class Settings:
     trade_strain: tuple = (2.5, 5.0, 10.0)
     trade_tolerance: tuple = (1e-8, 1e-6, 1e-4)
     trade_seeds: int = 4            # independent runs pooled (seeds 0 .. trade_seeds-1)
+    # paired windows (polyshear.paired): the same recorded states re-run under each value
+    paired_dt: tuple = (0.05, 0.1, 0.2, 0.4, 0.8)
+    paired_tolerance: tuple = (1e-8, 1e-6, 1e-4, 1e-3)
+    paired_windows: int = 30
 
     def spec(self, system: System | str, **changes) -> SimulationSpec:
         """The `SimulationSpec` of ``system`` under these settings (``changes`` override)."""
@@ -104,7 +108,9 @@ class Settings:
 
 
 PRESETS = {
-    "paper": Settings(preset="paper"),
+    # full-run knobs limited to what fits in about half an hour on 2 cores; dt and the
+    # tolerance are measured over their whole range by the paired windows
+    "paper": Settings(preset="paper", trade_dt=(0.2, 0.4), trade_n=(1700, 2500, 5000), trade_tolerance=(1e-6, 1e-4)),
     # all figures in a few minutes on 2 cores: small boxes, a faster (still slow) rate,
     # short runs; r_max limited by the half box side
     "quick": Settings(
@@ -173,7 +179,7 @@ def validate(s: Settings) -> None:
     for name in ("window", "r_max", "far_offset", "field_extent", "field_bin", "radial_bin"):
         if getattr(s, name) <= 0:
             raise InputError(f"{name} must be > 0 (got {getattr(s, name)})")
-    for name in ("angular_bins", "size_bins", "trade_seeds", "n_blocks"):
+    for name in ("angular_bins", "size_bins", "trade_seeds", "n_blocks", "paired_windows"):
         if getattr(s, name) < 1:
             raise InputError(f"{name} must be >= 1 (got {getattr(s, name)})")
     if s.angular_bins < 4:
@@ -191,8 +197,12 @@ def validate(s: Settings) -> None:
         _check_reach(s, s.spec(BROADEST, n=n))
     for strain in s.trade_strain:
         s.spec(BROADEST, strain=strain)
-    for tol in s.trade_tolerance:
+    for tol in (*s.trade_tolerance, *s.paired_tolerance):
         s.spec(BROADEST, solver_tolerance=tol)
+    for dt in s.paired_dt:
+        s.spec(BROADEST, dt=dt)
+    if s.paired_windows < 2:
+        raise InputError(f"paired_windows must be >= 2 (got {s.paired_windows})")
 
 
 def expected_box(spec: SimulationSpec) -> float:

@@ -42,6 +42,7 @@ class Scene:
     draw: Callable
     needs: Callable  # settings -> tuple[Need, ...] or dict[name, Step]
     kind: str = "figure"  # "figure" (PNG + PDF) or "table" (draw writes its own files)
+    reports_unstable: bool = False  # draw() reports unstable runs itself (else they stop the scene)
 
 
 def registry() -> dict[str, Scene]:

@@ -14,9 +14,16 @@ parameters, call them, and store results the figures draw.
   blocks together (independent seeds), and ``blocks=k`` keeps only the first k blocks
   (the first k/n_blocks of the strain), so the uncertainty-versus-strain study needs no
   new pass over the frames.
+- ``paired`` → `polyshear.paired` windows of one trajectory (the trade study).
 - ``snapshot`` → one window of one run for Fig. 1a: ``radius`` (particle), ``position``
   (particle, spatial) at the window start, ``displacement`` and ``nonaffine`` (particle,
   spatial) over the window; attrs box_length, start_strain, window.
+
+A simulation that goes unstable (`polyshear.dynamics.UnstableError`, e.g. a trade variant
+with too large a dt) is a result like any other: its entry is a marker file whose
+``unstable`` attribute holds the message, and every step downstream of it writes a
+marker with the same message instead of its data (`unstable_reason`). The trade study
+reports such a variant as unstable; a figure that needs one stops with that message.
 
 An analysis step's parameters are only the settings it reads (`ANALYSIS_KEYS`), so
 changing, say, ``size_bins`` leaves the simulations and other analyses cached. Radius
@@ -41,6 +48,8 @@ ANALYSIS_KEYS = {
     "accumulate": ("window", "r_max", "far_offset", "field_extent", "field_bin", "radial_bin", "angular_bins",
                    "size_bins", "n_blocks"),
     "results": (),
+    "paired": ("window", "r_max", "far_offset", "field_extent", "field_bin", "radial_bin", "angular_bins",
+               "size_bins", "n_blocks"),
 }
 
 
@@ -135,6 +144,31 @@ def _write_nc(ds: xr.Dataset, out) -> None:
         ds.to_netcdf(tmp)
 
 
+def unstable_reason(path) -> str:
+    """The message of an unstable run if the entry at ``path`` is (or descends from) one, else ""."""
+    path = str(path)
+    if path.endswith(".npz"):
+        with np.load(path) as z:
+            return str(z["unstable"]) if "unstable" in z.files else ""
+    with xr.open_dataset(path) as ds:
+        return str(ds.attrs.get("unstable", ""))
+
+
+def _propagate_unstable(inputs, out) -> dict | None:
+    """If an input is unstable, write this step's marker (same message) and return its record."""
+    for p in inputs:
+        reason = unstable_reason(p)
+        if reason:
+            if str(out).endswith(".npz"):
+                with cache.atomic_path(out) as tmp:
+                    with open(tmp, "wb") as fh:
+                        np.savez(fh, unstable=np.array(reason))
+            else:
+                _write_nc(xr.Dataset(attrs=dict(unstable=reason)), out)
+            return dict(unstable=reason)
+    return None
+
+
 def warm_up(models=(("contact", "durian"),), analysis: bool = True) -> None:
     """Compile (or load from Numba's cache) the simulator and analysis kernels in this process.
 
@@ -169,9 +203,15 @@ def simulate(params, inputs, out):
     """Run (or resume) one simulation; the simulator writes its file atomically."""
     from polyshear.simulate import run_simulation
 
+    from polyshear.dynamics import UnstableError
+
     spec = SimulationSpec(**params)
     resumed = out.with_name(out.name + ".partial").exists()
-    run_simulation(spec, out, overwrite=False, progress=False)
+    try:
+        run_simulation(spec, out, overwrite=False, progress=False)
+    except UnstableError as exc:  # deterministic: cached as the result of these settings
+        _write_nc(xr.Dataset(attrs=dict(unstable=str(exc))), out)
+        return dict(unstable=str(exc))
     return dict(resumed=bool(resumed), n_frames=spec.n_frames)
 
 
@@ -196,6 +236,8 @@ def synthetic(params, inputs, out):
 @register("accumulate", "npz")
 def accumulate(params, inputs, out):
     """The per-block sums of every analysis of one trajectory (the expensive pass)."""
+    if (marker := _propagate_unstable(inputs, out)) is not None:
+        return marker
     import json
 
     from polyshear.analysis import accumulate as accumulate_sums
@@ -256,6 +298,8 @@ def pool(parts: list[tuple[dict, dict]], blocks: int | None = None) -> tuple[dic
 @register("results", "nc")
 def results_step(params, inputs, out):
     """Every analysis result of one system (one run, seeds pooled, or the first blocks)."""
+    if (marker := _propagate_unstable(inputs, out)) is not None:
+        return marker
     from polyshear import schema
     from polyshear.analysis import results_dataset
 
@@ -270,6 +314,23 @@ def results_step(params, inputs, out):
     res.attrs["analysed_strain"] = float(acc["n_windows"] * options.window)  # summed over pooled runs
     _write_nc(res, out)
     return dict(rstar=_num(res["rstar"]), beta=_num(res["beta"]))
+
+
+@register("paired", "nc")
+def paired(params, inputs, out):
+    """Paired windows (`polyshear.paired`) of one trajectory: ``params["variants"]`` is a
+    list of [name, changes], the reference first."""
+    from polyshear.paired import paired_windows
+
+    if (marker := _propagate_unstable(inputs, out)) is not None:
+        return marker
+    with _open(inputs[0]) as ds:
+        options = analysis_options(params, ds.attrs["distribution"], float(ds.attrs["alpha"]))
+        res = paired_windows(ds, dict(params["variants"]), n_windows=int(params["n_windows"]), options=options)
+        res.load()
+    res.attrs["system"] = params["system"]
+    _write_nc(res, out)
+    return dict(n_windows=int(res.attrs["n_windows"]))
 
 
 def sampling_errors(radius: np.ndarray, rstar: float, rstar_error: float, resamples: int = 200) -> dict:
@@ -294,6 +355,8 @@ def _num(da):
 @register("snapshot", "nc")
 def snapshot(params, inputs, out):
     """One window from the middle of the run: positions, true and nonaffine displacements."""
+    if (marker := _propagate_unstable(inputs, out)) is not None:
+        return marker
     from polyshear.analysis.nonaffine import nonaffine_displacement, unwrapped_positions
 
     with _open(inputs[0]) as ds:

@@ -21,7 +21,17 @@ longest run's strain blocks (no new pass over the frames) and from pooled seeds,
 σ ∝ strain^(−1/2) fit that says how much strain (or how many runs of the preset's
 length) it takes to state R* to ±0.1.
 
-Outputs: ``trade.png``/``.pdf`` (four panels), ``trade.json`` and ``trade.md``. The
+Paired windows (`polyshear.paired`): two full runs with different dt soon follow
+different trajectories, so their difference is mostly run-to-run scatter. The ``paired``
+step instead re-runs ``paired_windows`` windows of the preset's α = 10 trajectory from
+the same recorded states under each setting — every ``paired_dt`` and
+``paired_tolerance`` value, the two-level preconditioner, the mean-field model and the
+preset's own (dt, tolerance) — against the most accurate (smallest dt, tightest
+tolerance), with paired jackknife errors over the windows. A setting's bias shows up
+there at a level far below the statistical error of a full run (which the table gives
+beside it, scaled from the windows to one run's analysed strain).
+
+Outputs: ``trade.png``/``.pdf`` (six panels), ``trade.json`` and ``trade.md``. The
 study's scale follows the preset (its N, strain and rate).
 """
 
@@ -51,6 +61,22 @@ def knobs(settings: Settings) -> dict[str, list]:
     }
 
 
+def paired_variants(settings: Settings) -> list:
+    """[name, SimulationSpec changes] of the paired windows, the reference (most accurate) first."""
+    s = settings
+    dt0, tol0 = min(s.paired_dt), min(s.paired_tolerance)
+    ref = {"dt": dt0, "solver_tolerance": tol0, "dissipation": "contact"}
+    out = [["reference", ref]]
+    out += [[f"dt={v:g}", {**ref, "dt": v}] for v in sorted(set(s.paired_dt)) if v != dt0]
+    out += [[f"solver_tolerance={v:g}", {**ref, "solver_tolerance": v}]
+            for v in sorted(set(s.paired_tolerance)) if v != tol0]
+    out += [["preconditioner=two-level", {**ref, "preconditioner": "two-level"}],
+            ["dissipation=mean-field", {"dt": dt0, "dissipation": "mean-field"}],
+            [f"preset (dt={s.dt:g}, tolerance={s.solver_tolerance:g})",
+             {"dt": s.dt, "solver_tolerance": s.solver_tolerance, "dissipation": "contact"}]]
+    return out
+
+
 def prefix_blocks(settings: Settings) -> list[int]:
     return sorted({k for k in (2, 3, 4, 6, 8, 12, 16, 20) if k < settings.n_blocks} | {settings.n_blocks})
 
@@ -66,6 +92,9 @@ def needs(settings: Settings) -> dict:
     longest = {"strain": max(settings.trade_strain)}
     for k in prefix_blocks(settings):
         named[f"blocks={k}"] = steps.results(settings, BROADEST, sim_changes=longest, blocks=k)
+    if settings.source == "simulate":  # a synthetic trajectory has no dynamics to re-run
+        named["paired"] = steps.analysis(settings, "paired", BROADEST,
+                                         {"variants": paired_variants(settings), "n_windows": settings.paired_windows})
     return named
 
 
@@ -104,31 +133,71 @@ def table(results, settings: Settings) -> dict:
         ref = results[names[0]]
         ref_wall = wall_seconds(ref, records)
         for name in names:
-            res = results[name].data
-            wall = wall_seconds(results[name], records)
-            rows.append(dict(
-                knob=knob, value=name.split("=", 1)[1], reference=name == names[0], wall_seconds=wall,
-                wall_relative=wall / ref_wall if ref_wall > 0 else None,
-                msd_change=_f(_rms_relative(res["msd"].values, ref.data["msd"].values)),
-                a2_far_change=_f(_rms_difference(res["a2_far"].values, ref.data["a2_far"].values)),
-                # the same measures of this row's own statistical error: a change below them is noise
-                msd_noise=_f(_rms_relative(res["msd"].values + res["msd_error"].values, res["msd"].values)),
-                a2_far_noise=_f(_rms_difference(res["a2_far"].values + res["a2_far_error"].values,
-                                                res["a2_far"].values)),
-                rstar=_f(res["rstar"]), rstar_error=_f(res["rstar_error"]),
-                rstar_shift=_f(float(res["rstar"]) - float(ref.data["rstar"])),
-                rstar_reason=str(res["rstar"].attrs.get("reason", "")),
-                beta=_f(res["beta"]), beta_error=_f(res["beta_error"]),
-                analysed_strain=float(res.attrs["analysed_strain"])))
+            rows.append(_row(knob, name, results[name], ref, ref_wall, reference=name == names[0]))
     series = {}
     for label, prefix in (("strain blocks of the longest run", "blocks="), ("pooled seeds", "seeds=")):
         pts = [(float(r.data.attrs["analysed_strain"]), _f(r.data["rstar_error"]), _f(r.data["rstar"]))
-               for n, r in results.items() if n.startswith(prefix)]
+               for n, r in results.items() if n.startswith(prefix) and not _unstable(r)]
         pts.sort()
         series[label] = dict(analysed_strain=[p[0] for p in pts], rstar_error=[p[1] for p in pts],
                              rstar=[p[2] for p in pts], **_needed(pts))
-    return dict(rows=rows, statistics=series, target=TARGET,
+    return dict(rows=rows, statistics=series, target=TARGET, paired=paired_table(results["paired"].data) if "paired" in results and not _unstable(results["paired"]) else None,
                 per_run_strain=float(settings.strain - settings.transient))
+
+
+def _unstable(result) -> str:
+    return str(result.data.attrs.get("unstable", ""))
+
+
+def _row(knob: str, name: str, result, ref, ref_wall: float, reference: bool) -> dict:
+    """One trade-table row: the change of ``result`` from ``ref`` (see the module doc)."""
+    wall = wall_seconds(result)
+    row = dict(knob=knob, value=name.split("=", 1)[1], reference=reference, wall_seconds=wall,
+               wall_relative=wall / ref_wall if ref_wall > 0 else None, unstable=_unstable(result) or None)
+    keys = ("msd_change", "a2_far_change", "msd_noise", "a2_far_noise", "rstar", "rstar_error", "rstar_shift",
+            "beta", "beta_error")
+    if row["unstable"] or _unstable(ref):
+        return dict(row, **dict.fromkeys(keys), rstar_reason="unstable", analysed_strain=None)
+    res = result.data
+    return dict(
+        row,
+        msd_change=_f(_rms_relative(res["msd"].values, ref.data["msd"].values)),
+        a2_far_change=_f(_rms_difference(res["a2_far"].values, ref.data["a2_far"].values)),
+        # the same measures of this row's own statistical error: a change below them is noise
+        msd_noise=_f(_rms_relative(res["msd"].values + res["msd_error"].values, res["msd"].values)),
+        a2_far_noise=_f(_rms_difference(res["a2_far"].values + res["a2_far_error"].values, res["a2_far"].values)),
+        rstar=_f(res["rstar"]), rstar_error=_f(res["rstar_error"]),
+        rstar_shift=_f(float(res["rstar"]) - float(ref.data["rstar"])),
+        rstar_reason=str(res["rstar"].attrs.get("reason", "")),
+        beta=_f(res["beta"]), beta_error=_f(res["beta_error"]),
+        analysed_strain=float(res.attrs["analysed_strain"]))
+
+
+def _rms(a) -> float | None:
+    a = np.asarray(a, dtype=float)
+    return _f(np.sqrt(np.nanmean(a**2))) if np.isfinite(a).any() else None
+
+
+def paired_table(ds) -> dict:
+    """Rows of the paired windows: rms over the radius bins of each change and of its
+    paired error; cost per unit strain relative to the reference; and the reference's
+    statistical error of ⟨A₂,far⟩ scaled to one full run of the trajectory."""
+    names = [str(v) for v in ds["variant"].values]
+    window = float(ds.attrs["window"])
+    per_strain = ds["seconds_per_window"].values / window
+    rows = []
+    for k, name in enumerate(names):
+        v = ds.isel(variant=k)
+        rows.append(dict(variant=name, changes=str(v["changes"].values),
+                         unstable=str(v["unstable"].values) or None if "unstable" in v else None, cost_relative=_f(per_strain[k] / per_strain[0]),
+                         solver_iterations=_f(v["solver_iterations"]),
+                         msd_change=_rms(v["msd_change"]), msd_change_error=_rms(v["msd_change_error"]),
+                         a2_far_change=_rms(v["a2_far_change"]), a2_far_change_error=_rms(v["a2_far_change_error"])))
+    run_windows = (float(ds.attrs["strain"]) - float(ds.attrs["transient"])) / window
+    ref = ds.isel(variant=0)
+    return dict(rows=rows, n_windows=int(ds.attrs["n_windows"]), window=window,
+                run_msd_error=_rms(ref["msd_error"] / ref["msd"] * np.sqrt(ds.attrs["n_windows"] / run_windows)),
+                run_a2_far_error=_rms(ref["a2_far_error"] * np.sqrt(ds.attrs["n_windows"] / run_windows)))
 
 
 def _needed(pts) -> dict:
@@ -148,10 +217,12 @@ def draw(results, settings, layout, provenance) -> list:
     line per knob through its values (reference: 1 on the x axis, 0 on the y axis);
     (c) R* ± error versus relative wall time; (d) R*'s error versus analysed strain
     (strain blocks of the longest run, pooled seeds) with the σ ∝ strain^(−1/2) fit and
-    the ±0.1 target."""
+    the ±0.1 target; (e), (f) the paired-window changes of ⟨Δr²_NA⟩(R) and ⟨A₂,far⟩(R)
+    ± their paired errors against the cost per unit strain, with the statistical error
+    of one full run for scale."""
     tab = table(results, settings)
     with style.paper_style():
-        fig, axes = style.figure(style.WIDE, 5.0, nrows=2, ncols=2)
+        fig, axes = style.figure(style.WIDE, 7.5, nrows=3, ncols=2)
         markers = dict(dt="o", n="s", strain="^", dissipation="D", solver_tolerance="v", seeds="P")
         for knob in markers:
             rows = [r for r in tab["rows"] if r["knob"] == knob]
@@ -186,6 +257,24 @@ def draw(results, settings, layout, provenance) -> list:
         ax.set_xlabel("analysed strain (summed over pooled runs)")
         ax.set_ylabel("jackknife error of R*")
         ax.legend()
+        paired = tab["paired"] or dict(rows=[], run_msd_error=None, run_a2_far_error=None)
+        for ax, key, scale, label in ((axes[2, 0], "msd_change", "run_msd_error", "rms relative change of ⟨Δr²_NA⟩(R)"),
+                                      (axes[2, 1], "a2_far_change", "run_a2_far_error", "rms change of ⟨A₂,far⟩(R)")):
+            for r in paired["rows"][1:]:
+                y = np.nan if r[key] is None else max(r[key], 1e-12)
+                e = 0.0 if r[key + "_error"] is None else r[key + "_error"]
+                ax.errorbar([r["cost_relative"] or np.nan], [y], yerr=[[min(e, 0.9 * y)], [e]], marker="o",
+                            linestyle="none", color="C0")
+                ax.annotate(r["variant"], (r["cost_relative"] or np.nan, y), fontsize=5, xytext=(2, 2),
+                            textcoords="offset points")
+            if paired[scale] is not None:
+                ax.axhline(paired[scale], color="0.5", linestyle=":", linewidth=0.7)
+                ax.annotate("statistical error of one run", (0.02, paired[scale]), xycoords=("axes fraction", "data"),
+                            fontsize=5, xytext=(0, 2), textcoords="offset points")
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.set_xlabel("cost per unit strain / reference's (paired windows)")
+            ax.set_ylabel(label)
         fig.suptitle(f"speed–accuracy trade at α = 10 (preset {settings.preset})")
         fig.tight_layout()
         png, pdf = layout.figure("trade", "png"), layout.figure("trade", "pdf")
@@ -205,6 +294,10 @@ def markdown(tab: dict, settings: Settings) -> str:
              "| knob | value | wall (s) | wall / ref | Δ⟨Δr²_NA⟩(R) | Δ⟨A₂,far⟩(R) | R* | ΔR* | β |",
              "|---|---|---|---|---|---|---|---|---|"]
     for r in tab["rows"]:
+        if r.get("unstable"):
+            lines.append(f"| {r['knob']} | {r['value']}{' (ref)' if r['reference'] else ''} | {r['wall_seconds']:.1f} "
+                         f"| {num(r['wall_relative'])} | unstable: {r['unstable']} | | | | |")
+            continue
         rstar = (f"{num(r['rstar'])} ± {num(r['rstar_error'], '.2g')}" if r["rstar"] is not None
                  else f"none ({r['rstar_reason']})")
         beta = f"{num(r['beta'])} ± {num(r['beta_error'], '.2g')}"
@@ -221,7 +314,24 @@ def markdown(tab: dict, settings: Settings) -> str:
             runs = ser["strain_for_target"] / tab["per_run_strain"]
             lines.append(f"- {label}: c = {ser['fit_c']:.3g}, γ ≈ {ser['strain_for_target']:.3g} "
                          f"(≈ {math.ceil(runs)} runs of this preset's length)")
+    paired = tab["paired"]
+    if paired is None:
+        lines += ["", "Paired windows: not run (they need simulated trajectories)."]
+        return "\n".join(lines) + "\n"
+    lines += ["", f"Paired windows: {paired['n_windows']} windows of Δγ = {paired['window']:g} re-run from the same "
+              "recorded states under each setting, against the reference; in brackets the paired error. For scale, "
+              f"the statistical error of one full run: {num(paired['run_msd_error'], '.2g')} (relative) for "
+              f"⟨Δr²_NA⟩(R), {num(paired['run_a2_far_error'], '.2g')} for ⟨A₂,far⟩(R).", "",
+              "| setting | cost / ref | CG it/step | Δ⟨Δr²_NA⟩(R) rel | Δ⟨A₂,far⟩(R) |", "|---|---|---|---|---|"]
+    for r in paired["rows"]:
+        if r.get("unstable"):
+            lines.append(f"| {r['variant']} | unstable: {r['unstable']} | | | |")
+            continue
+        lines.append(f"| {r['variant']} | {num(r['cost_relative'])} | {num(r['solver_iterations'])} "
+                     f"| {num(r['msd_change'], '.2g')} ({num(r['msd_change_error'], '.2g')}) "
+                     f"| {num(r['a2_far_change'], '.2g')} ({num(r['a2_far_change_error'], '.2g')}) |")
     return "\n".join(lines) + "\n"
 
 
-SCENE = Scene("trade", "speed-accuracy trade study at alpha = 10 (figure + trade.json/.md)", draw, needs, kind="table")
+SCENE = Scene("trade", "speed-accuracy trade study at alpha = 10 (figure + trade.json/.md)", draw, needs, kind="table",
+              reports_unstable=True)
