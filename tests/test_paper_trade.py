@@ -16,7 +16,7 @@ TINY = ["n=150", "strain=0.3", "strain_rate=1e-2", "transient=0.1", "r_max=8", "
 def paired(tmp_path_factory):
     layout = Layout(tmp_path_factory.mktemp("trade"))
     settings = presets.resolve("quick", TINY)
-    step = trade.needs(settings)["paired"]
+    step = trade.needs(settings)["paired alpha10"]
     report = pipeline.run([step], layout, progress=False)
     return settings, make.open_result(step, layout, report.records)
 
@@ -38,14 +38,15 @@ def test_paired_rows_cover_every_setting_against_the_reference(paired):
 
 def test_paired_section_in_the_markdown(paired):
     settings, result = paired
-    tab = dict(rows=[], statistics={}, target=trade.TARGET, per_run_strain=0.2, paired=trade.paired_table(result.data))
+    tab = dict(rows=[], statistics={}, target=trade.TARGET, per_run_strain=0.2, paired={"alpha10": trade.paired_table(result.data)})
     text = trade.markdown(tab, settings)
-    assert "Paired windows: 4 windows" in text and "| dissipation=mean-field |" in text
+    assert "Paired windows, alpha10: 4 windows" in text and "| dissipation=mean-field |" in text
 
 
 def test_synthetic_source_has_no_paired_step():
     settings = presets.resolve("quick", [*TINY, "source=synthetic"])
-    assert "paired" not in trade.needs(settings)
+    assert not [name for name in trade.needs(settings) if name.startswith("paired")]
+    assert "paired bidisperse" in trade.needs(presets.resolve("quick", TINY))
 
 
 def test_an_unstable_run_is_cached_reported_by_the_trade_and_stops_a_figure(tmp_path):

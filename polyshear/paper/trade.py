@@ -23,7 +23,8 @@ length) it takes to state R* to ±0.1.
 
 Paired windows (`polyshear.paired`): two full runs with different dt soon follow
 different trajectories, so their difference is mostly run-to-run scatter. The ``paired``
-step instead re-runs ``paired_windows`` windows of the preset's α = 10 trajectory from
+step instead re-runs ``paired_windows`` windows of the preset's α = 10 (and bidisperse)
+trajectory from
 the same recorded states under each setting — every ``paired_dt`` and
 ``paired_tolerance`` value, the two-level preconditioner, the mean-field model and the
 preset's own (dt, tolerance) — against the most accurate (smallest dt, tightest
@@ -46,6 +47,7 @@ from polyshear.paper.presets import BROADEST, Settings
 from polyshear.paper.scenes import Scene
 
 TARGET = 0.1  # the R* precision asked about
+PAIRED_SYSTEMS = (BROADEST, "bidisperse")
 
 
 def knobs(settings: Settings) -> dict[str, list]:
@@ -93,8 +95,9 @@ def needs(settings: Settings) -> dict:
     for k in prefix_blocks(settings):
         named[f"blocks={k}"] = steps.results(settings, BROADEST, sim_changes=longest, blocks=k)
     if settings.source == "simulate":  # a synthetic trajectory has no dynamics to re-run
-        named["paired"] = steps.analysis(settings, "paired", BROADEST,
-                                         {"variants": paired_variants(settings), "n_windows": settings.paired_windows})
+        for system in PAIRED_SYSTEMS:
+            named[f"paired {system}"] = steps.analysis(
+                settings, "paired", system, {"variants": paired_variants(settings), "n_windows": settings.paired_windows})
     return named
 
 
@@ -141,7 +144,8 @@ def table(results, settings: Settings) -> dict:
         pts.sort()
         series[label] = dict(analysed_strain=[p[0] for p in pts], rstar_error=[p[1] for p in pts],
                              rstar=[p[2] for p in pts], **_needed(pts))
-    return dict(rows=rows, statistics=series, target=TARGET, paired=paired_table(results["paired"].data) if "paired" in results and not _unstable(results["paired"]) else None,
+    return dict(rows=rows, statistics=series, target=TARGET, paired={system: paired_table(results[f"paired {system}"].data) for system in PAIRED_SYSTEMS
+                        if f"paired {system}" in results and not _unstable(results[f"paired {system}"])},
                 per_run_strain=float(settings.strain - settings.transient))
 
 
@@ -257,24 +261,26 @@ def draw(results, settings, layout, provenance) -> list:
         ax.set_xlabel("analysed strain (summed over pooled runs)")
         ax.set_ylabel("jackknife error of R*")
         ax.legend()
-        paired = tab["paired"] or dict(rows=[], run_msd_error=None, run_a2_far_error=None)
-        for ax, key, scale, label in ((axes[2, 0], "msd_change", "run_msd_error", "rms relative change of ⟨Δr²_NA⟩(R)"),
-                                      (axes[2, 1], "a2_far_change", "run_a2_far_error", "rms change of ⟨A₂,far⟩(R)")):
-            for r in paired["rows"][1:]:
-                y = np.nan if r[key] is None else max(r[key], 1e-12)
-                e = 0.0 if r[key + "_error"] is None else r[key + "_error"]
-                ax.errorbar([r["cost_relative"] or np.nan], [y], yerr=[[min(e, 0.9 * y)], [e]], marker="o",
-                            linestyle="none", color="C0")
-                ax.annotate(r["variant"], (r["cost_relative"] or np.nan, y), fontsize=5, xytext=(2, 2),
-                            textcoords="offset points")
-            if paired[scale] is not None:
-                ax.axhline(paired[scale], color="0.5", linestyle=":", linewidth=0.7)
-                ax.annotate("statistical error of one run", (0.02, paired[scale]), xycoords=("axes fraction", "data"),
-                            fontsize=5, xytext=(0, 2), textcoords="offset points")
+        for (system, paired), (marker, color) in zip(tab["paired"].items(), (("o", "C0"), ("s", "C1"))):
+            for ax, key, scale in ((axes[2, 0], "msd_change", "run_msd_error"),
+                                   (axes[2, 1], "a2_far_change", "run_a2_far_error")):
+                for r in paired["rows"][1:]:
+                    y = np.nan if r[key] is None else max(r[key], 1e-12)
+                    e = 0.0 if r[key + "_error"] is None else r[key + "_error"]
+                    ax.errorbar([r["cost_relative"] or np.nan], [y], yerr=[[min(e, 0.9 * y)], [e]], marker=marker,
+                                linestyle="none", color=color)
+                    ax.annotate(r["variant"], (r["cost_relative"] or np.nan, y), fontsize=5, xytext=(2, 2),
+                                textcoords="offset points")
+                if paired[scale] is not None:
+                    ax.axhline(paired[scale], color=color, linestyle=":", linewidth=0.7,
+                               label=f"{system}: statistical error of one run")
+        for ax, label in ((axes[2, 0], "rms relative change of ⟨Δr²_NA⟩(R)"), (axes[2, 1], "rms change of ⟨A₂,far⟩(R)")):
+            ax.set_ylabel(label)
+            if tab["paired"]:
+                ax.legend()
             ax.set_xscale("log")
             ax.set_yscale("log")
             ax.set_xlabel("cost per unit strain / reference's (paired windows)")
-            ax.set_ylabel(label)
         fig.suptitle(f"speed–accuracy trade at α = 10 (preset {settings.preset})")
         fig.tight_layout()
         png, pdf = layout.figure("trade", "png"), layout.figure("trade", "pdf")
@@ -314,22 +320,21 @@ def markdown(tab: dict, settings: Settings) -> str:
             runs = ser["strain_for_target"] / tab["per_run_strain"]
             lines.append(f"- {label}: c = {ser['fit_c']:.3g}, γ ≈ {ser['strain_for_target']:.3g} "
                          f"(≈ {math.ceil(runs)} runs of this preset's length)")
-    paired = tab["paired"]
-    if paired is None:
+    if not tab["paired"]:
         lines += ["", "Paired windows: not run (they need simulated trajectories)."]
-        return "\n".join(lines) + "\n"
-    lines += ["", f"Paired windows: {paired['n_windows']} windows of Δγ = {paired['window']:g} re-run from the same "
-              "recorded states under each setting, against the reference; in brackets the paired error. For scale, "
-              f"the statistical error of one full run: {num(paired['run_msd_error'], '.2g')} (relative) for "
-              f"⟨Δr²_NA⟩(R), {num(paired['run_a2_far_error'], '.2g')} for ⟨A₂,far⟩(R).", "",
-              "| setting | cost / ref | CG it/step | Δ⟨Δr²_NA⟩(R) rel | Δ⟨A₂,far⟩(R) |", "|---|---|---|---|---|"]
-    for r in paired["rows"]:
-        if r.get("unstable"):
-            lines.append(f"| {r['variant']} | unstable: {r['unstable']} | | | |")
-            continue
-        lines.append(f"| {r['variant']} | {num(r['cost_relative'])} | {num(r['solver_iterations'])} "
-                     f"| {num(r['msd_change'], '.2g')} ({num(r['msd_change_error'], '.2g')}) "
-                     f"| {num(r['a2_far_change'], '.2g')} ({num(r['a2_far_change_error'], '.2g')}) |")
+    for system, paired in tab["paired"].items():
+        lines += ["", f"Paired windows, {system}: {paired['n_windows']} windows of Δγ = {paired['window']:g} re-run "
+                  "from the same recorded states under each setting, against the reference; in brackets the paired "
+                  f"error. For scale, the statistical error of one full run: {num(paired['run_msd_error'], '.2g')} "
+                  f"(relative) for ⟨Δr²_NA⟩(R), {num(paired['run_a2_far_error'], '.2g')} for ⟨A₂,far⟩(R).", "",
+                  "| setting | cost / ref | CG it/step | Δ⟨Δr²_NA⟩(R) rel | Δ⟨A₂,far⟩(R) |", "|---|---|---|---|---|"]
+        for r in paired["rows"]:
+            if r.get("unstable"):
+                lines.append(f"| {r['variant']} | unstable: {r['unstable']} | | | |")
+                continue
+            lines.append(f"| {r['variant']} | {num(r['cost_relative'])} | {num(r['solver_iterations'])} "
+                         f"| {num(r['msd_change'], '.2g')} ({num(r['msd_change_error'], '.2g')}) "
+                         f"| {num(r['a2_far_change'], '.2g')} ({num(r['a2_far_change_error'], '.2g')}) |")
     return "\n".join(lines) + "\n"
 
 
