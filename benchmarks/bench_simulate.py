@@ -94,8 +94,9 @@ def scaling_table(sizes, models=("mean-field", "contact", "contact 2L")):
         spec = SimulationSpec(n=n)
         radii, positions, box_length = cached_packing(spec)
         for model in models:  # "contact 2L": the contact model under the two-level preconditioner
-            integ = Integrator(spec.replace(dissipation=model.split()[0]), radii, box_length,
-                               preconditioner="two-level" if model.endswith("2L") else "jacobi")
+            integ = Integrator(spec.replace(dissipation=model.split()[0],
+                                            preconditioner="two-level" if model.endswith("2L") else "jacobi"),
+                               radii, box_length)
             rows[n, model] = time_steps(integ, State.at_rest(positions),
                                         seconds=0.3 if model == "mean-field" else 0.6, repeats=7 if n <= 10_000 else 5)
     for n in sizes:

@@ -26,7 +26,7 @@ Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
   against a full run's statistical error of ~5e-5 (benchmarks/paired_windows.py).
 - the warm start cuts iterations 54 -> 8, the Jacobi preconditioner 12 -> 8.
 - iterations grow with N (Jacobi cannot reach long-wavelength modes: 8 at N = 2500,
-  11-13 at 10 000, 15-20 at 40 000). ``Integrator(..., preconditioner="two-level")``
+  11-13 at 10 000, 15-20 at 40 000). ``preconditioner="two-level"`` (a `SimulationSpec` field)
   adds a coarse correction over square blocks of side 8 <R> (`polyshear.coarse`; A_c =
   Pᵀ A P rebuilt every step, one symmetric Gauss–Seidel sweep pair as coarse solve):
   5.3-5.8 / 7.0 / 8.3-9.9 iterations at N = 2500 / 10 000 / 40 000, but each costs more
@@ -78,7 +78,6 @@ from polyshear.spec import SimulationSpec
 MAX_STEP_DISPLACEMENT = 0.25  # <R> per step: far beyond quasi-static motion (~γ̇ dt <R>)
 MAX_OVERLAP = 0.5  # overlap / σ_ij: no stable packing at φ < 1 comes close
 MAX_SOLVER_ITERATIONS = 20000
-PRECONDITIONERS = ("jacobi", "two-level")
 
 _REASONS = {
     1: "non-finite velocities",
@@ -122,10 +121,9 @@ def strain(spec: SimulationSpec, state: State) -> float:
 class Integrator:
     """Advances a `State` of these disks (radii (N,), box side L) under ``spec``'s shear."""
 
-    def __init__(self, spec: SimulationSpec, radii: np.ndarray, box_length: float, *, skin: float = neighbors.DEFAULT_SKIN,
-                 preconditioner: str = "jacobi"):
-        """``preconditioner`` of the contact solve: "jacobi" (default) or "two-level"
-        (`polyshear.coarse`; fewer CG iterations at large N, see the module doc)."""
+    def __init__(self, spec: SimulationSpec, radii: np.ndarray, box_length: float, *, skin: float = neighbors.DEFAULT_SKIN):
+        """The contact solve's preconditioner is ``spec.preconditioner``: "jacobi" or
+        "two-level" (`polyshear.coarse`; fewer CG iterations at large N, see the module doc)."""
         radii = np.ascontiguousarray(radii, dtype=np.float64)
         if radii.ndim != 1 or len(radii) != spec.n:
             raise InputError(f"radii must have shape ({spec.n},) (got {radii.shape})")
@@ -142,8 +140,7 @@ class Integrator:
         self.law = law_code(spec.contact_law)
         self.contact_model = spec.dissipation == "contact"
         self._rank = neighbors.size_rank(radii)
-        if preconditioner not in PRECONDITIONERS:
-            raise InputError(f"preconditioner must be one of {', '.join(PRECONDITIONERS)} (got {preconditioner!r})")
+        preconditioner = spec.preconditioner
         self.preconditioner = preconditioner
         self._sweeps = coarse.SWEEPS if preconditioner == "two-level" else 0
         self._coarse = coarse.workspace(len(radii) if self._sweeps else 0, box_length)

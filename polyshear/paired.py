@@ -56,12 +56,10 @@ def _variant_specs(spec, variants: dict) -> dict:
         raise InputError("paired_windows needs at least one variant")
     out = {}
     for name, changes in variants.items():
-        changes = dict(changes)
-        preconditioner = changes.pop("preconditioner", "jacobi")
         bad = [k for k in changes if k in FIXED]
         if bad:
             raise InputError(f"variant {name!r} changes {bad[0]}: paired windows need the same disks and box")
-        out[name] = (spec.replace(**changes), preconditioner)
+        out[name] = spec.replace(**changes)
     return out
 
 
@@ -71,7 +69,7 @@ def _start_frames(ds, spec, specs: dict, n_windows: int, window_frames: int) -> 
     usable = []
     for f in range(steps.size - window_frames):
         strain = steps[f] * spec.strain_per_step
-        if all(abs(strain / v.strain_per_step - round(strain / v.strain_per_step)) < 1e-6 for v, _ in specs.values()):
+        if all(abs(strain / v.strain_per_step - round(strain / v.strain_per_step)) < 1e-6 for v in specs.values()):
             usable.append(f)
     if not usable:
         raise InputError("no recorded frame is a whole number of steps for every variant's dt")
@@ -81,8 +79,8 @@ def _start_frames(ds, spec, specs: dict, n_windows: int, window_frames: int) -> 
 
 def paired_windows(ds: xr.Dataset, variants: dict, n_windows: int = 30,
                    options: pipeline.AnalysisOptions | None = None, progress: bool = False) -> xr.Dataset:
-    """Paired comparison of ``variants`` (name → SimulationSpec changes, plus an optional
-    ``preconditioner``; the first is the reference) over ``n_windows`` windows of the
+    """Paired comparison of ``variants`` (name → SimulationSpec changes, e.g. dt,
+    solver_tolerance, preconditioner, dissipation; the first is the reference) over ``n_windows`` windows of the
     trajectory ``ds`` (see the module docstring)."""
     options = options or pipeline.AnalysisOptions()
     if isinstance(n_windows, bool) or int(n_windows) != n_windows or n_windows < 2:
@@ -94,9 +92,9 @@ def paired_windows(ds: xr.Dataset, variants: dict, n_windows: int = 30,
     window_frames = round(options.window / spec.record_every)
     if window_frames < 1 or abs(window_frames * spec.record_every - options.window) > 1e-6 * options.window:
         raise InputError(f"window {options.window:g} is not a whole multiple of record_every {spec.record_every:g}")
-    steps = {name: _window_steps(v, options.window) for name, (v, _) in specs.items()}
+    steps = {name: _window_steps(v, options.window) for name, v in specs.items()}
     frames = _start_frames(ds, spec, specs, int(n_windows), window_frames)
-    integrators = {name: Integrator(v, radii, L, preconditioner=pc) for name, (v, pc) in specs.items()}
+    integrators = {name: Integrator(v, radii, L) for name, v in specs.items()}
     tight = Integrator(spec.replace(solver_tolerance=WARM_START_TOLERANCE), radii, L)
     ends = {name: ([], []) for name in specs}
     starts = ([], [], [])
@@ -113,7 +111,7 @@ def paired_windows(ds: xr.Dataset, variants: dict, n_windows: int = 30,
         strain = start.step * spec.strain_per_step
         for lst, a in zip(starts, (start.positions, start.images, strain)):
             lst.append(a)
-        for name, (v, _) in specs.items():
+        for name, v in specs.items():
             if name in unstable:
                 continue
             state = start.copy()

@@ -45,7 +45,7 @@ import numpy as np
 
 from polyshear import trajectory
 from polyshear.errors import InputError
-from polyshear.spec import CONTACT_LAWS, DISSIPATIONS, SimulationSpec
+from polyshear.spec import CONTACT_LAWS, DISSIPATIONS, PRECONDITIONERS, SimulationSpec
 from polyshear.sizes import DISTRIBUTIONS
 
 CHECKPOINT_EVERY = 1.0  # seconds of wall time between commits: fsync is slow on a busy disk
@@ -209,6 +209,7 @@ _FLAGS = [
     ("--seed", "seed", int, "random seed of the initial packing"),
     ("--background-drag", "background_drag", float, "contact model: drag b0/b toward the imposed flow"),
     ("--solver-tolerance", "solver_tolerance", float, "contact model: relative residual of the velocity solve"),
+    ("--preconditioner", "preconditioner", PRECONDITIONERS, "contact model: preconditioner of the velocity solve"),
 ]
 
 

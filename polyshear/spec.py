@@ -16,6 +16,9 @@ from polyshear.errors import InputError
 
 DISSIPATIONS = ("contact", "mean-field")
 CONTACT_LAWS = ("durian", "harmonic")
+PRECONDITIONERS = ("jacobi", "two-level")
+# values of fields added after files were first written, for files that lack them
+LEGACY_ATTRS = {"preconditioner": "jacobi"}
 
 
 @dataclass(frozen=True)
@@ -46,6 +49,9 @@ class SimulationSpec:
     # ⟨A₂,far⟩ by 2e-7 against 1e-10 (1e-3: 7e-4 and 3e-6), while 1e-6 costs 2-3x more
     # per step (benchmarks/paired_windows.py, benchmarks/bench_simulate.py table 4)
     solver_tolerance: float = 1e-4
+    # contact model: preconditioner of the velocity solve, "jacobi" or "two-level"
+    # (polyshear.coarse). It changes the bits of a run, not its physics beyond the tolerance
+    preconditioner: str = "jacobi"
 
     def __post_init__(self) -> None:
         validate(self)
@@ -61,8 +67,8 @@ class SimulationSpec:
     def from_attrs(cls, attrs: dict) -> "SimulationSpec":
         kwargs = {}
         for f in dataclasses.fields(cls):
-            if f.name in attrs:
-                value = attrs[f.name]
+            if f.name in attrs or f.name in LEGACY_ATTRS:
+                value = attrs.get(f.name, LEGACY_ATTRS.get(f.name))
                 kwargs[f.name] = type(f.default)(value.item() if hasattr(value, "item") else value)
         return cls(**kwargs)
 
@@ -141,3 +147,5 @@ def validate(spec: SimulationSpec) -> None:
         raise InputError(f"background_drag must be > 0 (got {spec.background_drag})")
     if not 0 < spec.solver_tolerance < 1:
         raise InputError(f"solver_tolerance must lie in (0, 1) (got {spec.solver_tolerance})")
+    if spec.preconditioner not in PRECONDITIONERS:
+        raise InputError(f"unknown preconditioner {spec.preconditioner!r} (choose from {', '.join(PRECONDITIONERS)})")

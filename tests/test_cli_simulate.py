@@ -82,7 +82,7 @@ BAD = [
     (["--solver-tolerance", "nan"], "solver_tolerance"), (["--solver-tolerance", "2"], "solver_tolerance"),
     (["--seed", "-1"], "seed"), (["--seed", "nan"], "--seed"),
     (["--dissipation", "viscous"], "--dissipation"), (["--contact-law", "hertz"], "--contact-law"),
-    (["--distribution", "gaussian"], "--distribution"), (["--alpah", "3"], "unrecognized"),
+    (["--distribution", "gaussian"], "--distribution"), (["--preconditioner", "multigrid"], "--preconditioner"), (["--alpah", "3"], "unrecognized"),
     (["--checkpoint-every", "nan"], "checkpoint_every"), (["--checkpoint-every=-1"], "checkpoint_every"),
 ]
 

@@ -178,9 +178,9 @@ TWO_LEVEL = dict(n=1200, alpha=3.0)  # a box of >= 8 blocks per side (coarse.MIN
 
 
 def two_level_state(**changes):
-    spec = SimulationSpec(**{**TWO_LEVEL, **changes})
+    spec = SimulationSpec(**{**TWO_LEVEL, "preconditioner": "two-level", **changes})
     radii, positions, box_length = reference.packing(**TWO_LEVEL)
-    return spec, Integrator(spec, radii, box_length, preconditioner="two-level"), State.at_rest(positions)
+    return spec, Integrator(spec, radii, box_length), State.at_rest(positions)
 
 
 @pytest.mark.parametrize("fraction", [0.0, 0.71])
@@ -224,7 +224,8 @@ def test_two_level_solve_agrees_with_dense_direct_solve_and_beats_jacobi(fractio
     state.step = round(fraction / spec.strain_per_step)
     shift = box.offset(dynamics.strain(spec, state), integ.box_length)
     w, iterations = integ.nonaffine_velocity(state)
-    _, jacobi_iterations = Integrator(spec, integ.radii, integ.box_length).nonaffine_velocity(state)
+    jacobi = spec.replace(preconditioner="jacobi")
+    _, jacobi_iterations = Integrator(jacobi, integ.radii, integ.box_length).nonaffine_velocity(state)
     assert 0 < iterations < jacobi_iterations  # the coarse correction was used and pays
     v = reference.contact_velocities(state.positions, integ.radii, integ.box_length, shift, spec.strain_rate,
                                      spec.background_drag)
@@ -245,24 +246,23 @@ def test_two_level_solve_meets_its_tolerance(tolerance):
 
 
 def test_two_level_split_and_restored_runs_give_the_same_bits():
-    spec = SimulationSpec(**TWO_LEVEL, dissipation="contact", strain_rate=2e-3)
+    spec = SimulationSpec(**TWO_LEVEL, dissipation="contact", strain_rate=2e-3, preconditioner="two-level")
     radii, positions, box_length = reference.packing(**TWO_LEVEL)
-    whole_integ = Integrator(spec, radii, box_length, skin=0.1, preconditioner="two-level")
+    whole_integ = Integrator(spec, radii, box_length, skin=0.1)
     whole = State.at_rest(positions)
     whole_integ.advance(whole, 200)
     assert whole_integ.rebuilds > 2
     split = State.at_rest(positions)
-    integ = Integrator(spec, radii, box_length, skin=0.1, preconditioner="two-level")
+    integ = Integrator(spec, radii, box_length, skin=0.1)
     integ.advance(split, 70)
     restored = split.copy()
     integ.advance(split, 130)
-    Integrator(spec, radii, box_length, preconditioner="two-level").advance(restored, 130)
+    Integrator(spec, radii, box_length).advance(restored, 130)
     for other in (split, restored):
         np.testing.assert_array_equal(other.positions, whole.positions)
         np.testing.assert_array_equal(other.velocities, whole.velocities)
 
 
 def test_unknown_preconditioner_is_refused():
-    spec, integ, state = small_state()
     with pytest.raises(InputError, match="preconditioner"):
-        Integrator(spec, integ.radii, integ.box_length, preconditioner="multigrid")
+        SimulationSpec(**SMALL, preconditioner="multigrid")

@@ -28,8 +28,14 @@ def test_bad_parameters_name_themselves(change, word):
 
 
 def test_attrs_round_trip():
-    s = SimulationSpec(alpha=3.0, n=100, dissipation="mean-field", seed=7)
+    s = SimulationSpec(alpha=3.0, n=100, dissipation="mean-field", seed=7, preconditioner="two-level")
     assert SimulationSpec.from_attrs(s.to_attrs()) == s
+
+
+def test_files_from_before_the_preconditioner_field_read_as_jacobi():
+    attrs = SimulationSpec(alpha=3.0, n=100, preconditioner="two-level").to_attrs()
+    del attrs["preconditioner"]
+    assert SimulationSpec.from_attrs(attrs).preconditioner == "jacobi"
 
 
 def test_box_length_gives_phi():

@@ -73,6 +73,7 @@ class Settings:
     seed: int = _SPEC_DEFAULTS.seed
     background_drag: float = _SPEC_DEFAULTS.background_drag
     solver_tolerance: float = _SPEC_DEFAULTS.solver_tolerance
+    preconditioner: str = _SPEC_DEFAULTS.preconditioner
     # analysis
     window: float = 0.005           # strain window Δγ of the nonaffine displacement
     r_max: float = 40.0             # largest distance from a reference disk (far field ends here)
