@@ -9,7 +9,7 @@ Tables (medians of repeated timed chunks, after a warm-up that includes compilat
    N = 2500 and the contact / mean-field ratio.
 2. polyshear mean-field + harmonic against LAMMPS on the same relaxed N = 2500 packing
    (benchmarks/lammps_peer.py), with a check that both follow the same trajectory.
-3. Projected wall time of one paper-scale run (N = 2500, strain 10, dt = 0.1).
+3. Projected wall time of one paper-scale run (N = 2500, strain 10, the spec's default dt).
 4. Contact solve: warm start, Jacobi preconditioner and tolerance, each switched alone;
    4b background drag; 4c iterations under a two-level (coarse-grid) preconditioner.
 5. Largest stable dt per model (short runs at growing dt until UnstableError).
@@ -38,6 +38,7 @@ from polyshear.dynamics import Integrator, State, UnstableError, strain
 from polyshear.spec import SimulationSpec
 
 CACHE = Path("/tmp/polyshear_bench_packings")
+DEFAULTS = f"dt = {SimulationSpec().dt}, tolerance {SimulationSpec().solver_tolerance:g}"
 
 
 def cached_packing(spec: SimulationSpec):
@@ -86,7 +87,7 @@ def time_steps(integ: Integrator, state: State, seconds: float = 0.25, repeats: 
 
 
 def scaling_table(sizes, models=("mean-field", "contact", "contact 2L")):
-    print("\n## 1. cost per step, alpha = 10, phi = 0.93, durian law, dt = 0.1")
+    print(f"\n## 1. cost per step, alpha = 10, phi = 0.93, durian law, {DEFAULTS}")
     print(f"{'N':>7} {'model':>11} {'us/step':>10} {'(wall)':>9} {'ns/particle-step':>17} {'vs N=2500':>10}"
           f" {'contact/mf':>11} {'CG it/step':>11}")
     rows = {}
@@ -144,7 +145,7 @@ def run_measure(n: int, model: str, law: str, package_root: Path | None) -> dict
 
 def before_after_table(rev: str, rounds: int = 3):
     root = export_revision(rev)
-    print(f"\n## 0. before ({rev}) / after (working tree), alpha = 10, phi = 0.93, dt = 0.1;"
+    print(f"\n## 0. before ({rev}) / after (working tree), alpha = 10, phi = 0.93, {DEFAULTS};"
           f" medians of {rounds} interleaved rounds, each a fresh process")
     configs = [(2500, "mean-field", "harmonic"), (2500, "mean-field", "durian"), (2500, "contact", "durian"),
                (10_000, "mean-field", "durian"), (10_000, "contact", "durian")]
@@ -171,7 +172,7 @@ def lammps_table(steps: int, baseline: tuple[str, Path] | None = None):
     sys.path.insert(0, str(Path(__file__).parent))
     import lammps_peer
 
-    spec = SimulationSpec(n=2500, dissipation="mean-field", contact_law="harmonic")
+    spec = SimulationSpec(n=2500, dissipation="mean-field", contact_law="harmonic", dt=0.1)  # LAMMPS's dt
     radii, positions, box_length = cached_packing(spec)
     ours, theirs, old = [], [], []
     for _ in range(5):  # interleaved, so all see the same machine load
@@ -198,7 +199,7 @@ def lammps_table(steps: int, baseline: tuple[str, Path] | None = None):
 
 
 def paper_run_table(rows):
-    print("\n## 3. projected wall time of one paper-scale run (N = 2500, strain 10, rate 1e-4, dt = 0.1)")
+    print(f"\n## 3. projected wall time of one paper-scale run (N = 2500, strain 10, rate 1e-4, {DEFAULTS})")
     spec = SimulationSpec(n=2500)
     steps = round(spec.strain / spec.strain_per_step)
     for model in ("mean-field", "contact"):

@@ -12,8 +12,8 @@ time τ = b<R>/k). Explicit (forward Euler) steps of ``spec.dt_used``:
       (b0 + b z_i) w_i - b Σ_j w_j = F_i + b γ̇ Σ_j Δy_ji x̂ ,
   z_i the number of contacts of i and Δy_ji = y_j - y_i the minimum-image separation,
   which carries the velocity jump γ̇L of images across the y boundary. It is solved by
-  conjugate gradients with a Jacobi (diagonal) preconditioner (or the two-level one
-  below), warm-started from the
+  conjugate gradients with the two-level preconditioner below (or the Jacobi one,
+  ``preconditioner="jacobi"``), warm-started from the
   previous step's w (``State.velocities``), to relative residual
   ``spec.solver_tolerance`` (‖r‖ <= tol·‖rhs‖). Only touching pairs enter, in list order.
 
@@ -30,11 +30,14 @@ Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
   adds a coarse correction over square blocks of side 8 <R> (`polyshear.coarse`; A_c =
   Pᵀ A P rebuilt every step, one symmetric Gauss–Seidel sweep pair as coarse solve):
   5.3-5.8 / 7.0 / 8.3-9.9 iterations at N = 2500 / 10 000 / 40 000, but each costs more
-  (building A_c ~3 fine CG iterations, a coarse correction ~1 contact pass), so the step
-  is 0.88-0.95x as fast at N = 2500, 0.9-1.08x at 10 000 and 1.0-1.2x at 40 000 (table 1
-  "contact 2L" and interleaved runs on a shared machine, tolerance 1e-4). Jacobi stays
-  the default; use the two-level option from N ~ 10 000 up, where it is no slower and
-  gains with N (it falls back to Jacobi below 8 blocks per side, L < 64 <R>).
+  (building A_c ~3 fine CG iterations, a coarse correction ~1 contact pass). At dt = 0.1
+  that made the step 0.88-0.95x as fast at N = 2500, 0.9-1.08x at 10 000 and 1.0-1.2x at
+  40 000; at the default dt = 0.4 the warm start helps less (Jacobi 20, two-level 11
+  iterations per step on a sheared α = 10 packing) and the step is 1.37x (α = 10) and
+  1.30x (α = 2) as fast at N = 2500, 1.04-1.22x at N = 3098 (interleaved runs of 2000
+  steps, medians of 5). It is also the more accurate at equal tolerance (paired windows:
+  ⟨A₂,far⟩ changes 9e-8 against Jacobi's 2.4e-7), so it is the default. It falls back to
+  Jacobi below 8 blocks per side (L < 64 <R>), and for a step whose coarse rows overflow.
 - b0/b = 0.01: the background drag takes 0.8 % of the dissipated power (b0/b = 0.1:
   6 %, 0.001: 0.08 %), so the paper's relative-velocity dissipation dominates, and the
   solve costs the same within noise from 0.1 to 0.001 (6.3 -> 8.7 CG iterations).

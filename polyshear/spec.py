@@ -49,9 +49,10 @@ class SimulationSpec:
     # ⟨A₂,far⟩ by 2e-7 against 1e-10 (1e-3: 7e-4 and 3e-6), while 1e-6 costs 2-3x more
     # per step (benchmarks/paired_windows.py, benchmarks/bench_simulate.py table 4)
     solver_tolerance: float = 1e-4
-    # contact model: preconditioner of the velocity solve, "jacobi" or "two-level"
-    # (polyshear.coarse). It changes the bits of a run, not its physics beyond the tolerance
-    preconditioner: str = "jacobi"
+    # contact model: preconditioner of the velocity solve, "two-level" (polyshear.coarse)
+    # or "jacobi". It changes the bits of a run, not its physics beyond the tolerance;
+    # two-level: 1.3x faster per step at N = 2500, dt = 0.4 (see polyshear.dynamics)
+    preconditioner: str = "two-level"
 
     def __post_init__(self) -> None:
         validate(self)
