@@ -33,7 +33,7 @@ def test_reference_at_the_recorded_settings_reproduces_the_trajectory(traj):
 
 def test_changes_are_paired_against_the_reference(traj):
     variants = {"reference": {}, "same again": {}, "loose": {"solver_tolerance": 1e-3},
-                "half dt": {"dt": 0.2}, "two-level": {"preconditioner": "two-level"},
+                "half dt": {"dt": 0.2}, "jacobi": {"preconditioner": "jacobi"},
                 "mean-field": {"dissipation": "mean-field"}}
     out = paired_windows(traj, variants, n_windows=6, options=OPTS)
     assert list(out["variant"].values) == list(variants)

@@ -45,6 +45,7 @@ import numpy as np
 from polyshear.paper import cache, steps, style
 from polyshear.paper.presets import BROADEST, Settings
 from polyshear.paper.scenes import Scene
+from polyshear.spec import PRECONDITIONERS
 
 TARGET = 0.1  # the R* precision asked about
 PAIRED_SYSTEMS = (BROADEST, "bidisperse")
@@ -72,7 +73,8 @@ def paired_variants(settings: Settings) -> list:
     out += [[f"dt={v:g}", {**ref, "dt": v}] for v in sorted(set(s.paired_dt)) if v != dt0]
     out += [[f"solver_tolerance={v:g}", {**ref, "solver_tolerance": v}]
             for v in sorted(set(s.paired_tolerance)) if v != tol0]
-    out += [["preconditioner=two-level", {**ref, "preconditioner": "two-level"}],
+    other = next(p for p in PRECONDITIONERS if p != s.preconditioner)  # the reference uses the preset's
+    out += [[f"preconditioner={other}", {**ref, "preconditioner": other}],
             ["dissipation=mean-field", {"dt": dt0, "dissipation": "mean-field"}],
             [f"preset (dt={s.dt:g}, tolerance={s.solver_tolerance:g})",
              {"dt": s.dt, "solver_tolerance": s.solver_tolerance, "dissipation": "contact"}]]
