@@ -119,3 +119,14 @@ def test_no_zero_crossing_is_nan_with_a_reason():
 def test_fraction_above_rstar_at_alpha_10_from_the_distribution():
     _, frac = fits.fraction_above(np.array([1.0]), 1.7, "exponential", 10.0)
     assert frac == pytest.approx(0.0908, abs=5e-4)  # the paper's "9 %" at R* ≈ 1.7
+
+
+@given(beta=st.floats(-2, 2), r1=st.floats(0.3, 1.0), ratio=st.floats(1.2, 5.0), e1=st.floats(1e-3, 0.1),
+       e2=st.floats(1e-3, 0.1))
+def test_power_law_through_two_points_carries_their_propagated_error(beta, r1, ratio, e1, e2):
+    r = np.array([r1, r1 * ratio])
+    value = r**beta
+    got, err, _ = fits.power_law(r, value, value * np.array([e1, e2]))
+    assert got == pytest.approx(beta, abs=1e-9)
+    assert err == pytest.approx(np.hypot(e1, e2) / np.log(ratio), rel=1e-9)
+    assert np.isnan(fits.power_law(r, value)[1])  # no errors given: none to propagate

@@ -83,3 +83,23 @@ def test_every_step_kind_has_code_and_the_simulator_is_not_analysis():
         assert cache.code_fingerprint(name), name
     assert cache.code_fingerprint("simulate") != cache.code_fingerprint("accumulate")
     assert "analysis/*" not in cache.CODE["simulate"] and "dynamics" not in cache.CODE["accumulate"]
+
+
+def test_accumulation_runs_no_fit_so_its_key_may_leave_the_fits_out(monkeypatch):
+    # the "accumulate" fingerprint omits analysis/fits: that is right only while the pass
+    # over the frames calls nothing in it
+    from polyshear.analysis import AnalysisOptions, FieldGrid, accumulate, fits
+    from polyshear.synthetic import synthetic_trajectory
+
+    assert "analysis/*" in cache.CODE["results"] and "analysis/fits" not in cache.CODE["accumulate"]
+    traj = synthetic_trajectory(n=200, n_frames=5, a2=-0.01, n_sources=3, noise=0.01, seed=1)
+    options = AnalysisOptions(grid=FieldGrid(r_max=8.0, n_r=8, n_theta=12, xy_extent=5.0, n_xy=5),
+                              reference_ranges=((2.0, 2.8),), radius_bins=5, far_offset=2.0, far_max=8.0, n_blocks=2)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("accumulate called into analysis/fits")
+
+    for name in dir(fits):
+        if callable(getattr(fits, name)) and getattr(getattr(fits, name), "__module__", "") == fits.__name__:
+            monkeypatch.setattr(fits, name, refuse)
+    assert accumulate(traj, options)["block_windows"].sum() > 0

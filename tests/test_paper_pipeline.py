@@ -81,3 +81,18 @@ def test_closure_orders_inputs_first_without_repeats():
     assert len(keys) == len(set(keys)) == 4
     for step in order:
         assert all(keys.index(i.key) < keys.index(step.key) for i in step.inputs)
+
+
+def test_the_longest_simulations_are_expected_to_cost_most():
+    from polyshear.paper import presets, steps
+
+    settings = presets.resolve("paper", [])
+    alpha10 = steps.simulation(settings, "alpha10")
+    costs = {name: pipeline._expected_cost(s) for name, s in {
+        "alpha10": alpha10,
+        "bidisperse": steps.simulation(settings, "bidisperse"),
+        "n=5000": steps.simulation(settings, "alpha10", n=5000),
+        "strain=2.5": steps.simulation(settings, "alpha10", strain=2.5),
+        "mean-field": steps.simulation(settings, "alpha10", dissipation="mean-field"),
+    }.items()}
+    assert costs["n=5000"] > costs["bidisperse"] > costs["alpha10"] > costs["strain=2.5"] > costs["mean-field"]

@@ -61,7 +61,9 @@ def far_field(a2: np.ndarray, r_centres: np.ndarray, reference_radius: np.ndarra
 def power_law(radius, value, error=None) -> tuple[float, float, float]:
     """Fit value = a R^β on log–log axes (weights 1/relative error if given): (β, σ_β, a).
 
-    Points that are not finite and positive are ignored; fewer than 2 give NaN, 2 give σ NaN.
+    Points that are not finite and positive are ignored; fewer than 2 give NaN. With 3 or
+    more, σ_β is scaled by the scatter about the line; with 2 (a bidisperse system) it is
+    the propagated error of the two points, and NaN without errors.
     """
     radius, value = np.asarray(radius, float), np.asarray(value, float)
     err = np.ones_like(value) if error is None else np.asarray(error, float)
@@ -74,8 +76,9 @@ def power_law(radius, value, error=None) -> tuple[float, float, float]:
     w = value[ok] / err[ok] if error is not None else np.ones(x.size)
     a = np.column_stack([x, np.ones_like(x)]) * w[:, None]
     coef, *_ = np.linalg.lstsq(a, y * w, rcond=None)
-    if ok.sum() == 2:
-        return float(coef[0]), np.nan, float(np.exp(coef[1]))
+    if ok.sum() == 2:  # a line through two points: no scatter to scale by
+        sigma = np.sqrt(np.linalg.inv(a.T @ a)[0, 0]) if error is not None else np.nan
+        return float(coef[0]), float(sigma), float(np.exp(coef[1]))
     resid = (y - (coef[0] * x + coef[1])) * w
     cov = np.linalg.inv(a.T @ a) * (resid @ resid) / (x.size - 2)
     return float(coef[0]), float(np.sqrt(cov[0, 0])), float(np.exp(coef[1]))

@@ -38,12 +38,15 @@ def canonical_json(obj) -> str:
 PACKAGE = Path(__file__).resolve().parents[1]
 _SIMULATOR = ("spec", "sizes", "box", "packing", "neighbors", "forces", "coarse", "dynamics", "simulate",
               "trajectory", "schema")
+# the one pass over the frames; the fits (analysis/fits) come after it, in "results"
+_ACCUMULATION = ("sizes", "trajectory", "schema", "analysis/kernels", "analysis/nonaffine", "analysis/fields",
+                 "analysis/d2min", "analysis/pipeline", "paper/steps")
 _ANALYSIS = ("sizes", "trajectory", "schema", "analysis/*", "paper/steps")
 # package modules (paths under polyshear/, no suffix) whose code each step kind runs
 CODE = {
     "simulate": _SIMULATOR,
     "synthetic": ("synthetic", "spec", "sizes", "box", "trajectory", "schema", "paper/steps"),
-    "accumulate": _ANALYSIS,
+    "accumulate": _ACCUMULATION,
     "results": _ANALYSIS,
     "snapshot": _ANALYSIS,
     "paired": (*_SIMULATOR, *_ANALYSIS, "paired"),

@@ -205,10 +205,14 @@ def _run_distributed(pending: list[Step], layout: Layout, client, report: Report
 
     futures = {}
     by_future = {}
+    # simulations first, the longest of them first, so that no worker is left with a long
+    # run at the end while the other idles (paper preset: the bidisperse run last cost ~3 min)
+    sims = sorted((s for s in pending if s.kind == "simulate"), key=_expected_cost)
+    priority = {s.key: 1 + rank for rank, s in enumerate(sims)}
     for step in pending:
         deps = [futures[s.key] for s in step.inputs if s.key in futures]
         fut = client.submit(execute, *_args(step, layout), *deps, key=f"{step.kind}-{step.key}", pure=False,
-                            priority=1 if step.kind == "simulate" else 0)
+                            priority=priority.get(step.key, 0))
         futures[step.key] = fut
         by_future[fut.key] = step
     failures = []
@@ -229,6 +233,13 @@ def _run_distributed(pending: list[Step], layout: Layout, client, report: Report
         if isinstance(exc, InputError):
             raise exc
         raise StepFailed(f"{len(failures)} step(s) failed; first: {step.describe()}: {type(exc).__name__}: {exc}") from exc
+
+
+def _expected_cost(step: Step) -> float:
+    """Relative cost of a simulation: particle-steps, the contact model ~10x mean-field."""
+    p = step.params
+    steps = p.get("strain", 0.0) / (p.get("strain_rate", 1.0) * p.get("dt", 1.0))
+    return p.get("n", 0) * steps * (10.0 if p.get("dissipation") == "contact" else 1.0)
 
 
 def _bar(total: int, progress: bool):
