@@ -210,8 +210,9 @@ def paper_run_table(rows):
 
 
 def solver_table(n: int):
-    print(f"\n## 4. contact solve, N = {n}, alpha = 10: what each choice buys (one switched at a time)")
-    spec = SimulationSpec(n=n, dissipation="contact")
+    print(f"\n## 4. contact solve, N = {n}, alpha = 10, Jacobi-preconditioned CG: what each choice buys"
+          " (one switched at a time; the two-level default in tables 1 and 4c)")
+    spec = SimulationSpec(n=n, dissipation="contact", preconditioner="jacobi")
     radii, positions, box_length = cached_packing(spec.replace(dissipation="mean-field"))
     # start from a state already sheared a little, so that the warm start is realistic
     start = State.at_rest(positions)
@@ -220,12 +221,12 @@ def solver_table(n: int):
     reference = None
     print(f"{'variant':>34} {'CG it/step':>11} {'us/step':>10}   rms error of the frame's nonaffine displacement")
     variants = [("tol 1e-10 (reference)", {"solver_tolerance": 1e-10}, True, True),
-                ("warm, Jacobi, tol 1e-4", {"solver_tolerance": 1e-4}, True, True),
+                ("warm, Jacobi, tol 1e-4 (default)", {"solver_tolerance": 1e-4}, True, True),
                 ("cold start (w0 = 0), tol 1e-4", {"solver_tolerance": 1e-4}, False, True),
                 ("no preconditioner, tol 1e-4", {"solver_tolerance": 1e-4}, True, False),
                 ("tol 1e-3", {"solver_tolerance": 1e-3}, True, True),
                 ("tol 1e-5", {"solver_tolerance": 1e-5}, True, True),
-                ("tol 1e-6 (default)", {"solver_tolerance": 1e-6}, True, True),
+                ("tol 1e-6", {"solver_tolerance": 1e-6}, True, True),
                 ("tol 1e-8", {"solver_tolerance": 1e-8}, True, True)]
     for name, changes, warm, jacobi in variants:
         integ = Integrator(spec.replace(**changes), radii, box_length)
