@@ -114,3 +114,19 @@ def test_pooling_and_prefixes_are_block_sums(built):
 
 def test_style_colours_cover_every_system():
     assert set(style.COLORS) == set(presets.SYSTEMS) == set(style.MARKERS)
+
+
+def test_an_inset_goes_where_fewest_points_are():
+    import matplotlib.pyplot as plt
+
+    from polyshear.paper.figures.common import emptiest_box
+
+    fig, ax = plt.subplots()
+    ax.set_xscale("log")
+    ax.set_xlim(0.5, 5.0)
+    ax.set_ylim(-1.0, 1.0)
+    lower_left, upper_right = [0.0, 0.0, 0.5, 0.5], [0.5, 0.5, 0.5, 0.5]
+    crowded = [(0.6, -0.9), (0.7, -0.5), (0.9, -0.2)]  # all in the lower left in axes fractions
+    assert emptiest_box(ax, crowded, [lower_left, upper_right]) == upper_right
+    assert emptiest_box(ax, [(4.0, 0.9)], [lower_left, upper_right]) == lower_left
+    plt.close(fig)

@@ -68,3 +68,12 @@ def no_data(ax, text: str):
     ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", fontsize=7, color="0.4", wrap=True)
     ax.set_xticks([])
     ax.set_yticks([])
+
+
+def emptiest_box(ax, points, boxes):
+    """The box (axes fractions [x0, y0, width, height]) holding the fewest of ``points``
+    ((x, y) in data coordinates), the first of equals: where an inset hides least."""
+    xy = ax.transLimits.transform(ax.transScale.transform(np.asarray(points, dtype=float)))
+    inside = [np.sum((xy[:, 0] >= x0) & (xy[:, 0] <= x0 + w) & (xy[:, 1] >= y0) & (xy[:, 1] <= y0 + h))
+              for x0, y0, w, h in boxes]
+    return boxes[int(np.argmin(inside))]

@@ -23,14 +23,18 @@ def draw(results, settings):
     (marked). Inset: R* (jackknife error) versus the polydispersity δ for every system
     with an R*; systems without one are listed. Paper: R* ≈ 1.7 at α = 10."""
     fig, ax = style.figure(style.COLUMN, 2.9)
+    drawn = []  # points, error bars and fit curves, sampled: what the inset must not hide
     for system in MAIN:
         res = results[system].data
         common.errorbar_curve(ax, res, "a2_far", system, linestyle="none")
+        r, a2, err = (res[v].values for v in ("radius_mean", "a2_far", "a2_far_error"))
+        err = np.nan_to_num(err)
+        drawn += [(x, y + s) for x, y, e in zip(r, a2, err) for s in np.linspace(-e, e, 9) if np.isfinite(x + y)]
         coef = res["rstar_fit_coefficients"].values
-        r = res["radius_mean"].values
         if np.all(np.isfinite(coef)) and np.isfinite(r).sum() >= 2:
             grid = np.linspace(np.nanmin(r), np.nanmax(r), 100)
             ax.plot(grid, np.polyval(coef, grid), color=style.COLORS[system], linewidth=0.8)
+            drawn += list(zip(grid, np.polyval(coef, grid)))
         rstar = float(res["rstar"])
         if np.isfinite(rstar):
             ax.plot([rstar], [0.0], marker="|", markersize=9, color=style.COLORS[system])
@@ -39,8 +43,9 @@ def draw(results, settings):
     ax.set_xlabel("R / ⟨R⟩")
     ax.set_ylabel("⟨A₂,far⟩ / ⟨R⟩")
     ax.legend(loc="upper left")
-    # lower left: small disks have ⟨A₂,far⟩ > 0, so that corner is empty in the paper's picture
-    inset = ax.inset_axes([0.14, 0.16, 0.3, 0.25])
+    # the legend keeps the upper left; the inset goes to the emptiest of the other corners
+    corners = [[0.14, 0.16, 0.3, 0.25], [0.62, 0.16, 0.3, 0.25], [0.47, 0.66, 0.28, 0.25], [0.64, 0.66, 0.28, 0.25]]
+    inset = ax.inset_axes(common.emptiest_box(ax, drawn, corners) if drawn else corners[0])
     missing = []
     for system in common.ALL_SYSTEMS:
         res = results[system].data
