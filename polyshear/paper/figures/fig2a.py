@@ -28,13 +28,15 @@ def draw(results, settings):
         r = res["radius_mean"].values
         r = np.geomspace(np.nanmin(r), np.nanmax(r), 50)
         ax.plot(r, a * r**beta, "--", color=style.COLORS[BROADEST], linewidth=0.8,
-                label=f"α = 10 fit: β = {beta:.3f} ± {err:.3f}")
+                label=f"fit: β = {beta:.3f} ± {err:.3f}")
     common.log_radius_axis(ax)
     ax.set_yscale("log")
     ax.set_xlabel("R / ⟨R⟩")
     ax.set_ylabel("⟨Δr²_NA⟩ / ⟨R⟩²")
     ax.set_title(f"nonaffine motion over Δγ = {float(res.attrs['window']):g}")
-    ax.legend(ncol=2)
+    low, high = ax.get_ylim()
+    ax.set_ylim(low / 1.15, high)  # room below the curves, which fall to the lower right
+    ax.legend(loc="lower left", fontsize="small")
     return fig
 
 
