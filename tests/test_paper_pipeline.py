@@ -96,3 +96,19 @@ def test_the_longest_simulations_are_expected_to_cost_most():
         "mean-field": steps.simulation(settings, "alpha10", dissipation="mean-field"),
     }.items()}
     assert costs["n=5000"] > costs["bidisperse"] > costs["alpha10"] > costs["strain=2.5"] > costs["mean-field"]
+
+
+def test_simulations_are_submitted_first_and_longest_first_with_inputs_before_readers():
+    from polyshear.paper import presets, steps
+
+    settings = presets.resolve("paper", [])
+    targets = [steps.results(settings, system) for system in ("alpha2", "alpha10", "bidisperse")]
+    targets.append(steps.simulation(settings, "alpha10", strain=2.5))
+    order = pipeline.submission_order(pipeline.closure(targets))
+    kinds = [s.kind for s in order]
+    n_sims = kinds.count("simulate")
+    assert n_sims == 4 and set(kinds[:n_sims]) == {"simulate"}
+    costs = [pipeline._expected_cost(s) for s in order[:n_sims]]
+    assert costs == sorted(costs, reverse=True) and order[0].params["n"] == 3098
+    keys = [s.key for s in order]
+    assert all(keys.index(i.key) < keys.index(s.key) for s in order for i in s.inputs)

@@ -205,14 +205,10 @@ def _run_distributed(pending: list[Step], layout: Layout, client, report: Report
 
     futures = {}
     by_future = {}
-    # simulations first, the longest of them first, so that no worker is left with a long
-    # run at the end while the other idles (paper preset: the bidisperse run last cost ~3 min)
-    sims = sorted((s for s in pending if s.kind == "simulate"), key=_expected_cost)
-    priority = {s.key: 1 + rank for rank, s in enumerate(sims)}
-    for step in pending:
+    for step in submission_order(pending):
         deps = [futures[s.key] for s in step.inputs if s.key in futures]
         fut = client.submit(execute, *_args(step, layout), *deps, key=f"{step.kind}-{step.key}", pure=False,
-                            priority=priority.get(step.key, 0))
+                            priority=1 if step.kind == "simulate" else 0)
         futures[step.key] = fut
         by_future[fut.key] = step
     failures = []
@@ -233,6 +229,18 @@ def _run_distributed(pending: list[Step], layout: Layout, client, report: Report
         if isinstance(exc, InputError):
             raise exc
         raise StepFailed(f"{len(failures)} step(s) failed; first: {step.describe()}: {type(exc).__name__}: {exc}") from exc
+
+
+def submission_order(pending: list[Step]) -> list[Step]:
+    """Simulations first, the longest first, then the rest in their (inputs-first) order.
+
+    Dask hands the first tasks submitted to idle workers at once and keeps later ones
+    queued, so the order of submission, more than the priority, decides what starts
+    first: a long run started last leaves one worker busy while the other idles (the
+    paper preset's bidisperse run, started fifth, cost ~3 min of an idle worker).
+    """
+    sims = sorted((s for s in pending if s.kind == "simulate"), key=_expected_cost, reverse=True)
+    return sims + [s for s in pending if s.kind != "simulate"]
 
 
 def _expected_cost(step: Step) -> float:
