@@ -2,7 +2,7 @@
 
     python benchmarks/physics_short_run.py [--n 2500] [--strain 1.0]
 
-α = 10, φ = 0.93, durian law, γ̇ = 1e-4, dt = 0.1, from the relaxed packing (seed 0) at
+α = 10, φ = 0.93, durian law, γ̇ = 1e-4, the spec's default dt and tolerance, from the relaxed packing (seed 0) at
 strain 0. Prints, per model: shear stress σ_xy and energy per particle averaged over
 strain windows (the transient), and ⟨|Δr_NA|²⟩ over Δγ = 0.005 frames after γ = 0.2
 for the smallest and the largest fifth of the disks (mean ± standard error over frames).
