@@ -143,9 +143,7 @@ class Integrator:
         self.law = law_code(spec.contact_law)
         self.contact_model = spec.dissipation == "contact"
         self._rank = neighbors.size_rank(radii)
-        preconditioner = spec.preconditioner
-        self.preconditioner = preconditioner
-        self._sweeps = coarse.SWEEPS if preconditioner == "two-level" else 0
+        self._sweeps = coarse.SWEEPS if spec.preconditioner == "two-level" else 0
         self._coarse = coarse.workspace(len(radii) if self._sweeps else 0, box_length)
         self._work = np.zeros((7, len(radii), 2))  # w, forces, rhs, CG vectors: no per-step allocation
         self._zdiag = np.zeros((2, len(radii)))  # b0 + z_i and its inverse

@@ -66,10 +66,11 @@ class SimulationSpec:
 
     @classmethod
     def from_attrs(cls, attrs: dict) -> "SimulationSpec":
+        attrs = {**LEGACY_ATTRS, **attrs}
         kwargs = {}
         for f in dataclasses.fields(cls):
-            if f.name in attrs or f.name in LEGACY_ATTRS:
-                value = attrs.get(f.name, LEGACY_ATTRS.get(f.name))
+            if f.name in attrs:
+                value = attrs[f.name]
                 kwargs[f.name] = type(f.default)(value.item() if hasattr(value, "item") else value)
         return cls(**kwargs)
 
