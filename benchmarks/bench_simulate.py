@@ -115,6 +115,8 @@ def scaling_table(sizes, models=("mean-field", "contact", "contact 2L")):
 def measure_one(n: int, model: str, law: str) -> dict:
     """One scaling-table measurement (for a subprocess running another revision's package)."""
     spec = SimulationSpec(n=n, dissipation=model, contact_law=law)
+    if law == "harmonic":  # table 2's system: LAMMPS's dt (the stiffer law is unstable at the default)
+        spec = spec.replace(dt=0.1)
     radii, positions, box_length = cached_packing(spec.replace(dissipation="mean-field"))
     cpu, wall, its = time_steps(Integrator(spec, radii, box_length), State.at_rest(positions),
                                 seconds=0.3 if model == "mean-field" else 0.6, repeats=5)
@@ -146,7 +148,7 @@ def run_measure(n: int, model: str, law: str, package_root: Path | None) -> dict
 def before_after_table(rev: str, rounds: int = 3):
     root = export_revision(rev)
     print(f"\n## 0. before ({rev}) / after (working tree), alpha = 10, phi = 0.93, {DEFAULTS};"
-          f" medians of {rounds} interleaved rounds, each a fresh process")
+          f" (harmonic: dt = 0.1); medians of {rounds} interleaved rounds, each a fresh process")
     configs = [(2500, "mean-field", "harmonic"), (2500, "mean-field", "durian"), (2500, "contact", "durian"),
                (10_000, "mean-field", "durian"), (10_000, "contact", "durian")]
     results = {c: {"before": [], "after": []} for c in configs}

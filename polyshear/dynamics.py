@@ -587,17 +587,24 @@ def _largest_square(w, limit2):
 
 @numba.njit(cache=True, error_model="numpy")
 def _move(xy, w, velocities, dt, rate, box_length):
-    """r += dt (u(y) + w) on the x, y rows, w into ``velocities``; whether a disk left [0, L)²."""
+    """r += dt (u(y) + w) on the x, y rows, w into ``velocities``; whether a disk left [0, L)².
+
+    Flat views and separate passes: with w[i, 0] indexing the loop did not vectorise
+    (4.3 against 1.5 µs at N = 2500, plus 0.9 µs for the copy).
+    """
+    n = xy.shape[1]
+    flat_w = w.reshape(2 * n)
+    flat_velocities = velocities.reshape(2 * n)
+    for k in range(2 * n):
+        flat_velocities[k] = flat_w[k]
+    x = xy[0]
+    y = xy[1]
     outside = 0
-    for i in range(xy.shape[1]):
-        wx = w[i, 0]
-        wy = w[i, 1]
-        velocities[i, 0] = wx
-        velocities[i, 1] = wy
-        x = xy[0, i] + dt * (rate * xy[1, i] + wx)
-        y = xy[1, i] + dt * wy
-        outside += not (0.0 <= x < box_length and 0.0 <= y < box_length)
-        xy[0, i] = x
-        xy[1, i] = y
+    for i in range(n):
+        new_x = x[i] + dt * (rate * y[i] + flat_w[2 * i])
+        new_y = y[i] + dt * flat_w[2 * i + 1]
+        outside += (new_x < 0.0) | (new_x >= box_length) | (new_y < 0.0) | (new_y >= box_length)
+        x[i] = new_x
+        y[i] = new_y
     return outside > 0
 

@@ -87,6 +87,31 @@ def _nearest(dx, dy, box_length, inverse, shift):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _keep_close(positions, radii, box_length, shift, skin, cand_i, cand_j, m, first, second, count):
+    """Append the candidates q < m with d < R_i + R_j + skin to the pairs (min, max) from
+    ``count`` on, growing the pair arrays if needed; returns (first, second, count)."""
+    if count + m > first.shape[0]:
+        capacity = 2 * (count + m)
+        grown = np.empty(capacity, dtype=np.int64)
+        grown[:count] = first[:count]
+        first = grown
+        grown = np.empty(capacity, dtype=np.int64)
+        grown[:count] = second[:count]
+        second = grown
+    inverse = 1.0 / box_length
+    for q in range(m):
+        i = cand_i[q]
+        j = cand_j[q]
+        dx, dy = _nearest(positions[i, 0] - positions[j, 0], positions[i, 1] - positions[j, 1], box_length,
+                          inverse, shift)
+        cut = radii[i] + radii[j] + skin
+        first[count] = min(i, j)
+        second[count] = max(i, j)
+        count += dx * dx + dy * dy < cut * cut
+    return first, second, count
+
+
+@numba.njit(cache=True, error_model="numpy")
 def build_kernel(positions, radii, rank, box_length, shift, skin):
     """Numba body of `build` (``rank`` from `size_rank`); also called inside step loops."""
     n = positions.shape[0]
@@ -108,16 +133,23 @@ def build_kernel(positions, radii, rank, box_length, shift, skin):
         items[fill[cell_of[i]]] = i
         fill[cell_of[i]] += 1
 
-    inverse = 1.0 / box_length
-    capacity = 8 * n + 16
-    first = np.empty(capacity, dtype=np.int64)
-    second = np.empty(capacity, dtype=np.int64)
-    # partners of one particle: appended without branches (the rank and distance tests
-    # are unpredictable), and the pair arrays grown only between particles (a growth
-    # inside the candidate loop costs reference counting on every candidate)
-    found = np.empty(n + 1, dtype=np.int64)
+    # Candidates (i, j), rank j < rank i, from every window into a buffer, then their
+    # distances in one flat loop. (Testing each candidate inside its window's short
+    # loop was 2x slower: every mispredicted loop exit discarded the distance work in
+    # flight.) Each j occurs at most once per window, so the buffer is processed
+    # whenever fewer than n slots are left.
+    size = 8 * n + 16
+    cand_i = np.empty(size, dtype=np.int64)
+    cand_j = np.empty(size, dtype=np.int64)
+    first = np.empty(size, dtype=np.int64)
+    second = np.empty(size, dtype=np.int64)
+    m = 0
     count = 0
     for i in range(n):
+        if m + n > size:
+            first, second, count = _keep_close(positions, radii, box_length, shift, skin, cand_i, cand_j, m,
+                                               first, second, count)
+            m = 0
         xi, yi, ri, rank_i = positions[i, 0], positions[i, 1], radii[i], rank[i]
         reach = 2.0 * ri + skin
         cy_lo = int(math.floor((yi - reach) / cell))
@@ -125,7 +157,6 @@ def build_kernel(positions, radii, rank, box_length, shift, skin):
         span_x = int(math.floor(2.0 * reach / cell)) + 2
         scan_all = cy_hi - cy_lo + 1 >= ncell or span_x >= ncell
         n_rows = ncell if scan_all else cy_hi - cy_lo + 1
-        n_found = 0
         for row in range(n_rows):
             if scan_all:
                 cyw = row
@@ -133,14 +164,18 @@ def build_kernel(positions, radii, rank, box_length, shift, skin):
                 width = ncell
             else:
                 cyu = cy_lo + row
-                ny = cyu // ncell
+                ny = (cyu >= ncell) - (cyu < 0)  # cyu // ncell: the window is narrower than the box
                 cyw = cyu - ny * ncell
                 xc = xi - ny * shift  # this row's image is displaced by ny·s
                 cx_lo = int(math.floor((xc - reach) / cell))
                 width = int(math.floor((xc + reach) / cell)) - cx_lo + 1  # < ncell here
             # the cells of a row are contiguous in ``items``: the window is one run of
             # them, or two when it wraps around x (no per-cell work)
-            lo = cx_lo % ncell
+            lo = cx_lo  # cx_lo % ncell without an integer division (~30 cycles, per row)
+            while lo < 0:
+                lo += ncell
+            while lo >= ncell:
+                lo -= ncell
             base = cyw * ncell
             for run in range(2):
                 if run == 0:
@@ -153,23 +188,11 @@ def build_kernel(positions, radii, rank, box_length, shift, skin):
                         break
                 for t in range(cell_start[base + a], cell_start[base + b]):
                     j = items[t]
-                    dx, dy = _nearest(xi - positions[j, 0], yi - positions[j, 1], box_length, inverse, shift)
-                    cut = ri + radii[j] + skin
-                    found[n_found] = j
-                    n_found += (rank[j] < rank_i) & (dx * dx + dy * dy < cut * cut)
-        if count + n_found > capacity:
-            capacity = 2 * (count + n_found)
-            grown = np.empty(capacity, dtype=np.int64)
-            grown[:count] = first[:count]
-            first = grown
-            grown = np.empty(capacity, dtype=np.int64)
-            grown[:count] = second[:count]
-            second = grown
-        for k in range(n_found):
-            j = found[k]
-            first[count] = min(i, j)
-            second[count] = max(i, j)
-            count += 1
+                    cand_i[m] = i
+                    cand_j[m] = j
+                    m += rank[j] < rank_i  # branch-free: the test is unpredictable
+    first, second, count = _keep_close(positions, radii, box_length, shift, skin, cand_i, cand_j, m,
+                                       first, second, count)
 
     # CSR by the lower index, each row sorted
     row_start = np.zeros(n + 1, dtype=np.int64)
