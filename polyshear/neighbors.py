@@ -42,6 +42,7 @@ from polyshear.errors import InputError
 # 6641 / 6915 / 7169 / 7695 listed pairs and 8.0 / 4.7 / 3.0 / 1.7 builds per 1000 steps;
 # 0.35-0.5 were the fastest, within noise (benchmarks/bench_simulate.py, table 6)
 DEFAULT_SKIN = 0.5
+RUN = 8  # items of a window's run copied with a fixed trip count (a run holds ~1.5 per cell)
 
 
 def check_box(radii: np.ndarray, box_length: float, skin: float) -> None:
@@ -92,10 +93,10 @@ def _keep_close(positions, radii, box_length, shift, skin, cand_i, cand_j, m, fi
     ``count`` on, growing the pair arrays if needed; returns (first, second, count)."""
     if count + m > first.shape[0]:
         capacity = 2 * (count + m)
-        grown = np.empty(capacity, dtype=np.int64)
+        grown = np.empty(capacity, dtype=np.uint32)
         grown[:count] = first[:count]
         first = grown
-        grown = np.empty(capacity, dtype=np.int64)
+        grown = np.empty(capacity, dtype=np.uint32)
         grown[:count] = second[:count]
         second = grown
     inverse = 1.0 / box_length
@@ -118,7 +119,7 @@ def build_kernel(positions, radii, rank, box_length, shift, skin):
     ncell = max(1, int(box_length / (2.0 + skin)))
     cell = box_length / ncell
     # counting sort of particles into cells (row-major), deterministic
-    cell_of = np.empty(n, dtype=np.int64)
+    cell_of = np.empty(n, dtype=np.int32)
     cell_start = np.zeros(ncell * ncell + 1, dtype=np.int64)
     for i in range(n):
         cx = min(int(positions[i, 0] / cell), ncell - 1)
@@ -128,7 +129,7 @@ def build_kernel(positions, radii, rank, box_length, shift, skin):
     for c in range(ncell * ncell):
         cell_start[c + 1] += cell_start[c]
     fill = cell_start[:-1].copy()
-    items = np.empty(n, dtype=np.int64)
+    items = np.zeros(n + RUN, dtype=np.uint32)  # padded: a window's run is read RUN items at a time
     for i in range(n):
         items[fill[cell_of[i]]] = i
         fill[cell_of[i]] += 1
@@ -138,15 +139,18 @@ def build_kernel(positions, radii, rank, box_length, shift, skin):
     # loop was 2x slower: every mispredicted loop exit discarded the distance work in
     # flight.) Each j occurs at most once per window, so the buffer is processed
     # whenever fewer than n slots are left.
-    size = 8 * n + 16
-    cand_i = np.empty(size, dtype=np.int64)
-    cand_j = np.empty(size, dtype=np.int64)
-    first = np.empty(size, dtype=np.int64)
-    second = np.empty(size, dtype=np.int64)
+    # 32-bit and about as long as the list (~3 pairs per disk at φ = 0.93): arrays past
+    # glibc's trim threshold were page-faulted in at every build (N = 10 000, 8n int64:
+    # ~0.5 ms of a 2.5 ms build)
+    size = 2 * n + RUN + 16
+    cand_i = np.empty(size, dtype=np.uint32)
+    cand_j = np.empty(size, dtype=np.uint32)
+    first = np.empty(4 * n + 16, dtype=np.uint32)
+    second = np.empty(4 * n + 16, dtype=np.uint32)
     m = 0
     count = 0
     for i in range(n):
-        if m + n > size:
+        if m + n + RUN > size:
             first, second, count = _keep_close(positions, radii, box_length, shift, skin, cand_i, cand_j, m,
                                                first, second, count)
             m = 0
@@ -186,11 +190,18 @@ def build_kernel(positions, radii, rank, box_length, shift, skin):
                     b = lo + width - ncell
                     if b <= 0:
                         break
-                for t in range(cell_start[base + a], cell_start[base + b]):
+                start = cell_start[base + a]
+                length = cell_start[base + b] - start
+                for u in range(RUN):  # a fixed trip count: no mispredicted loop exit
+                    j = items[start + u]
+                    cand_i[m] = i
+                    cand_j[m] = j
+                    m += (u < length) & (rank[j] < rank_i)  # branch-free: the tests are unpredictable
+                for t in range(start + RUN, start + length):  # the rest of a long run (large disks)
                     j = items[t]
                     cand_i[m] = i
                     cand_j[m] = j
-                    m += rank[j] < rank_i  # branch-free: the test is unpredictable
+                    m += rank[j] < rank_i
     first, second, count = _keep_close(positions, radii, box_length, shift, skin, cand_i, cand_j, m,
                                        first, second, count)
 
