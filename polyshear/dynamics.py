@@ -417,17 +417,16 @@ def solve_two_level(contact_i, contact_j, diag, rhs, w, residual, direction, pro
 
 @numba.njit(cache=True, error_model="numpy")
 def _step_velocities(xy, radii, box_length, shift, law, contact_model, b0, rate, tol, max_iter,
-                     first, partners, buffers, scratch, work, diag, velocities,
+                     first, partners, buffers, scratch, work, w, warm, diag,
                      check_deep, warm_start, jacobi, space, sweeps):
-    """Nonaffine velocities of this configuration into work[0] (the forces are work[1]).
+    """Nonaffine velocities of this configuration into ``w`` (N, 2) (the forces are work[1]).
 
     ``xy`` (2, N) holds the positions as x and y rows.
-    ``velocities`` is the warm start of the contact solve. Returns (status, iterations).
+    ``warm`` is the warm start of the contact solve. Returns (status, iterations).
     """
     count = partners.shape[0]  # the buffers may be longer than the list
     touching = buffers[0][:count]
     dy = buffers[1][:count]
-    w = work[0]
     forces = work[1]
     deep = forces_module.list_forces(xy[0], xy[1], radii, box_length, shift, first, partners, law,
                                      forces if contact_model else w, scratch, contact_model, touching, dy)
@@ -440,8 +439,8 @@ def _step_velocities(xy, radii, box_length, shift, law, contact_model, b0, rate,
     contact_i = buffers[2][:m]
     contact_j = buffers[3][:m]
     for i in range(w.shape[0]):
-        w[i, 0] = velocities[i, 0] if warm_start else 0.0
-        w[i, 1] = velocities[i, 1] if warm_start else 0.0
+        w[i, 0] = warm[i, 0] if warm_start else 0.0
+        w[i, 1] = warm[i, 1] if warm_start else 0.0
     if sweeps > 0 and coarse.build_coarse(xy, box_length, shift, contact_i, contact_j, diag[0], space):
         it = solve_two_level(contact_i, contact_j, diag[0], rhs, w, work[3], work[4], work[5], work[6], diag[1],
                              space, sweeps, tol, max_iter)
@@ -464,7 +463,8 @@ def _velocities_once(positions, radii, rank, box_length, shift, skin, law, conta
     xy[1] = positions[:, 1]
     return _step_velocities(xy, radii, box_length, shift, law, contact_model, b0, rate, tol, max_iter,
                             first, partners, buffers,
-                            np.empty((5, forces_module.BLOCK)), work, diag, velocities, False, True, True, space, sweeps)
+                            np.empty((5, forces_module.BLOCK)), work, work[0], velocities, diag, False, True, True,
+                            space, sweeps)
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -491,6 +491,12 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
     xy = np.empty((2, n))
     xy[0] = positions[:, 0]
     xy[1] = positions[:, 1]
+    xy_next = np.empty((2, n))
+    # double buffers, swapped after each good step (no copies): the positions, and the
+    # velocities (w of the last good step, the warm start) with work[0]
+    last = velocities
+    spare = work[0]
+    last_is_state = True
     status = 0
     done = n_steps
     for k in range(n_steps):
@@ -511,24 +517,26 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
             max_drift = 0.0
         status, it = _step_velocities(xy, radii, box_length, shift, law, contact_model, b0, rate, tol,
                                       max_iter, first, partners, buffers, scratch,
-                                      work, diag, velocities, True, warm_start, jacobi, space, sweeps)
+                                      work, spare, last, diag, True, warm_start, jacobi, space, sweeps)
         if status:
             done = k
             break
         iterations += it
-        w = work[0]
-        # check the whole step before moving anything
-        fastest, status = _largest_square(w, max_step2 / (dt * dt))
+        # the whole step is checked before it is taken: xy stays as it was on failure
+        outside, status = _move_checked(xy, xy_next, spare, dt, rate, box_length, max_step2 / (dt * dt))
         if status:
             done = k
             break
+        xy, xy_next = xy_next, xy
+        last, spare = spare, last
+        last_is_state = not last_is_state
         new_gamma = (step + 1) * strain_per_step
         crossed = int(math.floor(new_gamma) - math.floor(gamma))  # box.advance_strain: n_x += n_y
         if crossed != 0:
             for i in range(n):
                 images[i, 0] += crossed * images[i, 1]
         new_shift = _offset(new_gamma, box_length)
-        if _move(xy, w, velocities, dt, rate, box_length):
+        if outside:
             for i in range(n):  # rare: only then the image counts are touched
                 x = xy[0, i]
                 y = xy[1, i]
@@ -537,8 +545,10 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
                                                                     new_shift)
                     xy[0, i] = x
                     xy[1, i] = y
-        max_drift += dt * math.sqrt(fastest)
+        max_drift += dt * math.sqrt(_largest_square(last))
     _store_rows(xy, positions)
+    if not last_is_state:
+        velocities[:, :] = last
     return status, done, iterations, builds
 
 
@@ -550,61 +560,58 @@ def _store_rows(xy, positions):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _largest_square(w, limit2):
-    """(max |w_i|², status): status 0 if every |w_i|² <= limit2, else 1 (some w non-finite)
-    or 2 (too fast). Four running maxima break the dependency chain; a maximum does not
-    depend on the order."""
+def _largest_square(w):
+    """max_i |w_i|² (finite w), for the rebuild bound. Four running maxima break the
+    dependency chain (one was 2.9 against 1.2 µs at N = 2500); a maximum does not depend
+    on the order."""
+    n = w.shape[0]
+    flat_w = w.reshape(2 * n)
     b0 = 0.0
     b1 = 0.0
     b2 = 0.0
     b3 = 0.0
-    bad = 0
-    n = w.shape[0]
-    i = 0
-    while i + 4 <= n:
-        v0 = w[i, 0] * w[i, 0] + w[i, 1] * w[i, 1]
-        v1 = w[i + 1, 0] * w[i + 1, 0] + w[i + 1, 1] * w[i + 1, 1]
-        v2 = w[i + 2, 0] * w[i + 2, 0] + w[i + 2, 1] * w[i + 2, 1]
-        v3 = w[i + 3, 0] * w[i + 3, 0] + w[i + 3, 1] * w[i + 3, 1]
-        bad += (not v0 <= limit2) + (not v1 <= limit2) + (not v2 <= limit2) + (not v3 <= limit2)  # NaN counts
-        b0 = max(b0, v0)
-        b1 = max(b1, v1)
-        b2 = max(b2, v2)
-        b3 = max(b3, v3)
-        i += 4
-    while i < n:
-        v0 = w[i, 0] * w[i, 0] + w[i, 1] * w[i, 1]
-        bad += not v0 <= limit2
-        b0 = max(b0, v0)
-        i += 1
-    if bad:
-        for i in range(n):
-            if not (math.isfinite(w[i, 0]) and math.isfinite(w[i, 1])):
-                return math.inf, 1
-        return max(max(b0, b1), max(b2, b3)), 2
-    return max(max(b0, b1), max(b2, b3)), 0
+    tail = n - n % 4
+    for i in range(0, tail, 4):
+        k = 2 * i
+        b0 = max(b0, flat_w[k] * flat_w[k] + flat_w[k + 1] * flat_w[k + 1])
+        b1 = max(b1, flat_w[k + 2] * flat_w[k + 2] + flat_w[k + 3] * flat_w[k + 3])
+        b2 = max(b2, flat_w[k + 4] * flat_w[k + 4] + flat_w[k + 5] * flat_w[k + 5])
+        b3 = max(b3, flat_w[k + 6] * flat_w[k + 6] + flat_w[k + 7] * flat_w[k + 7])
+    for i in range(tail, n):
+        b0 = max(b0, flat_w[2 * i] * flat_w[2 * i] + flat_w[2 * i + 1] * flat_w[2 * i + 1])
+    return max(max(b0, b1), max(b2, b3))
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _move(xy, w, velocities, dt, rate, box_length):
-    """r += dt (u(y) + w) on the x, y rows, w into ``velocities``; whether a disk left [0, L)².
+def _move_checked(xy, xy_next, w, dt, rate, box_length, limit2):
+    """xy_next = xy + dt (u(y) + w) on x, y rows; returns (whether a disk left [0, L)², status):
+    status 0 if every |w_i|² <= limit2, else 1 (some w non-finite) or 2 (too fast), and
+    then xy_next is to be ignored.
 
-    Flat views and separate passes: with w[i, 0] indexing the loop did not vectorise
-    (4.3 against 1.5 µs at N = 2500, plus 0.9 µs for the copy).
+    One pass over flat views, with the check (a count, no running maximum): the move,
+    the check and the copy of w into the state were three passes and 4.3 + 1.5 + 0.9 µs
+    at N = 2500 (w[i, 0] indexing did not vectorise).
     """
     n = xy.shape[1]
     flat_w = w.reshape(2 * n)
-    flat_velocities = velocities.reshape(2 * n)
-    for k in range(2 * n):
-        flat_velocities[k] = flat_w[k]
     x = xy[0]
     y = xy[1]
+    x_next = xy_next[0]
+    y_next = xy_next[1]
     outside = 0
+    bad = 0
     for i in range(n):
-        new_x = x[i] + dt * (rate * y[i] + flat_w[2 * i])
-        new_y = y[i] + dt * flat_w[2 * i + 1]
+        wx = flat_w[2 * i]
+        wy = flat_w[2 * i + 1]
+        bad += not wx * wx + wy * wy <= limit2  # NaN counts
+        new_x = x[i] + dt * (rate * y[i] + wx)
+        new_y = y[i] + dt * wy
         outside += (new_x < 0.0) | (new_x >= box_length) | (new_y < 0.0) | (new_y >= box_length)
-        x[i] = new_x
-        y[i] = new_y
-    return outside > 0
-
+        x_next[i] = new_x
+        y_next[i] = new_y
+    if bad:
+        for k in range(2 * n):
+            if not math.isfinite(flat_w[k]):
+                return False, 1
+        return False, 2
+    return outside > 0, 0
