@@ -80,10 +80,10 @@ def build(positions, radii, box_length, shift, skin=DEFAULT_SKIN):
 @numba.njit(cache=True, inline="always")
 def _nearest(dx, dy, box_length, inverse, shift):
     """`box.minimum_image` with a multiplication instead of a division (the same image)."""
-    ny = math.floor(dy * inverse + 0.5)
+    ny = np.floor(dy * inverse + 0.5)  # a float (math.floor converts to int and back)
     dy -= ny * box_length
     dx -= ny * shift
-    dx -= math.floor(dx * inverse + 0.5) * box_length
+    dx -= np.floor(dx * inverse + 0.5) * box_length
     return dx, dy
 
 
@@ -100,15 +100,20 @@ def _keep_close(positions, radii, box_length, shift, skin, cand_i, cand_j, m, fi
         grown[:count] = second[:count]
         second = grown
     inverse = 1.0 / box_length
-    for q in range(m):
+    keep = np.empty(m, dtype=np.uint8)
+    for q in range(m):  # no loop-carried dependence: vectorises
         i = cand_i[q]
         j = cand_j[q]
         dx, dy = _nearest(positions[i, 0] - positions[j, 0], positions[i, 1] - positions[j, 1], box_length,
                           inverse, shift)
         cut = radii[i] + radii[j] + skin
+        keep[q] = dx * dx + dy * dy < cut * cut
+    for q in range(m):
+        i = cand_i[q]
+        j = cand_j[q]
         first[count] = min(i, j)
         second[count] = max(i, j)
-        count += dx * dx + dy * dy < cut * cut
+        count += keep[q]
     return first, second, count
 
 
