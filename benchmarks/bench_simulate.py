@@ -312,10 +312,11 @@ def two_level_table(sizes):
             g = max(1, int(box_length / side))
             block = (np.minimum((state.positions[:, 0] / box_length * g).astype(int), g - 1) * g
                      + np.minimum((state.positions[:, 1] / box_length * g).astype(int), g - 1))
-            p_matrix = scipy.sparse.coo_matrix((np.ones(n), (np.arange(n), block)), shape=(n, g * g)).tocsr()
+            _, block = np.unique(block, return_inverse=True)  # empty blocks out (else A_c is singular)
+            p_matrix = scipy.sparse.coo_matrix((np.ones(n), (np.arange(n), block)), shape=(n, block.max() + 1)).tocsr()
             coarse = scipy.linalg.cho_factor((p_matrix.T @ a @ p_matrix).toarray())
             its = pcg(lambda r, pm=p_matrix, c=coarse: r / diag[:, None] + pm @ scipy.linalg.cho_solve(c, pm.T @ r))
-            cells.append(f"{side:g} ({g * g}): {its}")
+            cells.append(f"{side:g} ({p_matrix.shape[1]}): {its}")
         print(f"{n:>7} {pcg(lambda r: r / diag[:, None]):>7}   " + "; ".join(cells))
 
 

@@ -24,7 +24,11 @@ Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
   iterations, 4.5x the cost). `polyshear.paired` measures what that does to the outputs
   from the same recorded states: at paper scale 1e-4 changes ⟨A₂,far⟩(R) by 2e-7,
   against a full run's statistical error of ~5e-5 (benchmarks/paired_windows.py).
-- the warm start cuts iterations 54 -> 8, the Jacobi preconditioner 12 -> 8.
+- the warm start cuts iterations 54 -> 8, the Jacobi preconditioner 12 -> 8. Extrapolating
+  it linearly, 2 w_{n-1} - w_{n-2}, was tried and left out: in runs that use it, w is
+  converged only just inside the tolerance and the extrapolation doubles that noise, so
+  two-level iterations went 10.0 -> 9.8 at dt = 0.4 (no faster, interleaved) and 5.7 -> 4.1
+  at dt = 0.1 (1.19x faster), against a second velocity array in the state and checkpoint.
 - iterations grow with N (Jacobi cannot reach long-wavelength modes: 8 at N = 2500,
   11-13 at 10 000, 15-20 at 40 000). ``preconditioner="two-level"`` (a `SimulationSpec` field)
   adds a coarse correction over square blocks of side 8 <R> (`polyshear.coarse`; A_c =

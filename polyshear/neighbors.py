@@ -39,8 +39,10 @@ import numpy as np
 from polyshear.errors import InputError
 
 # in <R>. Measured (mean-field, N = 2500, alpha = 10): skin 0.2 / 0.35 / 0.5 / 0.8 give
-# 6641 / 6915 / 7169 / 7695 listed pairs and 8.0 / 4.7 / 3.0 / 1.7 builds per 1000 steps;
-# 0.35-0.5 were the fastest, within noise (benchmarks/bench_simulate.py, table 6)
+# 6641 / 6915 / 7169 / 7695 listed pairs and 8.0 / 4.7 / 3.0 / 1.7 builds per 1000 steps
+# (benchmarks/bench_simulate.py, table 6). With the build at ~0.4 ms, interleaved runs
+# against skin 0.5 took 1.00-1.05x (0.3), 1.01x (0.4) and 1.01-1.02x (0.6) as long per step
+# at dt 0.1 (harmonic) and 0.4 (durian)
 DEFAULT_SKIN = 0.5
 RUN = 8  # items of a window's run copied with a fixed trip count (a run holds ~1.5 per cell)
 
