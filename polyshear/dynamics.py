@@ -279,16 +279,19 @@ def contact_system(first, partners, touching, dy, forces, b0, rate, diag, rhs, c
 def _subtract_adjacency(contact_i, contact_j, v, out):
     """out -= (contact adjacency) v, contacts in order.
 
-    (Keeping out_i in registers along a row was measured slower: the row-change branch
-    mispredicts, 2.1 vs 1.9 ms for 20 iterations at N = 10 000.)
+    Rows (x, y) as complex numbers: one 16-byte access each, the same bits, 1.21x faster
+    at N = 2500. (Measured slower: out_i kept in registers along a row, as the row-change
+    branch mispredicts, 2.1 vs 1.9 ms for 20 iterations at N = 10 000; a branch-free
+    restart of that row sum, 23 vs 11 µs at N = 2500; the contacts of each disk in rows of
+    6 slots (ELLPACK), 12 µs plus 25 µs per step to lay them out.)
     """
+    vc = v.reshape(v.size).view(np.complex128)
+    outc = out.reshape(out.size).view(np.complex128)
     for c in range(contact_i.shape[0]):
         i = contact_i[c]
         j = contact_j[c]
-        out[i, 0] -= v[j, 0]
-        out[i, 1] -= v[j, 1]
-        out[j, 0] -= v[i, 0]
-        out[j, 1] -= v[i, 1]
+        outc[i] -= vc[j]
+        outc[j] -= vc[i]
 
 
 @numba.njit(cache=True, error_model="numpy")
