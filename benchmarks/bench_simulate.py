@@ -204,7 +204,8 @@ def paper_run_table(rows):
     print(f"\n## 3. projected wall time of one paper-scale run (N = 2500, strain 10, rate 1e-4, {DEFAULTS})")
     spec = SimulationSpec(n=2500)
     steps = round(spec.strain / spec.strain_per_step)
-    for model in ("mean-field", "contact"):
+    contact = "contact 2L" if spec.preconditioner == "two-level" else "contact"  # the default's row of table 1
+    for model in ("mean-field", contact):
         if (2500, model) in rows:
             sec = rows[2500, model][0]
             print(f"{model:>11}: {steps} steps x {sec * 1e6:.1f} us = {steps * sec / 60:.1f} min"
