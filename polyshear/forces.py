@@ -167,12 +167,10 @@ def list_forces(x, y, radii, box_length, shift, first, partners, law, forces, sc
     overlapping by more than half their contact distance.
     """
     durian = 1.0 if law == 0 else 0.0
-    for i in range(forces.shape[0]):
-        forces[i, 0] = 0.0
-        forces[i, 1] = 0.0
     # (F_x, F_y) as one complex number: the scatter moves both in one 16-byte access
     # (componentwise sums, the same bits; 1.19x faster scatter at N = 2500)
     pair_force = forces.reshape(forces.size).view(np.complex128)
+    pair_force[:] = 0.0
     dx = scratch[0]
     dy = scratch[1]
     sigma = scratch[2]
