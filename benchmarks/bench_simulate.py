@@ -69,28 +69,35 @@ def timed(run, repeats: int):
     return float(np.median(cpu)), float(np.median(wall))
 
 
-def time_steps(integ: Integrator, state: State, seconds: float = 0.25, repeats: int = 7):
-    """(CPU s/step, wall s/step, CG iterations/step): medians over chunks of about ``seconds``."""
-    integ.advance(state, 5)  # compile / warm up
+def chunk_size(integ: Integrator, state: State, seconds: float) -> int:
+    """Warm up (compile) and return the number of steps that take about ``seconds``."""
+    integ.advance(state, 5)
     t = time.perf_counter()
     integ.advance(state, 20)
     per_step = max((time.perf_counter() - t) / 20, 1e-7)
-    chunk = max(10, int(seconds / per_step))
-    iterations = []
-
-    def run():
-        integ.advance(state, chunk)
-        iterations.append(integ.solver_iterations)
-
-    cpu, wall = timed(run, repeats)
-    return cpu / chunk, wall / chunk, sum(iterations) / (repeats * chunk)
+    return max(10, int(seconds / per_step))
 
 
-def scaling_table(sizes, models=("mean-field", "contact", "contact 2L")):
-    print(f"\n## 1. cost per step, alpha = 10, phi = 0.93, durian law, {DEFAULTS}")
+def time_chunk(integ: Integrator, state: State, chunk: int):
+    """(CPU s/step, wall s/step, CG iterations/step) of one chunk of steps."""
+    c, w = time.thread_time(), time.perf_counter()
+    integ.advance(state, chunk)
+    return (time.thread_time() - c) / chunk, (time.perf_counter() - w) / chunk, integ.solver_iterations / chunk
+
+
+def time_steps(integ: Integrator, state: State, seconds: float = 0.25, repeats: int = 7):
+    """(CPU s/step, wall s/step, CG iterations/step): medians over chunks of about ``seconds``."""
+    chunk = chunk_size(integ, state, seconds)
+    return tuple(float(v) for v in np.median([time_chunk(integ, state, chunk) for _ in range(repeats)], axis=0))
+
+
+def scaling_table(sizes, models=("mean-field", "contact", "contact 2L"), rounds: int = 7):
+    """Every (N, model) timed one chunk per round, round after round, so that a burst of load
+    on the shared machine hits all of them alike; the ratios are medians of per-round ratios."""
+    print(f"\n## 1. cost per step, alpha = 10, phi = 0.93, durian law, {DEFAULTS}; medians of {rounds} interleaved rounds")
     print(f"{'N':>7} {'model':>11} {'us/step':>10} {'(wall)':>9} {'ns/particle-step':>17} {'vs N=2500':>10}"
           f" {'contact/mf':>11} {'CG it/step':>11}")
-    rows = {}
+    runs = {}
     for n in sizes:
         spec = SimulationSpec(n=n)
         radii, positions, box_length = cached_packing(spec)
@@ -98,16 +105,23 @@ def scaling_table(sizes, models=("mean-field", "contact", "contact 2L")):
             integ = Integrator(spec.replace(dissipation=model.split()[0],
                                             preconditioner="two-level" if model.endswith("2L") else "jacobi"),
                                radii, box_length)
-            rows[n, model] = time_steps(integ, State.at_rest(positions),
-                                        seconds=0.3 if model == "mean-field" else 0.6, repeats=7 if n <= 10_000 else 5)
+            state = State.at_rest(positions)
+            runs[n, model] = (integ, state, chunk_size(integ, state, 0.3 if model == "mean-field" else 0.6))
+    times = {key: [] for key in runs}
+    for _ in range(rounds):
+        for key, (integ, state, chunk) in runs.items():
+            times[key].append(time_chunk(integ, state, chunk))
+    times = {key: np.array(v) for key, v in times.items()}  # (rounds, 3)
+    rows = {key: tuple(float(x) for x in np.median(v, axis=0)) for key, v in times.items()}
     for n in sizes:
         for model in models:
             sec, wall, its = rows[n, model]
-            per = sec / n
-            ref = rows[2500, model][0] / 2500 if (2500, model) in rows else float("nan")
-            ratio = (sec / rows[n, "mean-field"][0] if model.startswith("contact") and (n, "mean-field") in rows
-                     else float("nan"))
-            print(f"{n:>7} {model:>11} {sec * 1e6:>10.1f} {wall * 1e6:>9.1f} {per * 1e9:>17.2f} {per / ref:>10.2f}"
+            cpu = times[n, model][:, 0]
+            ref = (float(np.median(cpu / n / (times[2500, model][:, 0] / 2500))) if (2500, model) in times
+                   else float("nan"))
+            ratio = (float(np.median(cpu / times[n, "mean-field"][:, 0]))
+                     if model.startswith("contact") and (n, "mean-field") in times else float("nan"))
+            print(f"{n:>7} {model:>11} {sec * 1e6:>10.1f} {wall * 1e6:>9.1f} {sec / n * 1e9:>17.2f} {ref:>10.2f}"
                   f" {ratio:>11.2f} {its:>11.1f}")
     return rows
 
