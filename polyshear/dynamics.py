@@ -42,6 +42,10 @@ Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
   steps, medians of 5). It is also the more accurate at equal tolerance (paired windows:
   ⟨A₂,far⟩ changes 9e-8 against Jacobi's 2.4e-7), so it is the default. It falls back to
   Jacobi below 8 blocks per side (L < 64 <R>), and for a step whose coarse rows overflow.
+- cost of a contact step (two-level, N = 2500, interleaved with mean-field at dt = 0.1 /
+  0.2 / 0.4): 281 / 331 / 411 µs at 5.1 / 7.5 / 9.9 CG iterations, i.e. ~140 µs before the
+  first iteration (forces with the touching record, the system, A_c, the CG set-up: 3.4
+  mean-field steps) and ~27 µs per iteration; 6.8 / 8.1 / 9.5x a mean-field step.
 - b0/b = 0.01: the background drag takes 0.8 % of the dissipated power (b0/b = 0.1:
   6 %, 0.001: 0.08 %), so the paper's relative-velocity dissipation dominates, and the
   solve costs the same within noise from 0.1 to 0.001 (6.3 -> 8.7 CG iterations).

@@ -142,13 +142,12 @@ def build_kernel(positions, radii, rank, box_length, shift, skin):
         fill[cell_of[i]] += 1
 
     # Candidates (i, j), rank j < rank i, from every window into a buffer, then their
-    # distances in one flat loop. (Testing each candidate inside its window's short
-    # loop was 2x slower: every mispredicted loop exit discarded the distance work in
-    # flight.) Each j occurs at most once per window, so the buffer is processed
-    # whenever fewer than n slots are left.
-    # 32-bit and about as long as the list (~3 pairs per disk at φ = 0.93): arrays past
-    # glibc's trim threshold were page-faulted in at every build (N = 10 000, 8n int64:
-    # ~0.5 ms of a 2.5 ms build)
+    # distances in one flat loop (testing each inside its window's short loop was ~1.15x
+    # slower at N = 2500). Each j occurs at most once per window, so the buffer is
+    # processed whenever fewer than n + RUN slots are left. The scratch is 32-bit and
+    # about as long as the list (~3 pairs per disk at φ = 0.93): arrays past glibc's trim
+    # threshold were page-faulted in at every build (N = 10 000, 8n int64: ~0.5 ms of a
+    # 2.5 ms build).
     size = 2 * n + RUN + 16
     cand_i = np.empty(size, dtype=np.uint32)
     cand_j = np.empty(size, dtype=np.uint32)
