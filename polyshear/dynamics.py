@@ -50,9 +50,9 @@ Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
   6 %, 0.001: 0.08 %), so the paper's relative-velocity dissipation dominates, and the
   solve costs the same within noise from 0.1 to 0.001 (6.3 -> 8.7 CG iterations).
 - stability: from a relaxed packing (N = 1000, durian law) 3000 steps run at dt = 1.0
-  (mean-field) and dt = 2.0 (contact, two-level; 1.4 under Jacobi in an earlier
-  measurement); dt = 1.4 and 2.8 respectively blow up (benchmarks table 5). The default
-  dt = 0.4 is 2.5x (mean-field) and 5x (contact) inside the limit.
+  (mean-field) and dt = 2.0 (contact, two-level); dt = 1.4 and 2.8 respectively blow up
+  (benchmarks table 5). The default dt = 0.4 is 2.5x (mean-field) and 5x (contact)
+  inside the limit.
 
 Step n (strain γ_n = n·spec.strain_per_step, offset s_n): forces at (positions, s_n),
 then r_i += dt (u(y_i) + w_i), then the strain becomes γ_{n+1} (n_x += n_y when it
