@@ -33,8 +33,10 @@ class SimulationSpec:
     transient: float = 0.2
     # integration step (τ). 0.4: from the same recorded states (paper scale, α = 10), one
     # frame at dt = 0.4 changes ⟨Δr²_NA⟩(R) by 5e-4 relative and ⟨A₂,far⟩ by 2e-7 against
-    # dt = 0.05 — both far below a full run's statistical error (~1e-2, ~5e-5) — and runs
-    # 3.5x inside the contact model's stability limit (~1.4); benchmarks/paired_windows.py
+    # dt = 0.05 — both far below a full run's statistical error (~1e-2, ~5e-5)
+    # (benchmarks/paired_windows.py) — and is 5x inside the contact model's stability limit
+    # and 2.5x inside the mean-field one's (dt 2.0 and 1.0 run, 2.8 and 1.4 blow up:
+    # benchmarks/bench_simulate.py table 5)
     dt: float = 0.4
     dissipation: str = "contact"
     contact_law: str = "durian"
