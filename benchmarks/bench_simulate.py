@@ -190,15 +190,19 @@ def lammps_table(steps: int, baseline: tuple[str, Path] | None = None):
 
     spec = SimulationSpec(n=2500, dissipation="mean-field", contact_law="harmonic", dt=0.1)  # LAMMPS's dt
     radii, positions, box_length = cached_packing(spec)
+    integ, state = Integrator(spec, radii, box_length), State.at_rest(positions)
+    chunk = chunk_size(integ, state, 0.4)
     ours, theirs, old = [], [], []
-    for _ in range(5):  # interleaved, so all see the same machine load
-        ours.append(time_steps(Integrator(spec, radii, box_length), State.at_rest(positions), repeats=3)[:2])
+    for _ in range(9):  # interleaved round by round, so that both see the same machine load
+        ours.append(time_chunk(integ, state, chunk)[:2])
         theirs.append(lammps_peer.run_lammps(radii, positions, box_length, steps)[:2])
         if baseline is not None:
             r = run_measure(2500, "mean-field", "harmonic", baseline[1])
             old.append((r["cpu"], r["wall"]))
+    ours, theirs = np.array(ours), np.array(theirs)
     a, aw = np.median(ours, axis=0)
     b, bw = np.median(theirs, axis=0)
+    per_round = np.median(theirs / ours, axis=0)  # (CPU, wall): load bursts cancel within a round
     print(f"{'code':>22} {'us/step':>10} {'(wall)':>9} {'LAMMPS/this CPU':>16} {'(wall)':>7}")
     rows = [("polyshear", a, aw), ("LAMMPS", b, bw)]
     if baseline is not None:
@@ -206,7 +210,8 @@ def lammps_table(steps: int, baseline: tuple[str, Path] | None = None):
         rows.insert(1, (f"polyshear {baseline[0]}", o, ow))
     for name, c, w in rows:
         print(f"{name:>22} {c * 1e6:>10.1f} {w * 1e6:>9.1f} {b / c:>15.1f}x {bw / w:>6.1f}x")
-    print(f"LAMMPS / polyshear = {b / a:.1f}x (CPU), {bw / aw:.1f}x (wall)")
+    print(f"LAMMPS / polyshear = {b / a:.1f}x (CPU), {bw / aw:.1f}x (wall); median of the 9 rounds' ratios"
+          f" {per_round[0]:.1f}x (CPU), {per_round[1]:.1f}x (wall)")
     check = lammps_peer.trajectory_difference(radii, positions, box_length, 2000)
     print("same system? after 2000 steps: max |r_polyshear - r_LAMMPS| = {max_difference:.2e}, rms {rms_difference:.2e};"
           " rms nonaffine displacement {rms_nonaffine:.2e} (max {max_nonaffine:.2e}); LAMMPS tilt {lammps_tilt:.6f},"
