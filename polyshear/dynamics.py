@@ -504,6 +504,8 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
     xy[0] = positions[:, 0]
     xy[1] = positions[:, 1]
     xy_next = np.empty((2, n))
+    squares = np.empty(n)  # |w_i|² of the step, for the rebuild bound
+    largest_bits = np.empty(1, dtype=np.int64)
     # double buffers, swapped after each good step (no copies): the positions, and the
     # velocities (w of the last good step, the warm start) with work[0]
     last = velocities
@@ -535,7 +537,7 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
             break
         iterations += it
         # the whole step is checked before it is taken: xy stays as it was on failure
-        outside, status = _move_checked(xy, xy_next, spare, dt, rate, box_length, max_step2 / (dt * dt))
+        outside, status = _move_checked(xy, xy_next, spare, dt, rate, box_length, max_step2 / (dt * dt), squares)
         if status:
             done = k
             break
@@ -557,7 +559,7 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
                                                                     new_shift)
                     xy[0, i] = x
                     xy[1, i] = y
-        max_drift += dt * math.sqrt(_largest_square(last))
+        max_drift += dt * math.sqrt(_largest(squares, largest_bits))
     _store_rows(xy, positions)
     if not last_is_state:
         velocities[:, :] = last
@@ -572,33 +574,24 @@ def _store_rows(xy, positions):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _largest_square(w):
-    """max_i |w_i|² (finite w), for the rebuild bound. Four running maxima break the
-    dependency chain (one was 2.9 against 1.2 µs at N = 2500); a maximum does not depend
-    on the order."""
-    n = w.shape[0]
-    flat_w = w.reshape(2 * n)
-    b0 = 0.0
-    b1 = 0.0
-    b2 = 0.0
-    b3 = 0.0
-    tail = n - n % 4
-    for i in range(0, tail, 4):
-        k = 2 * i
-        b0 = max(b0, flat_w[k] * flat_w[k] + flat_w[k + 1] * flat_w[k + 1])
-        b1 = max(b1, flat_w[k + 2] * flat_w[k + 2] + flat_w[k + 3] * flat_w[k + 3])
-        b2 = max(b2, flat_w[k + 4] * flat_w[k + 4] + flat_w[k + 5] * flat_w[k + 5])
-        b3 = max(b3, flat_w[k + 6] * flat_w[k + 6] + flat_w[k + 7] * flat_w[k + 7])
-    for i in range(tail, n):
-        b0 = max(b0, flat_w[2 * i] * flat_w[2 * i] + flat_w[2 * i + 1] * flat_w[2 * i + 1])
-    return max(max(b0, b1), max(b2, b3))
+def _largest(squares, scratch):
+    """max of ``squares`` (N,) (finite, >= 0), for the rebuild bound: the largest bit
+    pattern read as int64, which orders non-negative doubles as their values do; an integer
+    maximum vectorises (a float one did not: 1.1 µs at N = 2500 as four running maxima,
+    2.9 µs as one). ``scratch`` (1,) int64."""
+    bits = squares.view(np.int64)
+    best = 0
+    for i in range(bits.shape[0]):
+        best = max(best, bits[i])
+    scratch[0] = best
+    return scratch.view(np.float64)[0]
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _move_checked(xy, xy_next, w, dt, rate, box_length, limit2):
-    """xy_next = xy + dt (u(y) + w) on x, y rows; returns (whether a disk left [0, L)², status):
-    status 0 if every |w_i|² <= limit2, else 1 (some w non-finite) or 2 (too fast), and
-    then xy_next is to be ignored.
+def _move_checked(xy, xy_next, w, dt, rate, box_length, limit2, squares):
+    """xy_next = xy + dt (u(y) + w) on x, y rows, |w_i|² into ``squares`` (N,); returns
+    (whether a disk left [0, L)², status): status 0 if every |w_i|² <= limit2, else 1 (some
+    w non-finite) or 2 (too fast), and then xy_next is to be ignored.
 
     One pass over flat views, with the check (a count, no running maximum): the move,
     the check and the copy of w into the state were three passes and 4.3 + 1.5 + 0.9 µs
@@ -615,7 +608,9 @@ def _move_checked(xy, xy_next, w, dt, rate, box_length, limit2):
     for i in range(n):
         wx = flat_w[2 * i]
         wy = flat_w[2 * i + 1]
-        bad += not wx * wx + wy * wy <= limit2  # NaN counts
+        square = wx * wx + wy * wy
+        squares[i] = square
+        bad += not square <= limit2  # NaN counts
         new_x = x[i] + dt * (rate * y[i] + wx)
         new_y = y[i] + dt * wy
         outside += (new_x < 0.0) | (new_x >= box_length) | (new_y < 0.0) | (new_y >= box_length)
