@@ -1,5 +1,8 @@
+import hypothesis.extra.numpy as hnp
+import hypothesis.strategies as st
 import numpy as np
 import pytest
+from hypothesis import given
 
 import reference
 from polyshear import box, dynamics
@@ -266,3 +269,23 @@ def test_two_level_split_and_restored_runs_give_the_same_bits():
 def test_unknown_preconditioner_is_refused():
     with pytest.raises(InputError, match="preconditioner"):
         SimulationSpec(**SMALL, preconditioner="multigrid")
+
+
+@given(hnp.arrays(np.float64, st.integers(1, 300), elements=st.floats(0.0, 1e300, allow_subnormal=True)))
+def test_largest_square_read_as_integers_is_the_float_maximum(squares):
+    # the rebuild bound reads non-negative doubles as int64 bit patterns
+    assert dynamics._largest(squares, np.empty(1, dtype=np.int64)) == squares.max()
+
+
+def test_move_check_refuses_a_step_and_leaves_the_positions():
+    xy = np.array([[1.0, 2.0, 3.0], [1.0, 1.0, 1.0]])
+    before = xy.copy()
+    xy_next, squares = np.empty_like(xy), np.empty(3)
+    for w, status in (([[0.0, 0.0], [np.nan, 0.0], [0.0, 0.0]], 1), ([[0.0, 0.0], [0.0, 3.0], [0.0, 0.0]], 2)):
+        outside, got = dynamics._move_checked(xy, xy_next, np.array(w), 0.1, 1e-4, 10.0, 4.0, squares)
+        assert got == status and not outside
+        np.testing.assert_array_equal(xy, before)
+    outside, got = dynamics._move_checked(xy, xy_next, np.array([[0.0, -1.0], [0.0, 0.0], [0.0, 0.0]]), 20.0, 0.0,
+                                          10.0, 4.0, squares)
+    assert got == 0 and outside and xy_next[1, 0] == -19.0
+    np.testing.assert_array_equal(squares, [1.0, 0.0, 0.0])
