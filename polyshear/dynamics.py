@@ -510,7 +510,6 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
     # velocities (w of the last good step, the warm start) with work[0]
     last = velocities
     spare = work[0]
-    last_is_state = True
     status = 0
     done = n_steps
     for k in range(n_steps):
@@ -543,7 +542,6 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
             break
         xy, xy_next = xy_next, xy
         last, spare = spare, last
-        last_is_state = not last_is_state
         new_gamma = (step + 1) * strain_per_step
         crossed = int(math.floor(new_gamma) - math.floor(gamma))  # box.advance_strain: n_x += n_y
         if crossed != 0:
@@ -561,8 +559,7 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
                     xy[1, i] = y
         max_drift += dt * math.sqrt(_largest(squares, largest_bits))
     _store_rows(xy, positions)
-    if not last_is_state:
-        velocities[:, :] = last
+    velocities[:, :] = last  # w of the last good step, whichever buffer holds it (a no-op if the state's)
     return status, done, iterations, builds
 
 
