@@ -81,7 +81,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from polyshear import box, coarse, neighbors
+from polyshear import box, coarse, gauss_seidel, neighbors
 from polyshear import forces as forces_module
 from polyshear.errors import InputError
 from polyshear.forces import law_code, pair_forces
@@ -154,7 +154,8 @@ class Integrator:
         self._rank = neighbors.size_rank(radii)
         self._sweeps = coarse.SWEEPS if spec.preconditioner == "two-level" else 0
         self._coarse = coarse.workspace(len(radii) if self._sweeps else 0, box_length)
-        self._work = np.zeros((7, len(radii), 2))  # w, forces, rhs, CG vectors: no per-step allocation
+        self._gauss_seidel = _gauss_seidel_workspace(len(radii) if spec.preconditioner == "gauss-seidel" else 0)
+        self._work = np.zeros((6, len(radii), 2))  # w, rhs, CG vectors: no per-step allocation
         self._zdiag = np.zeros((2, len(radii)))  # b0 + z_i and its inverse
         self.solver_iterations = 0  # total CG iterations of the last advance call (contact model)
         # solver choices, switchable only to measure what each buys (benchmarks/bench_simulate.py)
@@ -177,7 +178,7 @@ class Integrator:
             self.radii, self._rank, self.box_length, spec.strain_per_step, spec.dt_used, spec.strain_rate,
             self.law, self.skin, float(self.radii.max()), self.contact_model, spec.background_drag,
             spec.solver_tolerance, MAX_SOLVER_ITERATIONS, self._work, self._zdiag, self.warm_start, self.jacobi,
-            self._coarse, self._sweeps,
+            self._coarse, self._sweeps, self._gauss_seidel,
         )
         state.step = int(state.step) + int(done)
         self.solver_iterations = int(iterations)
@@ -211,10 +212,29 @@ class Integrator:
         status, it = _velocities_once(state.positions, self.radii, self._rank, self.box_length, s, self.skin,
                                       self.law, self.contact_model, spec.background_drag, spec.strain_rate,
                                       spec.solver_tolerance, MAX_SOLVER_ITERATIONS, state.velocities, work,
-                                      np.zeros((2, len(self.radii))), self._coarse, self._sweeps)
+                                      np.zeros((2, len(self.radii))), self._coarse, self._sweeps,
+                                      self._gauss_seidel)
         if status:
             raise UnstableError(f"{_REASONS[status]} at this state with {_dt_text(spec)}")
         return work[0].copy(), int(it)
+
+    def contact_system(self, state: State) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The contact solve's system at this state, as the step assembles it: diagonal
+        b0 + z_i (N,), right-hand side (N, 2) and the touching pairs (i, j), i < j, in
+        list order (m, 2) int64, the matrix being diag - adjacency (module doc)."""
+        self._check(state)
+        s = box.offset(strain(self.spec, state), self.box_length)
+        row_start, partners = neighbors.build_kernel(state.positions, self.radii, self._rank, self.box_length, s,
+                                                     self.skin)
+        first = neighbors.row_of_pairs(row_start)
+        n = len(self.radii)
+        diag, rhs = np.empty(n), np.empty((n, 2))
+        contact_i, contact_j = np.empty(len(partners), np.uint32), np.empty(len(partners), np.uint32)
+        xy = np.ascontiguousarray(state.positions.T)
+        _, m = contact_system(xy[0], xy[1], self.radii, self.box_length, s, first, partners, self.law,
+                              np.empty((5, forces_module.BLOCK)), self.spec.background_drag, self.spec.strain_rate,
+                              diag, rhs, contact_i, contact_j)
+        return diag, rhs, np.stack([contact_i[:m], contact_j[:m]], axis=1).astype(np.int64)
 
     def _observe(self, state: State):
         self._check(state)
@@ -244,40 +264,62 @@ def _offset(gamma, box_length):
     return s if s < box_length else 0.0
 
 
+def _gauss_seidel_workspace(n: int):
+    """Scratch of the Gauss–Seidel solve for n disks (n = 0: not used): row counts (n + 1,)
+    and the solver's vectors (5, n, 2)."""
+    return np.zeros(n + 1, dtype=np.int64), np.zeros((5, n, 2))
+
+
 @numba.njit(cache=True)
 def _pair_buffers(count):
-    """Per-pair scratch for ``count`` pairs (allocated only when a list is built): touching
-    flags, minimum-image Δy, and the contacts (i, j) of the contact model."""
+    """Per-pair scratch for ``count`` pairs (allocated only when a list is built): the
+    contacts (i, j) of the contact model, and the same contacts grouped by j
+    (`polyshear.gauss_seidel.transpose`), uint32."""
     m = max(count, 1)
-    return (np.empty(m), np.empty(m), np.empty(m, dtype=np.uint32), np.empty(m, dtype=np.uint32))
+    return (np.empty(m, dtype=np.uint32), np.empty(m, dtype=np.uint32), np.empty(m, dtype=np.uint32),
+            np.empty(m, dtype=np.uint32))
 
 
 @numba.njit(cache=True, error_model="numpy")
-def contact_system(first, partners, touching, dy, forces, b0, rate, diag, rhs, contact_i, contact_j):
-    """Diagonal b0 + z_i (N,) and right-hand side F_i + γ̇ Σ_j Δy_ji x̂ (N, 2) of the solve
-    (b = 1), and the touching pairs in list order into contact_i/j; returns their number.
+def contact_system(x, y, radii, box_length, shift, first, partners, law, scratch, b0, rate, diag, rhs,
+                   contact_i, contact_j):
+    """The solve's system in one pass over the listed pairs (b = 1): diagonal b0 + z_i
+    (N,), right-hand side F_i + γ̇ Σ_j Δy_ji x̂ (N, 2) and the touching pairs in list order
+    into contact_i/j. Returns (pairs overlapping by more than half σ, number of contacts).
 
-    ``dy`` holds the minimum-image y_i - y_j of each listed pair. Only the touching pairs
-    enter, in the same order whatever else the list holds, so the solve's bits do not
-    depend on when the list was built.
+    Positions as in `forces.list_forces`. Per pair, the force and the shear term enter
+    the right-hand side together, F_ij - γ̇ (y_i - y_j) x̂ on i and its opposite on j; a
+    pair that does not touch adds exact zeros and is not kept, so the system does not
+    depend on when the list was built. (Assembled apart, from a per-pair record the force
+    pass wrote, it cost 18 µs more a step at N = 2500.)
     """
-    for i in range(forces.shape[0]):
+    n = diag.shape[0]
+    total = rhs.reshape(2 * n).view(np.complex128)
+    for i in range(n):
         diag[i] = b0
-        rhs[i, 0] = forces[i, 0]
-        rhs[i, 1] = forces[i, 1]
+        total[i] = 0.0
+    dx, dy, sigma, fx, fy = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]
+    block = scratch.shape[1]
+    count = partners.shape[0]
+    deep = 0
     m = 0
-    for p in range(partners.shape[0]):
-        if touching[p] > 0.0:
-            i = first[p]
-            j = partners[p]
-            contact_i[m] = i
+    for p0 in range(0, count, block):
+        size = min(block, count - p0)
+        forces_module.gather_block(x, y, radii, first, partners, p0, size, dx, dy, sigma)
+        deep += forces_module.block_terms(dx, dy, sigma, size, box_length, shift, law, fx, fy)
+        for q in range(size):
+            i = first[p0 + q]
+            j = partners[p0 + q]
+            touch = sigma[q]
+            f = complex(fx[q] - rate * dy[q] * touch, fy[q])
+            total[i] += f
+            total[j] -= f
+            diag[i] += touch
+            diag[j] += touch
+            contact_i[m] = i  # written always, kept only if touching: no branch
             contact_j[m] = j
-            m += 1
-            diag[i] += 1.0
-            diag[j] += 1.0
-            rhs[i, 0] -= rate * dy[p]  # γ̇ (y_j - y_i)
-            rhs[j, 0] += rate * dy[p]
-    return m
+            m += touch > 0.0
+    return deep, m
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -430,34 +472,36 @@ def solve_two_level(contact_i, contact_j, diag, rhs, w, residual, direction, pro
 @numba.njit(cache=True, error_model="numpy")
 def _step_velocities(xy, radii, box_length, shift, law, contact_model, b0, rate, tol, max_iter,
                      first, partners, buffers, scratch, work, w, warm, diag,
-                     check_deep, warm_start, jacobi, space, sweeps):
-    """Nonaffine velocities of this configuration into ``w`` (N, 2) (the forces are work[1]).
+                     check_deep, warm_start, jacobi, space, sweeps, gs_space):
+    """Nonaffine velocities of this configuration into ``w`` (N, 2) (the contact right-hand side goes to work[1]).
 
     ``xy`` (2, N) holds the positions as x and y rows.
     ``warm`` is the warm start of the contact solve. Returns (status, iterations).
     """
-    count = partners.shape[0]  # the buffers may be longer than the list
-    touching = buffers[0][:count]
-    dy = buffers[1][:count]
-    forces = work[1]
-    deep = forces_module.list_forces(xy[0], xy[1], radii, box_length, shift, first, partners, law,
-                                     forces if contact_model else w, scratch, contact_model, touching, dy)
+    if not contact_model:  # b = 1: w = F
+        deep = forces_module.list_forces(xy[0], xy[1], radii, box_length, shift, first, partners, law, w, scratch)
+        return (3 if check_deep and deep > 0 else 0), 0
+    rhs = work[1]
+    deep, m = contact_system(xy[0], xy[1], radii, box_length, shift, first, partners, law, scratch, b0, rate, diag[0],
+                             rhs, buffers[0], buffers[1])
     if check_deep and deep > 0:
         return 3, 0
-    if not contact_model:  # b = 1: w = F, already in place
-        return 0, 0
-    rhs = work[2]
-    m = contact_system(first, partners, touching, dy, forces, b0, rate, diag[0], rhs, buffers[2], buffers[3])
-    contact_i = buffers[2][:m]
-    contact_j = buffers[3][:m]
+    contact_i = buffers[0][:m]
+    contact_j = buffers[1][:m]
     for i in range(w.shape[0]):
         w[i, 0] = warm[i, 0] if warm_start else 0.0
         w[i, 1] = warm[i, 1] if warm_start else 0.0
-    if sweeps > 0 and coarse.build_coarse(xy, box_length, shift, contact_i, contact_j, diag[0], space):
-        it = solve_two_level(contact_i, contact_j, diag[0], rhs, w, work[3], work[4], work[5], work[6], diag[1],
+    if gs_space[1].shape[1] > 0:
+        by_j_i = buffers[2][:m]
+        by_j_j = buffers[3][:m]
+        gauss_seidel.transpose(contact_i, contact_j, w.shape[0], gs_space[0], by_j_i, by_j_j)
+        it = gauss_seidel.solve_gauss_seidel(contact_i, contact_j, by_j_i, by_j_j, diag[0], diag[1], rhs, w,
+                                             gs_space[1], tol, max_iter)
+    elif sweeps > 0 and coarse.build_coarse(xy, box_length, shift, contact_i, contact_j, diag[0], space):
+        it = solve_two_level(contact_i, contact_j, diag[0], rhs, w, work[2], work[3], work[4], work[5], diag[1],
                              space, sweeps, tol, max_iter)
     else:
-        it = solve_nonaffine(contact_i, contact_j, diag[0], rhs, w, work[3], work[4], work[5], diag[1], tol,
+        it = solve_nonaffine(contact_i, contact_j, diag[0], rhs, w, work[2], work[3], work[4], diag[1], tol,
                              max_iter, jacobi)
     if it < 0:
         return 4, 0
@@ -466,7 +510,7 @@ def _step_velocities(xy, radii, box_length, shift, law, contact_model, b0, rate,
 
 @numba.njit(cache=True)
 def _velocities_once(positions, radii, rank, box_length, shift, skin, law, contact_model, b0, rate, tol,
-                     max_iter, velocities, work, diag, space, sweeps):
+                     max_iter, velocities, work, diag, space, sweeps, gs_space):
     row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length, shift, skin)
     first = neighbors.row_of_pairs(row_start)
     buffers = _pair_buffers(partners.shape[0])
@@ -476,13 +520,13 @@ def _velocities_once(positions, radii, rank, box_length, shift, skin, law, conta
     return _step_velocities(xy, radii, box_length, shift, law, contact_model, b0, rate, tol, max_iter,
                             first, partners, buffers,
                             np.empty((5, forces_module.BLOCK)), work, work[0], velocities, diag, False, True, True,
-                            space, sweeps)
+                            space, sweeps, gs_space)
 
 
 @numba.njit(cache=True, error_model="numpy")
 def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, box_length, strain_per_step, dt,
                     rate, law, skin, r_max, contact_model, b0, tol, max_iter, work, diag, warm_start, jacobi,
-                    space, sweeps):
+                    space, sweeps, gs_space):
     """The whole step loop. Returns (status, steps done, CG iterations, list builds).
 
     Inside the loop the positions live in ``xy`` (x and y rows, what the force gathers
@@ -528,9 +572,16 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
             build_step = step
             builds += 1
             max_drift = 0.0
-        status, it = _step_velocities(xy, radii, box_length, shift, law, contact_model, b0, rate, tol,
-                                      max_iter, first, partners, buffers, scratch,
-                                      work, spare, last, diag, True, warm_start, jacobi, space, sweeps)
+        if contact_model:
+            status, it = _step_velocities(xy, radii, box_length, shift, law, contact_model, b0, rate, tol,
+                                          max_iter, first, partners, buffers, scratch,
+                                          work, spare, last, diag, True, warm_start, jacobi, space, sweeps,
+                                          gs_space)
+        else:  # b = 1: w = F
+            it = 0
+            deep = forces_module.list_forces(xy[0], xy[1], radii, box_length, shift, first, partners, law, spare,
+                                             scratch)
+            status = 3 if deep > 0 else 0
         if status:
             done = k
             break

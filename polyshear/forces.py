@@ -157,14 +157,32 @@ def _block_terms(dx, dy, sigma, m, box_length, shift, durian, fx, fy):
     return deep
 
 
+@numba.njit(cache=True, inline="always")
+def gather_block(x, y, radii, first, partners, p0, m, dx, dy, sigma):
+    """Raw separations x_i - x_j, y_i - y_j and σ_ij of pairs p0 .. p0 + m into the buffers."""
+    for q in range(m):
+        i = first[p0 + q]
+        j = partners[p0 + q]
+        dx[q] = x[i] - x[j]
+        dy[q] = y[i] - y[j]
+        sigma[q] = radii[i] + radii[j]
+
+
+@numba.njit(cache=True, inline="always")
+def block_terms(dx, dy, sigma, m, box_length, shift, law, fx, fy):
+    """Pair forces of a gathered block into fx, fy; dy becomes the minimum-image y_i - y_j
+    and sigma the touching flag (1.0 / 0.0). Returns the number of pairs overlapping by
+    more than half their contact distance."""
+    return _block_terms(dx, dy, sigma, m, box_length, shift, 1.0 if law == 0 else 0.0, fx, fy)
+
+
 @numba.njit(cache=True, error_model="numpy")
-def list_forces(x, y, radii, box_length, shift, first, partners, law, forces, scratch, record, touching, dy_min):
+def list_forces(x, y, radii, box_length, shift, first, partners, law, forces, scratch):
     """Contact forces into ``forces`` (N, 2) from the pairs (first[p], partners[p]).
 
     ``x``, ``y`` (N,) are the coordinates as separate arrays (faster gathers).
-    ``scratch`` is (5, BLOCK). With ``record``, touching[p] (1.0 / 0.0) and the
-    minimum-image y_i - y_j of every pair are written too. Returns the number of pairs
-    overlapping by more than half their contact distance.
+    ``scratch`` is (5, BLOCK). Returns the number of pairs overlapping by more than half
+    their contact distance.
     """
     durian = 1.0 if law == 0 else 0.0
     # (F_x, F_y) as one complex number: the scatter moves both in one 16-byte access
@@ -192,10 +210,6 @@ def list_forces(x, y, radii, box_length, shift, first, partners, law, forces, sc
             f = complex(fx[q], fy[q])
             pair_force[first[p0 + q]] += f
             pair_force[partners[p0 + q]] -= f
-        if record:
-            for q in range(m):
-                touching[p0 + q] = sigma[q]
-                dy_min[p0 + q] = dy[q]
     return deep
 
 

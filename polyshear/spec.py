@@ -16,7 +16,7 @@ from polyshear.errors import InputError
 
 DISSIPATIONS = ("contact", "mean-field")
 CONTACT_LAWS = ("durian", "harmonic")
-PRECONDITIONERS = ("jacobi", "two-level")
+PRECONDITIONERS = ("jacobi", "two-level", "gauss-seidel")
 # values of fields added after files were first written, for files that lack them
 LEGACY_ATTRS = {"preconditioner": "jacobi"}
 
@@ -54,7 +54,7 @@ class SimulationSpec:
     # contact model: preconditioner of the velocity solve, "two-level" (polyshear.coarse)
     # or "jacobi". It changes the bits of a run, not its physics beyond the tolerance;
     # two-level: 1.3x faster per step at N = 2500, dt = 0.4 (see polyshear.dynamics)
-    preconditioner: str = "two-level"
+    preconditioner: str = "gauss-seidel"
 
     def __post_init__(self) -> None:
         validate(self)

@@ -195,18 +195,11 @@ def test_two_level_coarse_matrix_is_the_galerkin_product_of_the_contact_matrix(f
     L = integ.box_length
     shift = box.offset(dynamics.strain(spec, state), L)
     assert coarse.grid_side(L) >= coarse.MIN_GRID
-    row_start, partners = neighbors.build(state.positions, integ.radii, L, shift)
-    first = neighbors.row_of_pairs(row_start)
-    n, count = len(integ.radii), len(partners)
-    f, touching, dy = np.zeros((n, 2)), np.empty(count), np.empty(count)
-    forces.list_forces(state.positions[:, 0].copy(), state.positions[:, 1].copy(), integ.radii, L, shift, first,
-                       partners, 0, f, np.empty((5, forces.BLOCK)), True, touching, dy)
-    diag, rhs = np.zeros(n), np.zeros((n, 2))
-    ci, cj = np.empty(count, np.uint32), np.empty(count, np.uint32)
-    m = dynamics.contact_system(first, partners, touching, dy, f, spec.background_drag, spec.strain_rate, diag, rhs,
-                                ci, cj)
+    diag, _, contacts = integ.contact_system(state)
+    n = len(diag)
+    ci, cj = contacts[:, 0].astype(np.uint32), contacts[:, 1].astype(np.uint32)
     space = coarse.workspace(n, L)
-    assert coarse.build_coarse(np.ascontiguousarray(state.positions.T), L, shift, ci[:m], cj[:m], diag, space)
+    assert coarse.build_coarse(np.ascontiguousarray(state.positions.T), L, shift, ci, cj, diag, space)
     a, _, _ = reference.contact_system(state.positions, integ.radii, L, shift, spec.strain_rate, spec.background_drag)
     aggregate, _, cdiag, slot_block, slot_weight, slot_count = space[:6]
     blocks = len(cdiag)

@@ -111,11 +111,7 @@ def test_step_kernel_forces_equal_brute_force_alpha_10(fraction, law):
     row_start, partners = neighbors.build(positions, radii, box_length, shift)
     first = neighbors.row_of_pairs(row_start)
     got = np.empty_like(positions)
-    touching, dy = np.empty(len(partners)), np.empty(len(partners))
     forces.list_forces(positions[:, 0].copy(), positions[:, 1].copy(), radii, box_length, shift, first, partners,
-                       forces.law_code(law), got, np.empty((5, 64)), True, touching, dy)
+                       forces.law_code(law), got, np.empty((5, 64)))
     want, _, _ = reference.forces_energy_stress(positions, radii, box_length, shift, law)
     np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-12)
-    d = reference.nearest_images(positions, box_length, shift)[first, partners.astype(np.int64)]
-    np.testing.assert_array_equal(touching, (np.hypot(d[:, 0], d[:, 1]) < radii[first] + radii[partners]).astype(float))
-    np.testing.assert_allclose(dy, d[:, 1], atol=1e-12)

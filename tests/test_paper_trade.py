@@ -36,12 +36,14 @@ def test_paired_rows_cover_every_setting_against_the_reference(paired):
     assert tab["n_windows"] == 4 and math.isfinite(tab["run_msd_error"])
 
 
-@pytest.mark.parametrize("preconditioner, other", [("two-level", "jacobi"), ("jacobi", "two-level")])
-def test_the_paired_preconditioner_row_is_the_one_the_preset_does_not_use(preconditioner, other):
+@pytest.mark.parametrize("preconditioner", ["gauss-seidel", "two-level", "jacobi"])
+def test_the_paired_preconditioner_rows_are_the_ones_the_preset_does_not_use(preconditioner):
     settings = presets.resolve("quick", TINY + [f"preconditioner={preconditioner}"])
     variants = dict(trade.paired_variants(settings))
-    assert variants[f"preconditioner={other}"]["preconditioner"] == other
-    assert not any(name == f"preconditioner={preconditioner}" for name in variants)
+    others = [p for p in ("jacobi", "two-level", "gauss-seidel") if p != preconditioner]
+    for other in others:
+        assert variants[f"preconditioner={other}"]["preconditioner"] == other
+    assert sum(name.startswith("preconditioner=") for name in variants) == len(others)
 
 
 def test_paired_section_in_the_markdown(paired):

@@ -26,7 +26,7 @@ different trajectories, so their difference is mostly run-to-run scatter. The ``
 step instead re-runs ``paired_windows`` windows of the preset's α = 10 (and bidisperse)
 trajectory from
 the same recorded states under each setting — every ``paired_dt`` and
-``paired_tolerance`` value, the two-level preconditioner, the mean-field model and the
+``paired_tolerance`` value, the other preconditioners, the mean-field model and the
 preset's own (dt, tolerance) — against the most accurate (smallest dt, tightest
 tolerance), with paired jackknife errors over the windows. A setting's bias shows up
 there at a level far below the statistical error of a full run (which the table gives
@@ -73,9 +73,9 @@ def paired_variants(settings: Settings) -> list:
     out += [[f"dt={v:g}", {**ref, "dt": v}] for v in sorted(set(s.paired_dt)) if v != dt0]
     out += [[f"solver_tolerance={v:g}", {**ref, "solver_tolerance": v}]
             for v in sorted(set(s.paired_tolerance)) if v != tol0]
-    other = next(p for p in PRECONDITIONERS if p != s.preconditioner)  # the reference uses the preset's
-    out += [[f"preconditioner={other}", {**ref, "preconditioner": other}],
-            ["dissipation=mean-field", {"dt": dt0, "dissipation": "mean-field"}],
+    # the reference uses the preset's preconditioner; each other one gets a row
+    out += [[f"preconditioner={p}", {**ref, "preconditioner": p}] for p in PRECONDITIONERS if p != s.preconditioner]
+    out += [["dissipation=mean-field", {"dt": dt0, "dissipation": "mean-field"}],
             [f"preset (dt={s.dt:g}, tolerance={s.solver_tolerance:g})",
              {"dt": s.dt, "solver_tolerance": s.solver_tolerance, "dissipation": "contact"}]]
     return out
