@@ -4,13 +4,14 @@
 
 Tables (medians of repeated timed chunks, after a warm-up that includes compilation):
 1. µs per step and ns per particle-step, N = 1000 ... 40 000, α = 10, φ = 0.93, both
-   dissipation models (durian law), the contact model also under the two-level
-   preconditioner ("contact 2L", polyshear.coarse); per-particle cost relative to
+   dissipation models (durian law), the contact model under each preconditioner
+   ("contact GS" symmetric Gauss–Seidel, the default, polyshear.gauss_seidel; "contact 2L"
+   two-level, polyshear.coarse; "contact J" Jacobi); per-particle cost relative to
    N = 2500 and the contact / mean-field ratio.
 2. polyshear mean-field + harmonic against LAMMPS on the same relaxed N = 2500 packing
    (benchmarks/lammps_peer.py), with a check that both follow the same trajectory.
 3. Projected wall time of one paper-scale run (N = 2500, strain 10, the spec's default dt).
-4. Contact solve: warm start, Jacobi preconditioner and tolerance, each switched alone;
+4. Contact solve: warm start, preconditioner and tolerance, each switched alone;
    4b background drag; 4c iterations under a two-level (coarse-grid) preconditioner.
 5. Largest stable dt per model (short runs at growing dt until UnstableError).
 6. Verlet skin: pairs in the list against rebuilds.
@@ -91,7 +92,11 @@ def time_steps(integ: Integrator, state: State, seconds: float = 0.25, repeats: 
     return tuple(float(v) for v in np.median([time_chunk(integ, state, chunk) for _ in range(repeats)], axis=0))
 
 
-def scaling_table(sizes, models=("mean-field", "contact", "contact 2L"), rounds: int = 7):
+CONTACT_ROWS = {"gauss-seidel": "contact GS", "two-level": "contact 2L", "jacobi": "contact J"}
+PRECONDITIONER_OF_ROW = {row: p for p, row in CONTACT_ROWS.items()}
+
+
+def scaling_table(sizes, models=("mean-field", "contact GS", "contact 2L", "contact J"), rounds: int = 7):
     """Every (N, model) timed one chunk per round, round after round, so that a burst of load
     on the shared machine hits all of them alike; the ratios are medians of per-round ratios."""
     print(f"\n## 1. cost per step, alpha = 10, phi = 0.93, durian law, {DEFAULTS}; medians of {rounds} interleaved rounds")
@@ -101,9 +106,9 @@ def scaling_table(sizes, models=("mean-field", "contact", "contact 2L"), rounds:
     for n in sizes:
         spec = SimulationSpec(n=n)
         radii, positions, box_length = cached_packing(spec)
-        for model in models:  # "contact 2L": the contact model under the two-level preconditioner
+        for model in models:
             integ = Integrator(spec.replace(dissipation=model.split()[0],
-                                            preconditioner="two-level" if model.endswith("2L") else "jacobi"),
+                                            preconditioner=PRECONDITIONER_OF_ROW.get(model, spec.preconditioner)),
                                radii, box_length)
             state = State.at_rest(positions)
             runs[n, model] = (integ, state, chunk_size(integ, state, 0.3 if model == "mean-field" else 0.6))
@@ -223,7 +228,7 @@ def paper_run_table(rows):
     print(f"\n## 3. projected wall time of one paper-scale run (N = 2500, strain 10, rate 1e-4, {DEFAULTS})")
     spec = SimulationSpec(n=2500)
     steps = round(spec.strain / spec.strain_per_step)
-    contact = "contact 2L" if spec.preconditioner == "two-level" else "contact"  # the default's row of table 1
+    contact = CONTACT_ROWS[spec.preconditioner]  # the default's row of table 1
     for model in ("mean-field", contact):
         if (2500, model) in rows:
             sec = rows[2500, model][0]
@@ -232,20 +237,22 @@ def paper_run_table(rows):
 
 
 def solver_table(n: int):
-    print(f"\n## 4. contact solve, N = {n}, alpha = 10, Jacobi-preconditioned CG: what each choice buys"
-          " (one switched at a time; the two-level default in tables 1 and 4c)")
-    spec = SimulationSpec(n=n, dissipation="contact", preconditioner="jacobi")
+    print(f"\n## 4. contact solve, N = {n}, alpha = 10, CG: what each choice buys (one switched at a time"
+          " from the default: warm start, Gauss–Seidel, tolerance 1e-4)")
+    spec = SimulationSpec(n=n, dissipation="contact")
     radii, positions, box_length = cached_packing(spec.replace(dissipation="mean-field"))
     # start from a state already sheared a little, so that the warm start is realistic
     start = State.at_rest(positions)
     Integrator(spec, radii, box_length).advance(start, 1000)
     window = round(spec.record_every / spec.strain_per_step)  # one frame, Δγ = 0.005
     reference = None
-    print(f"{'variant':>34} {'CG it/step':>11} {'us/step':>10}   rms error of the frame's nonaffine displacement")
+    print(f"{'variant':>40} {'CG it/step':>11} {'us/step':>10}   rms error of the frame's nonaffine displacement")
     variants = [("tol 1e-10 (reference)", {"solver_tolerance": 1e-10}, True, True),
-                ("warm, Jacobi, tol 1e-4 (default)", {"solver_tolerance": 1e-4}, True, True),
+                ("warm, Gauss-Seidel, tol 1e-4 (default)", {"solver_tolerance": 1e-4}, True, True),
                 ("cold start (w0 = 0), tol 1e-4", {"solver_tolerance": 1e-4}, False, True),
-                ("no preconditioner, tol 1e-4", {"solver_tolerance": 1e-4}, True, False),
+                ("two-level, tol 1e-4", {"preconditioner": "two-level"}, True, True),
+                ("Jacobi, tol 1e-4", {"preconditioner": "jacobi"}, True, True),
+                ("no preconditioner, tol 1e-4", {"preconditioner": "jacobi"}, True, False),
                 ("tol 1e-3", {"solver_tolerance": 1e-3}, True, True),
                 ("tol 1e-5", {"solver_tolerance": 1e-5}, True, True),
                 ("tol 1e-6", {"solver_tolerance": 1e-6}, True, True),
@@ -263,7 +270,7 @@ def solver_table(n: int):
         else:
             rms_na = np.sqrt(np.mean(np.sum(reference**2, axis=1)))
             error = f"{np.sqrt(np.mean(np.sum((moved - reference) ** 2, axis=1))) / rms_na:.1e} of rms |dr_NA|"
-        print(f"{name:>34} {its:>11.1f} {cpu / window * 1e6:>10.1f}   {error}")
+        print(f"{name:>40} {its:>11.1f} {cpu / window * 1e6:>10.1f}   {error}")
 
 
 def background_drag_table(n: int):
@@ -287,26 +294,16 @@ def two_level_table(sizes):
     import scipy.linalg
     import scipy.sparse
 
-    from polyshear import dynamics, forces
     print("\n## 4c. contact solve: iterations with a coarse-grid (two-level) preconditioner, measured in SciPy")
     print(f"{'N':>7} {'Jacobi':>7}   two-level, block side in <R> (aggregates): iterations")
     for n in sizes:
         spec = SimulationSpec(n=n, dissipation="contact")
         radii, positions, box_length = cached_packing(spec.replace(dissipation="mean-field"))
         state = State.at_rest(positions)
-        Integrator(spec, radii, box_length).advance(state, 300)
-        shift = box.offset(strain(spec, state), box_length)
-        row_start, partners = neighbors.build(state.positions, radii, box_length, shift)
-        first = neighbors.row_of_pairs(row_start)
-        count = len(partners)
-        f, touching, dy = np.zeros((n, 2)), np.empty(count), np.empty(count)
-        forces.list_forces(state.positions[:, 0].copy(), state.positions[:, 1].copy(), radii, box_length, shift,
-                           first, partners, 0, f, np.empty((5, forces.BLOCK)), True, touching, dy)
-        diag, rhs = np.zeros(n), np.zeros((n, 2))
-        ci, cj = np.empty(count, np.uint32), np.empty(count, np.uint32)
-        m = dynamics.contact_system(first, partners, touching, dy, f, spec.background_drag, spec.strain_rate,
-                                    diag, rhs, ci, cj)
-        ci, cj = ci[:m].astype(np.int64), cj[:m].astype(np.int64)
+        integ = Integrator(spec, radii, box_length)
+        integ.advance(state, 300)
+        diag, rhs, contacts = integ.contact_system(state)
+        ci, cj, m = contacts[:, 0], contacts[:, 1], len(contacts)
         adjacency = scipy.sparse.coo_matrix((np.ones(m), (ci, cj)), shape=(n, n))
         a = (scipy.sparse.diags(diag) - adjacency - adjacency.T).tocsr()
 

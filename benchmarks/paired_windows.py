@@ -32,12 +32,8 @@ PAPER_WINDOWS = 1960
 KNOBS = {
     "dt (tolerance 1e-6)": {f"dt {v:g}": {"dt": v, "solver_tolerance": 1e-6} for v in (0.05, 0.1, 0.2, 0.4, 0.8)},
     "tolerance (dt 0.4)": {f"tol {v:g}": {"dt": 0.4, "solver_tolerance": v} for v in (1e-10, 1e-6, 1e-5, 1e-4, 1e-3)},
-    "preconditioner (dt 0.4)": {
-        "jacobi 1e-6": {"dt": 0.4, "solver_tolerance": 1e-6, "preconditioner": "jacobi"},
-        "jacobi 1e-4": {"dt": 0.4, "solver_tolerance": 1e-4, "preconditioner": "jacobi"},
-        "two-level 1e-6": {"dt": 0.4, "solver_tolerance": 1e-6, "preconditioner": "two-level"},
-        "two-level 1e-4": {"dt": 0.4, "solver_tolerance": 1e-4, "preconditioner": "two-level"},
-    },
+    "preconditioner (dt 0.4)": {f"{p} {v:g}": {"dt": 0.4, "solver_tolerance": v, "preconditioner": p}
+                                for p in ("gauss-seidel", "two-level", "jacobi") for v in (1e-6, 1e-4)},
     "dissipation (dt 0.4)": {"contact 1e-6": {"dt": 0.4, "solver_tolerance": 1e-6},
                              "contact 1e-4": {"dt": 0.4, "solver_tolerance": 1e-4},
                              "mean-field": {"dt": 0.4, "dissipation": "mean-field"}},

@@ -12,23 +12,39 @@ time τ = b<R>/k). Explicit (forward Euler) steps of ``spec.dt_used``:
       (b0 + b z_i) w_i - b Σ_j w_j = F_i + b γ̇ Σ_j Δy_ji x̂ ,
   z_i the number of contacts of i and Δy_ji = y_j - y_i the minimum-image separation,
   which carries the velocity jump γ̇L of images across the y boundary. It is solved by
-  conjugate gradients with the two-level preconditioner below (or the Jacobi one,
-  ``preconditioner="jacobi"``), warm-started from the
-  previous step's w (``State.velocities``), to relative residual
-  ``spec.solver_tolerance`` (‖r‖ <= tol·‖rhs‖). Only touching pairs enter, in list order.
+  conjugate gradients under the ``spec.preconditioner``: symmetric Gauss–Seidel (the
+  default, `polyshear.gauss_seidel`), two-level (`polyshear.coarse`) or Jacobi,
+  warm-started from the previous step's w (``State.velocities``), to relative residual
+  ``spec.solver_tolerance`` (‖r‖ <= tol·‖rhs‖). Only touching pairs enter, in list order;
+  the system is assembled in the same pass over the list as the forces.
 
 Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
-- tolerance (default 1e-4, see `polyshear.spec`): 8 CG iterations per step at dt = 0.1
-  (21 at dt = 0.4), and one frame's (Δγ = 0.005) nonaffine displacements differ from a
-  1e-10 solve by 4e-4 of their rms (1e-3: 4e-3 at 2 iterations; 1e-6: 2e-6 at 42
-  iterations, 4.5x the cost). `polyshear.paired` measures what that does to the outputs
-  from the same recorded states: at paper scale 1e-4 changes ⟨A₂,far⟩(R) by 2e-7,
-  against a full run's statistical error of ~5e-5 (benchmarks/paired_windows.py).
-- the warm start cuts iterations 54 -> 8, the Jacobi preconditioner 12 -> 8. Extrapolating
+- tolerance (default 1e-4, see `polyshear.spec`): at dt = 0.4, 7.7 Gauss–Seidel CG
+  iterations per step, and one frame's (Δγ = 0.005) nonaffine displacements differ from
+  a 1e-10 solve by 2.9e-4 of their rms (1e-3: 2.2e-3 at 2.4 iterations and 0.53x the
+  cost; 1e-6: 1.2e-5 at 23.7 iterations, 2.4x the cost; benchmarks table 4).
+  `polyshear.paired` measures what that does to the outputs from the same recorded
+  states: at paper scale 1e-4 changes ⟨A₂,far⟩(R) by 2.9e-7 and 1e-3 by 2.2e-6, against
+  a full run's statistical error of 6.8e-5 (`python -m polyshear.paper`, trade.md).
+- the warm start cuts iterations 24 -> 7.7 (Gauss–Seidel, table 4; under Jacobi
+  54 -> 8 at dt = 0.1), the Jacobi preconditioner 24 -> 17, Gauss–Seidel to 7.7. Extrapolating
   it linearly, 2 w_{n-1} - w_{n-2}, was tried and left out: in runs that use it, w is
   converged only just inside the tolerance and the extrapolation doubles that noise, so
   two-level iterations went 10.0 -> 9.8 at dt = 0.4 (no faster, interleaved) and 5.7 -> 4.1
   at dt = 0.1 (1.19x faster), against a second velocity array in the state and checkpoint.
+- the preconditioner. Symmetric Gauss–Seidel (SSOR at ω = 1, disk-index order) is the
+  default since version 0.2: in interleaved runs at dt = 0.4 it took 7.1 / 8.9 / 10.4 /
+  9.4 CG iterations per step at N = 1000 / 2500 / 10 000 / 40 000, against 9.4 / 10.8 /
+  12.0 / 11.2 for two-level, and the step was 1.23 / 1.14 / 1.14 / 1.14x as fast (at
+  N = 2500 and dt = 0.1: 3.9 against 5.9 iterations, 1.27x). Each iteration is two
+  passes over the contacts and three over the disks, 27.5 µs at N = 2500 (the triangular
+  solves 9.4 and 8.0 µs), about what a two-level iteration costs, and it needs no coarse
+  matrix. Measured on states from two-level runs it looked better than it is (6.3
+  against 9.4 iterations): the error a Gauss–Seidel solve leaves behind is smoother, and
+  the next step starts from it. Correcting that warm start on the coarse blocks first
+  (an exact-ish coarse solve of its residual) left 8.1 instead of 8.4 iterations, not
+  worth its cost; a V-cycle (Gauss–Seidel smoothing around the coarse solve) needs 3-5
+  iterations on those states but each costs two Gauss–Seidel iterations.
 - iterations grow with N (Jacobi cannot reach long-wavelength modes: 8 at N = 2500,
   11-13 at 10 000, 15-20 at 40 000). ``preconditioner="two-level"`` (a `SimulationSpec` field)
   adds a coarse correction over square blocks of side 8 <R> (`polyshear.coarse`; A_c =
@@ -40,19 +56,22 @@ Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
   iterations per step on a sheared α = 10 packing) and the step is 1.37x (α = 10) and
   1.30x (α = 2) as fast at N = 2500, 1.04-1.22x at N = 3098 (interleaved runs of 2000
   steps, medians of 5). It is also the more accurate at equal tolerance (paired windows:
-  ⟨A₂,far⟩ changes 9e-8 against Jacobi's 2.4e-7), so it is the default. It falls back to
+  ⟨A₂,far⟩ changes 9e-8 against Jacobi's 2.4e-7), so it was the default until 0.2. It falls back to
   Jacobi below 8 blocks per side (L < 64 <R>), and for a step whose coarse rows overflow.
-- cost of a contact step (two-level, N = 2500, interleaved with mean-field at dt = 0.1 /
-  0.2 / 0.4): 281 / 331 / 411 µs at 5.1 / 7.5 / 9.9 CG iterations, i.e. ~140 µs before the
-  first iteration (forces with the touching record, the system, A_c, the CG set-up: 3.4
-  mean-field steps) and ~27 µs per iteration; 6.8 / 8.1 / 9.5x a mean-field step.
+- cost of a contact step (Gauss–Seidel, N = 2500, interleaved with mean-field at dt =
+  0.1 / 0.2 / 0.4): 211 / 261 / 345 µs at 3.9 / 6.0 / 8.9 CG iterations, i.e. ~108 µs
+  before the first iteration (forces and system in one pass, the transposed contacts,
+  the CG set-up: 2.7 mean-field steps) and ~27 µs per iteration; 5.7 / 7.0 / 8.4x a
+  mean-field step (two-level: 7.2 / 8.7 / 9.6x at 5.9 / 8.3 / 10.8 iterations; under
+  0.1.0, before the system moved into the force pass, 6.8 / 8.1 / 9.5x).
 - b0/b = 0.01: the background drag takes 0.8 % of the dissipated power (b0/b = 0.1:
   6 %, 0.001: 0.08 %), so the paper's relative-velocity dissipation dominates, and the
   solve costs the same within noise from 0.1 to 0.001 (6.3 -> 8.7 CG iterations).
 - stability: from a relaxed packing (N = 1000, durian law) 3000 steps run at dt = 1.0
-  (mean-field) and dt = 2.0 (contact, two-level); dt = 1.4 and 2.8 respectively blow up
-  (benchmarks table 5). The default dt = 0.4 is 2.5x (mean-field) and 5x (contact)
-  inside the limit.
+  (mean-field) and dt = 1.4 (contact, Gauss–Seidel); dt = 1.4 (at step 8) and 2.0 (at
+  step 1598) respectively blow up (benchmarks table 5; under two-level the contact model
+  ran at 2.0 and blew up at 2.8). The default dt = 0.4 is 2.5x (mean-field) and 3.5x
+  (contact) inside the limit.
 
 Step n (strain γ_n = n·spec.strain_per_step, offset s_n): forces at (positions, s_n),
 then r_i += dt (u(y_i) + w_i), then the strain becomes γ_{n+1} (n_x += n_y when it
@@ -291,7 +310,7 @@ def contact_system(x, y, radii, box_length, shift, first, partners, law, scratch
     the right-hand side together, F_ij - γ̇ (y_i - y_j) x̂ on i and its opposite on j; a
     pair that does not touch adds exact zeros and is not kept, so the system does not
     depend on when the list was built. (Assembled apart, from a per-pair record the force
-    pass wrote, it cost 18 µs more a step at N = 2500.)
+    pass wrote, the step cost 13 µs more at N = 2500: interleaved, two-level, dt 0.1 and 0.4.)
     """
     n = diag.shape[0]
     total = rhs.reshape(2 * n).view(np.complex128)

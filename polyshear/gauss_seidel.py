@@ -8,15 +8,19 @@ one -1 per contact and side, b = 1), for both columns (x, y) of w at once. Split
     M = C D⁻¹ Cᵀ ,
 
 a fixed SPD operator, so PCG stays valid, and its bits depend only on the contacts.
-PCG under M is PCG on Â = C⁻¹ A C⁻ᵀ under D (Â is similar to M⁻¹A up to D), run here in
-those variables (Eisenstat 1981, "Efficient implementation of a class of preconditioned
-conjugate gradient methods"), because then an iteration needs no product with A:
+Since M⁻¹A = C⁻ᵀ D C⁻¹ A is similar to D Â with Â = C⁻¹ A C⁻ᵀ, PCG under M is PCG on Â
+with D in the place of M⁻¹. It is run in those variables (Eisenstat 1981, "Efficient
+implementation of a class of preconditioned conjugate gradient methods", SIAM J. Sci.
+Stat. Comput. 2, 1), because then an iteration needs no product with A:
 
-    t = C⁻ᵀ p̂ ,   Â p̂ = t + C⁻¹ (p̂ - D t) ,   w += α t ,
+    t = C⁻ᵀ p̂ ,   Â p̂ = t + C⁻¹ (p̂ - D t) ,   w += α t ,   r̂ -= α Â p̂ ,
 
-two triangular solves over the contacts and nothing else. The residual r = rhs - A w of the
-stopping rule (‖r‖ <= tol·‖rhs‖, as for the other preconditioners) is carried along too,
-r -= α A t with A t = p̂ + L t, L t scattered in the same pass as the forward solve.
+two triangular solves over the contacts and passes over the disks. The stopping rule is
+the other preconditioners' (‖r‖ <= tol·‖rhs‖, r = rhs - A w), with r = C r̂ one more pass
+over the contacts: ‖r‖² is predicted as κ ρ (ρ = r̂ᵀ D r̂, κ their ratio at the last
+check) and r is formed only once the prediction meets the goal. (Checking at every
+iteration gave the same iteration counts; carrying r along, r -= α (p̂ + L t), cost
+~6 µs an iteration at N = 2500.)
 
 Both triangular solves are flat loops over the contacts that scatter (x_j += ... x_i):
 the forward one over the contacts in list order (i ascending), the backward one over a

@@ -32,11 +32,11 @@ class SimulationSpec:
     record_every: float = 0.005
     transient: float = 0.2
     # integration step (τ). 0.4: from the same recorded states (paper scale, α = 10), one
-    # frame at dt = 0.4 changes ⟨Δr²_NA⟩(R) by 5e-4 relative and ⟨A₂,far⟩ by 2e-7 against
-    # dt = 0.05 — both far below a full run's statistical error (~1e-2, ~5e-5)
-    # (benchmarks/paired_windows.py) — and is 5x inside the contact model's stability limit
-    # and 2.5x inside the mean-field one's (dt 2.0 and 1.0 run, 2.8 and 1.4 blow up:
-    # benchmarks/bench_simulate.py table 5)
+    # frame at dt = 0.4 changes ⟨Δr²_NA⟩(R) by 5.8e-4 relative and ⟨A₂,far⟩ by 9e-7 against
+    # dt = 0.05 — both far below a full run's statistical error (1.2e-2, 6.8e-5)
+    # (the paper's trade study, benchmarks/paired_windows.py) — and is 3.5x inside the
+    # contact model's stability limit and 2.5x inside the mean-field one's (dt 1.4 and 1.0
+    # run, 2.0 and 1.4 blow up: benchmarks/bench_simulate.py table 5)
     dt: float = 0.4
     dissipation: str = "contact"
     contact_law: str = "durian"
@@ -47,13 +47,16 @@ class SimulationSpec:
     # (0.1: 6 %), and the velocity solve costs the same within noise from 0.1 to 0.001
     background_drag: float = 0.01
     # contact model: relative residual at which the velocity solve stops. 1e-4: from the
-    # same recorded states one frame at 1e-4 changes ⟨Δr²_NA⟩(R) by 5e-5 relative and
-    # ⟨A₂,far⟩ by 2e-7 against 1e-10 (1e-3: 7e-4 and 3e-6), while 1e-6 costs 2-3x more
-    # per step (benchmarks/paired_windows.py, benchmarks/bench_simulate.py table 4)
+    # same recorded states one frame at 1e-4 changes ⟨Δr²_NA⟩(R) by 4e-5 relative and
+    # ⟨A₂,far⟩ by 3e-7 against 1e-8 (1e-3: 3.3e-4 and 2.2e-6, at 0.53x the cost per step),
+    # while 1e-6 costs 2.4x more per step (the paper's trade study,
+    # benchmarks/paired_windows.py, benchmarks/bench_simulate.py table 4)
     solver_tolerance: float = 1e-4
-    # contact model: preconditioner of the velocity solve, "two-level" (polyshear.coarse)
-    # or "jacobi". It changes the bits of a run, not its physics beyond the tolerance;
-    # two-level: 1.3x faster per step at N = 2500, dt = 0.4 (see polyshear.dynamics)
+    # contact model: preconditioner of the velocity solve, "gauss-seidel" (symmetric,
+    # polyshear.gauss_seidel), "two-level" (polyshear.coarse) or "jacobi". It changes the
+    # bits of a run, not its physics beyond the tolerance; at N = 2500, dt = 0.4 the step
+    # is 1.14x faster under gauss-seidel than under two-level, which is 1.3x faster than
+    # under jacobi (see polyshear.dynamics)
     preconditioner: str = "gauss-seidel"
 
     def __post_init__(self) -> None:
