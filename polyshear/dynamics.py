@@ -44,7 +44,8 @@ Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
   the next step starts from it. Correcting that warm start on the coarse blocks first
   (an exact-ish coarse solve of its residual) left 8.1 instead of 8.4 iterations, not
   worth its cost; a V-cycle (Gauss–Seidel smoothing around the coarse solve) needs 3-5
-  iterations on those states but each costs two Gauss–Seidel iterations.
+  iterations on those states but each costs two Gauss–Seidel iterations; SSOR at
+  ω = 1.2 took 8.5 instead of 8.8 iterations, each dearer (one more term in two passes).
 - iterations grow with N (Jacobi cannot reach long-wavelength modes: 8 at N = 2500,
   11-13 at 10 000, 15-20 at 40 000). ``preconditioner="two-level"`` (a `SimulationSpec` field)
   adds a coarse correction over square blocks of side 8 <R> (`polyshear.coarse`; A_c =
