@@ -199,12 +199,7 @@ def list_forces(x, y, radii, box_length, shift, first, partners, law, forces, sc
     deep = 0
     for p0 in range(0, count, block):
         m = min(block, count - p0)
-        for q in range(m):
-            i = first[p0 + q]
-            j = partners[p0 + q]
-            dx[q] = x[i] - x[j]
-            dy[q] = y[i] - y[j]
-            sigma[q] = radii[i] + radii[j]
+        gather_block(x, y, radii, first, partners, p0, m, dx, dy, sigma)
         deep += _block_terms(dx, dy, sigma, m, box_length, shift, durian, fx, fy)
         for q in range(m):
             f = complex(fx[q], fy[q])
