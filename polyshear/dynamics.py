@@ -490,17 +490,16 @@ def solve_two_level(contact_i, contact_j, diag, rhs, w, residual, direction, pro
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _step_velocities(xy, radii, box_length, shift, law, contact_model, b0, rate, tol, max_iter,
-                     first, partners, buffers, scratch, work, w, warm, diag,
-                     check_deep, warm_start, jacobi, space, sweeps, gs_space):
-    """Nonaffine velocities of this configuration into ``w`` (N, 2) (the contact right-hand side goes to work[1]).
+def _contact_velocities(xy, radii, box_length, shift, law, b0, rate, tol, max_iter,
+                        first, partners, buffers, scratch, work, w, warm, diag,
+                        check_deep, warm_start, jacobi, space, sweeps, gs_space):
+    """Nonaffine velocities of the contact model at this configuration into ``w`` (N, 2)
+    (the right-hand side goes to work[1]). The mean-field w = F/b is `forces.list_forces`
+    itself.
 
     ``xy`` (2, N) holds the positions as x and y rows.
-    ``warm`` is the warm start of the contact solve. Returns (status, iterations).
+    ``warm`` is the warm start of the solve. Returns (status, iterations).
     """
-    if not contact_model:  # b = 1: w = F
-        deep = forces_module.list_forces(xy[0], xy[1], radii, box_length, shift, first, partners, law, w, scratch)
-        return (3 if check_deep and deep > 0 else 0), 0
     rhs = work[1]
     deep, m = contact_system(xy[0], xy[1], radii, box_length, shift, first, partners, law, scratch, b0, rate, diag[0],
                              rhs, buffers[0], buffers[1])
@@ -537,10 +536,12 @@ def _velocities_once(positions, radii, rank, box_length, shift, skin, law, conta
     xy = np.empty((2, positions.shape[0]))
     xy[0] = positions[:, 0]
     xy[1] = positions[:, 1]
-    return _step_velocities(xy, radii, box_length, shift, law, contact_model, b0, rate, tol, max_iter,
-                            first, partners, buffers,
-                            np.empty((5, forces_module.BLOCK)), work, work[0], velocities, diag, False, True, True,
-                            space, sweeps, gs_space)
+    scratch = np.empty((5, forces_module.BLOCK))
+    if not contact_model:  # b = 1: w = F
+        forces_module.list_forces(xy[0], xy[1], radii, box_length, shift, first, partners, law, work[0], scratch)
+        return 0, 0
+    return _contact_velocities(xy, radii, box_length, shift, law, b0, rate, tol, max_iter, first, partners, buffers,
+                               scratch, work, work[0], velocities, diag, False, True, True, space, sweeps, gs_space)
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -593,10 +594,9 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
             builds += 1
             max_drift = 0.0
         if contact_model:
-            status, it = _step_velocities(xy, radii, box_length, shift, law, contact_model, b0, rate, tol,
-                                          max_iter, first, partners, buffers, scratch,
-                                          work, spare, last, diag, True, warm_start, jacobi, space, sweeps,
-                                          gs_space)
+            status, it = _contact_velocities(xy, radii, box_length, shift, law, b0, rate, tol, max_iter, first,
+                                             partners, buffers, scratch, work, spare, last, diag, True,
+                                             warm_start, jacobi, space, sweeps, gs_space)
         else:  # b = 1: w = F
             it = 0
             deep = forces_module.list_forces(xy[0], xy[1], radii, box_length, shift, first, partners, law, spare,

@@ -184,7 +184,6 @@ def list_forces(x, y, radii, box_length, shift, first, partners, law, forces, sc
     ``scratch`` is (5, BLOCK). Returns the number of pairs overlapping by more than half
     their contact distance.
     """
-    durian = 1.0 if law == 0 else 0.0
     # (F_x, F_y) as one complex number: the scatter moves both in one 16-byte access
     # (componentwise sums, the same bits; 1.19x faster scatter at N = 2500)
     pair_force = forces.reshape(forces.size).view(np.complex128)
@@ -200,7 +199,7 @@ def list_forces(x, y, radii, box_length, shift, first, partners, law, forces, sc
     for p0 in range(0, count, block):
         m = min(block, count - p0)
         gather_block(x, y, radii, first, partners, p0, m, dx, dy, sigma)
-        deep += _block_terms(dx, dy, sigma, m, box_length, shift, durian, fx, fy)
+        deep += block_terms(dx, dy, sigma, m, box_length, shift, law, fx, fy)
         for q in range(m):
             f = complex(fx[q], fy[q])
             pair_force[first[p0 + q]] += f

@@ -173,7 +173,7 @@ def solve_gauss_seidel(contact_i, contact_j, by_j_i, by_j_j, diag, inverse, rhs,
 
 @numba.njit(cache=True, error_model="numpy")
 def _residual_norm2(contact_i, contact_j, diag, rh, scratch):
-    """‖C r̂‖², the residual's norm from r̂; ``scratch`` (N,) complex, left zeroed."""
+    """‖C r̂‖², the residual's norm from r̂; ``scratch`` (N,) complex (overwritten with L r̂)."""
     n = rh.shape[0]
     for i in range(n):
         scratch[i] = 0.0
