@@ -12,7 +12,8 @@ Tables (medians of repeated timed chunks, after a warm-up that includes compilat
    (benchmarks/lammps_peer.py), with a check that both follow the same trajectory.
 3. Projected wall time of one paper-scale run (N = 2500, strain 10, the spec's default dt).
 4. Contact solve: warm start, preconditioner and tolerance, each switched alone;
-   4b background drag; 4c iterations under a two-level (coarse-grid) preconditioner.
+   4b background drag; 4c iterations under a two-level (coarse-grid) preconditioner;
+   4d iterations on steps where the contact set changed, and what better warm starts buy.
 5. Largest stable dt per model (short runs at growing dt until UnstableError).
 6. Verlet skin: pairs in the list against rebuilds.
 0. With ``--baseline REV``: before / after, the package at git revision REV (exported
@@ -337,6 +338,75 @@ def two_level_table(sizes):
         print(f"{n:>7} {pcg(lambda r: r / diag[:, None]):>7}   " + "; ".join(cells))
 
 
+def warm_start_table(cases=((2500, 0.1, 200), (2500, 0.4, 200), (10_000, 0.4, 100))):
+    """Where the contact solve's iterations go: steps whose contact set changed against
+    steps whose did not, under better warm starts than the last w, each carrying its own
+    history along one default trajectory (the package's Gauss–Seidel PCG and stopping rule;
+    SciPy for the projections). A bound on what a warm start could buy, not a kernel."""
+    import scipy.sparse
+    import scipy.sparse.linalg
+
+    from polyshear import gauss_seidel
+
+    print("\n## 4d. contact solve: CG iterations on steps with and without a change of the contact set,"
+          " by warm start (from strain 0.3, tolerance 1e-4, Gauss–Seidel)")
+    print(f"{'N':>6} {'dt':>4} {'changed':>8}  {'warm start':>58} {'all':>6} {'changed':>8} {'unchanged':>10}")
+    # (name, changes of w to project on, block side of the coefficients or None, exact response)
+    variants = (("the last w (the default)", 0, None, False),
+                ("+ the A-norm-best step along its last change", 1, None, False),
+                ("+ the same with one coefficient per 16 <R> block", 1, 16.0, False),
+                ("+ along its last 3 changes", 3, None, False),
+                ("+ that, and the exact response to new and lost contacts", 3, None, True))
+    for n, dt, steps in cases:
+        spec = SimulationSpec(n=n, dissipation="contact", dt=dt)
+        radii, positions, box_length = cached_packing(SimulationSpec(n=n))
+        integ = Integrator(spec, radii, box_length)
+        state = State.at_rest(positions)
+        integ.advance(state, round(0.3 / spec.strain_per_step))
+        past = [[state.velocities.copy()] for _ in variants]
+        its = [[] for _ in variants]
+        changed, own, previous = [], [], None
+        vectors, counts = np.zeros((5, n, 2)), np.zeros(n + 1, np.int64)
+        for _ in range(steps):
+            diag, rhs, contacts = integ.contact_system(state)
+            ci, cj = contacts[:, 0].astype(np.uint32), contacts[:, 1].astype(np.uint32)
+            by_j_i, by_j_j = np.empty_like(ci), np.empty_like(cj)
+            gauss_seidel.transpose(ci, cj, n, counts, by_j_i, by_j_j)
+            adjacency = scipy.sparse.coo_matrix((np.ones(len(ci)), (ci, cj)), shape=(n, n))
+            a = (scipy.sparse.diags(diag) - adjacency - adjacency.T).tocsr()
+            change = None if previous is None else a - previous
+            changed.append(change is not None and change.nnz > 0)
+            previous = a
+            for k, (_, history, side, exact) in enumerate(variants):
+                h = past[k]
+                w = h[-1].copy()
+                if history and len(h) > 1:  # Galerkin: the best w_n + D c in the A-norm
+                    r = rhs - a @ w
+                    changes = [h[-q] - h[-q - 1] for q in range(1, min(history, len(h) - 1) + 1)]
+                    g = 1 if side is None else max(1, int(box_length / side))
+                    cell = np.minimum((state.positions / box_length * g).astype(int), g - 1)
+                    block = cell[:, 0] * g + cell[:, 1]
+                    for c in range(2):
+                        d = scipy.sparse.hstack([scipy.sparse.csr_matrix((v[:, c], (np.arange(n), block)),
+                                                                         shape=(n, g * g)) for v in changes]).tocsc()
+                        gram = (d.T @ a @ d).toarray()
+                        w[:, c] += d @ np.linalg.lstsq(gram, d.T @ r[:, c], rcond=None)[0]
+                if exact and changed[-1]:  # the response to -(A_n - A_{n-1}) w, solved directly
+                    w += scipy.sparse.linalg.splu(a.tocsc()).solve(np.ascontiguousarray(-(change @ w)))
+                its[k].append(gauss_seidel.solve_gauss_seidel(ci, cj, by_j_i, by_j_j, diag, np.empty(n), rhs, w,
+                                                              vectors, spec.solver_tolerance, 1000))
+                h.append(w)
+                del h[:-5]
+            integ.advance(state, 1)
+            own.append(integ.solver_iterations)
+        mask = np.array(changed)
+        for k, (name, *_) in enumerate(variants):
+            it = np.array(its[k], dtype=float)
+            print(f"{n:>6} {dt:>4g} {mask.mean():>8.0%}  {name:>58} {it.mean():>6.2f} {it[mask].mean():>8.2f}"
+                  f" {it[~mask].mean() if (~mask).any() else float('nan'):>10.2f}")
+        print(f"{'':>20}  {'(the integrator itself)':>58} {np.mean(own):>6.2f}")
+
+
 def nonaffine_displacement(start: State, end: State, spec: SimulationSpec, box_length: float) -> np.ndarray:
     """Δr_NA = Δu - Δγ·u_y(start) x̂ from unwrapped positions u (box.py), (N, 2)."""
     u0 = box.unwrap(start.positions, start.images, box_length, box.offset(strain(spec, start), box_length))
@@ -425,6 +495,7 @@ def main() -> None:
         solver_table(2500)
         background_drag_table(2500)
         two_level_table([1000, 2500, 10_000])
+        warm_start_table()
     if "dt" in only:
         stable_dt_table(1000, 3000)
     if "skin" in only:

@@ -27,11 +27,27 @@ Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
   states: at paper scale 1e-4 changes ⟨A₂,far⟩(R) by 2.9e-7 and 1e-3 by 2.2e-6, against
   a full run's statistical error of 6.8e-5 (`python -m polyshear.paper`, trade.md).
 - the warm start cuts iterations 24 -> 7.7 (Gauss–Seidel, table 4; under Jacobi
-  54 -> 8 at dt = 0.1), the Jacobi preconditioner 24 -> 17, Gauss–Seidel to 7.7. Extrapolating
-  it linearly, 2 w_{n-1} - w_{n-2}, was tried and left out: in runs that use it, w is
-  converged only just inside the tolerance and the extrapolation doubles that noise, so
-  two-level iterations went 10.0 -> 9.8 at dt = 0.4 (no faster, interleaved) and 5.7 -> 4.1
-  at dt = 0.1 (1.19x faster), against a second velocity array in the state and checkpoint.
+  54 -> 8 at dt = 0.1), the Jacobi preconditioner 24 -> 17, Gauss–Seidel to 7.7. Where
+  the remaining iterations go (table 4d): to the steps whose contact set changed, 70 % of
+  them at N = 2500 and dt = 0.4 (23 % at dt = 0.1, 99 % at N = 10 000). A contact that
+  forms or breaks switches a drag on or off, which puts a dipole into the residual whose response
+  reaches far: 9.9 iterations on those steps, 6.8 on the others. Better starts were
+  measured and left out, as none pays at the default dt and N >= 10 000:
+  - extrapolating, 2 w_{n-1} - w_{n-2}: the jump in w at a contact change does not repeat,
+    so a fixed step overshoots; two-level iterations went 10.0 -> 9.8 at dt = 0.4 (no
+    faster) and 5.7 -> 4.1 at dt = 0.1 (1.19x).
+  - the A-norm-best step along the last change, w_n + c (w_n - w_{n-1}) with c = dᵀr / dᵀAd
+    per column: 8.97 -> 8.03 iterations at N = 2500 (dt = 0.1: 4.27 -> 2.93), 10.37 -> 9.97 at
+    10 000. In the kernel (sums over disks and contacts, one more pass over the contacts,
+    and w_{n-1} kept in the state and checkpoint) the step was 1.049x / 1.146x as fast at
+    N = 2500, dt = 0.4 / 0.1, and 0.980x / 0.965x at N = 10 000 / 40 000, dt = 0.4
+    (interleaved, medians of ratios). One coefficient per 16 <R> block: 7.62 and 8.96
+    iterations, but a block Gram matrix to build and solve every step; the last three
+    changes: 7.47 and 9.65.
+  - a bound: adding the exact response to the step's new and lost contacts still leaves
+    5.0 iterations at N = 2500, dt = 0.4 (7.2 at 10 000). With ~108 µs before the first
+    iteration and ~27 µs per iteration (below) that is ~6x a mean-field step, so no start
+    brings the contact step to 5x at this tolerance and dt.
 - the preconditioner. Symmetric Gauss–Seidel (SSOR at ω = 1, disk-index order) is the
   default since version 0.2: in interleaved runs at dt = 0.4 it took 7.1 / 8.9 / 10.4 /
   9.4 CG iterations per step at N = 1000 / 2500 / 10 000 / 40 000, against 9.4 / 10.8 /
@@ -46,6 +62,10 @@ Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
   worth its cost; a V-cycle (Gauss–Seidel smoothing around the coarse solve) needs 3-5
   iterations on those states but each costs two Gauss–Seidel iterations; SSOR at
   ω = 1.2 took 8.5 instead of 8.8 iterations, each dearer (one more term in two passes).
+  Incomplete-Cholesky pivots in place of D (M = (P+L) P⁻¹ (P+U), the same passes, one
+  more to form P and one more term in the forward solve): 8.09 instead of 8.55 iterations
+  with P_i = d_i - Σ_{k<i~k} 1/P_k, and worse with the row sums kept (modified IC: 28.8;
+  relaxed at 0.9 / 0.95: 10.0 / 11.4), too little to pay for the pass.
 - iterations grow with N (Jacobi cannot reach long-wavelength modes: 8 at N = 2500,
   11-13 at 10 000, 15-20 at 40 000). ``preconditioner="two-level"`` (a `SimulationSpec` field)
   adds a coarse correction over square blocks of side 8 <R> (`polyshear.coarse`; A_c =
