@@ -48,6 +48,14 @@ Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
     5.0 iterations at N = 2500, dt = 0.4 (7.2 at 10 000). With ~108 µs before the first
     iteration and ~27 µs per iteration (below) that is ~6x a mean-field step, so no start
     brings the contact step to 5x at this tolerance and dt.
+  - A itself only changes when a contact forms or breaks (b = 1 for any overlap), by
+    ±(e_i - e_j)(e_i - e_j)ᵀ, so a sparse LDLᵀ factor could be kept exact by rank-1
+    updates and replace CG. Measured in Numba on SuperLU's minimum-degree ordering
+    (N = 2500: 31 000 entries in L; 10 000: 165 000): the two triangular solves take 118
+    and 695 µs, an update or downdate 9.6 and 42 µs (drift 6e-16 after 800). That is a
+    step of ~200 µs at N = 2500, ~5x mean-field, before ordering and factoring anew at
+    every list build (a geometric nested dissection doubled the fill) and with bits that
+    depend on where the factor was built; left out.
 - the preconditioner. Symmetric Gauss–Seidel (SSOR at ω = 1, disk-index order) is the
   default since version 0.2: in interleaved runs at dt = 0.4 it took 7.1 / 8.9 / 10.4 /
   9.4 CG iterations per step at N = 1000 / 2500 / 10 000 / 40 000, against 9.4 / 10.8 /
