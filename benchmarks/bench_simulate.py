@@ -288,6 +288,21 @@ def background_drag_table(n: int):
         print(f"{b0:>8g} {its:>11.1f} {cpu * 1e6:>10.1f} {share:>30.2%}")
 
 
+def sparse_system(diag, contacts):
+    """The contact solve's matrix diag - adjacency as SciPy CSR (`Integrator.contact_system`)."""
+    import scipy.sparse
+
+    n = len(diag)
+    adjacency = scipy.sparse.coo_matrix((np.ones(len(contacts)), (contacts[:, 0], contacts[:, 1])), shape=(n, n))
+    return (scipy.sparse.diags(diag) - adjacency - adjacency.T).tocsr()
+
+
+def block_index(positions, box_length: float, g: int) -> np.ndarray:
+    """Index of each disk's square block on a g x g grid over the box."""
+    cell = np.minimum((positions / box_length * g).astype(int), g - 1)
+    return cell[:, 0] * g + cell[:, 1]
+
+
 def two_level_table(sizes):
     """CG iterations (tolerance 1e-4, warm start) of the step's contact solve under Jacobi and
     under an additive two-level preconditioner D^-1 + P A_c^-1 P^T (P: square spatial blocks,
@@ -304,9 +319,7 @@ def two_level_table(sizes):
         integ = Integrator(spec, radii, box_length)
         integ.advance(state, 300)
         diag, rhs, contacts = integ.contact_system(state)
-        ci, cj, m = contacts[:, 0], contacts[:, 1], len(contacts)
-        adjacency = scipy.sparse.coo_matrix((np.ones(m), (ci, cj)), shape=(n, n))
-        a = (scipy.sparse.diags(diag) - adjacency - adjacency.T).tocsr()
+        a = sparse_system(diag, contacts)
 
         def pcg(precondition):
             w = state.velocities.copy()
@@ -328,8 +341,7 @@ def two_level_table(sizes):
         cells = []
         for side in (5.0, 8.0, 12.0, 20.0):
             g = max(1, int(box_length / side))
-            block = (np.minimum((state.positions[:, 0] / box_length * g).astype(int), g - 1) * g
-                     + np.minimum((state.positions[:, 1] / box_length * g).astype(int), g - 1))
+            block = block_index(state.positions, box_length, g)
             _, block = np.unique(block, return_inverse=True)  # empty blocks out (else A_c is singular)
             p_matrix = scipy.sparse.coo_matrix((np.ones(n), (np.arange(n), block)), shape=(n, block.max() + 1)).tocsr()
             coarse = scipy.linalg.cho_factor((p_matrix.T @ a @ p_matrix).toarray())
@@ -372,8 +384,7 @@ def warm_start_table(cases=((2500, 0.1, 200), (2500, 0.4, 200), (10_000, 0.4, 10
             ci, cj = contacts[:, 0].astype(np.uint32), contacts[:, 1].astype(np.uint32)
             by_j_i, by_j_j = np.empty_like(ci), np.empty_like(cj)
             gauss_seidel.transpose(ci, cj, n, counts, by_j_i, by_j_j)
-            adjacency = scipy.sparse.coo_matrix((np.ones(len(ci)), (ci, cj)), shape=(n, n))
-            a = (scipy.sparse.diags(diag) - adjacency - adjacency.T).tocsr()
+            a = sparse_system(diag, contacts)
             change = None if previous is None else a - previous
             changed.append(change is not None and change.nnz > 0)
             previous = a
@@ -384,8 +395,7 @@ def warm_start_table(cases=((2500, 0.1, 200), (2500, 0.4, 200), (10_000, 0.4, 10
                     r = rhs - a @ w
                     changes = [h[-q] - h[-q - 1] for q in range(1, min(history, len(h) - 1) + 1)]
                     g = 1 if side is None else max(1, int(box_length / side))
-                    cell = np.minimum((state.positions / box_length * g).astype(int), g - 1)
-                    block = cell[:, 0] * g + cell[:, 1]
+                    block = block_index(state.positions, box_length, g)
                     for c in range(2):
                         d = scipy.sparse.hstack([scipy.sparse.csr_matrix((v[:, c], (np.arange(n), block)),
                                                                          shape=(n, g * g)) for v in changes]).tocsc()

@@ -182,8 +182,9 @@ class Integrator:
     """Advances a `State` of these disks (radii (N,), box side L) under ``spec``'s shear."""
 
     def __init__(self, spec: SimulationSpec, radii: np.ndarray, box_length: float, *, skin: float = neighbors.DEFAULT_SKIN):
-        """The contact solve's preconditioner is ``spec.preconditioner``: "jacobi" or
-        "two-level" (`polyshear.coarse`; fewer CG iterations at large N, see the module doc)."""
+        """The contact solve's preconditioner is ``spec.preconditioner``: "gauss-seidel"
+        (`polyshear.gauss_seidel`), "two-level" (`polyshear.coarse`) or "jacobi" (see the
+        module doc for what each costs)."""
         radii = np.ascontiguousarray(radii, dtype=np.float64)
         if radii.ndim != 1 or len(radii) != spec.n:
             raise InputError(f"radii must have shape ({spec.n},) (got {radii.shape})")
