@@ -88,7 +88,7 @@ class Settings:
     trade_dt: tuple = (0.05, 0.1, 0.2, 0.4)
     trade_n: tuple = (1700, 2500, 5000)
     trade_strain: tuple = (2.5, 5.0, 10.0)
-    trade_tolerance: tuple = (1e-8, 1e-6, 1e-4)
+    trade_tolerance: tuple = (1e-8, 1e-6, 1e-4, 1e-3)
     trade_seeds: int = 4            # independent runs pooled (seeds 0 .. trade_seeds-1)
     # paired windows (polyshear.paired): the same recorded states re-run under each value
     paired_dt: tuple = (0.05, 0.1, 0.2, 0.4, 0.8)
@@ -111,14 +111,15 @@ class Settings:
 PRESETS = {
     # full-run knobs limited to what fits in about half an hour on 2 cores; dt and the
     # tolerance are measured over their whole range by the paired windows
-    "paper": Settings(preset="paper", trade_dt=(0.2, 0.4), trade_n=(1700, 2500, 5000), trade_tolerance=(1e-6, 1e-4)),
+    "paper": Settings(preset="paper", trade_dt=(0.2, 0.4), trade_n=(1700, 2500, 5000),
+                      trade_tolerance=(1e-6, 1e-4, 1e-3)),
     # all figures in a few minutes on 2 cores: small boxes, a faster (still slow) rate,
     # short runs; r_max limited by the half box side
     "quick": Settings(
         preset="quick", n=800, n_bidisperse=991, strain_rate=1e-3, strain=2.2, transient=0.2,
         r_max=20.0, far_offset=6.0, field_extent=8.0, size_bins=10,
         trade_dt=(0.05, 0.1, 0.2, 0.4), trade_n=(450, 800, 1600), trade_strain=(1.2, 2.2, 4.2),
-        trade_tolerance=(1e-8, 1e-6, 1e-4), trade_seeds=3,
+        trade_tolerance=(1e-8, 1e-6, 1e-4, 1e-3), trade_seeds=3,
     ),
 }
 
