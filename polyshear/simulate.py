@@ -166,7 +166,8 @@ def run_simulation(spec: SimulationSpec, out, overwrite: bool = False, progress:
                     partial.commit(pending, dict(positions=state.positions, images=state.images,
                                                  velocities=state.velocities, step=np.int64(state.step)))
                     pending, last_commit = {}, time.monotonic()
-                bar.update(state.step * spec.strain_per_step - bar.n)
+                # the last step's strain can round one ulp past the total
+                bar.update(min(state.step * spec.strain_per_step, spec.strain) - bar.n)
         frames = [i for i, (_, frame) in enumerate(samples) if frame >= 0]
         partial.finish(spec, frames, list(range(len(samples))))
     except UnstableError:
