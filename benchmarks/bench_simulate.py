@@ -6,14 +6,16 @@ Tables (medians of repeated timed chunks, after a warm-up that includes compilat
 1. µs per step and ns per particle-step, N = 1000 ... 40 000, α = 10, φ = 0.93, both
    dissipation models (durian law), the contact model under each preconditioner
    ("contact GS" symmetric Gauss–Seidel, the default, polyshear.gauss_seidel; "contact 2L"
-   two-level, polyshear.coarse; "contact J" Jacobi); per-particle cost relative to
-   N = 2500 and the contact / mean-field ratio.
+   two-level, polyshear.coarse; "contact J" Jacobi) at the default tolerance, and
+   Gauss–Seidel at 1e-4 ("GS 1e-4", the default before 0.3); per-particle cost relative
+   to N = 2500 and the contact / mean-field ratio.
 2. polyshear mean-field + harmonic against LAMMPS on the same relaxed N = 2500 packing
    (benchmarks/lammps_peer.py), with a check that both follow the same trajectory.
 3. Projected wall time of one paper-scale run (N = 2500, strain 10, the spec's default dt).
-4. Contact solve: warm start, preconditioner and tolerance, each switched alone;
-   4b background drag; 4c iterations under a two-level (coarse-grid) preconditioner;
-   4d iterations on steps where the contact set changed, and what better warm starts buy.
+4. Contact solve: warm start, preconditioner and tolerance, each switched alone from
+   the default; 4b background drag; 4c iterations under a two-level (coarse-grid)
+   preconditioner and 4d on steps where the contact set changed, and what better warm
+   starts buy (both at tolerance 1e-4).
 5. Largest stable dt per model (short runs at growing dt until UnstableError).
 6. Verlet skin: pairs in the list against rebuilds.
 0. With ``--baseline REV``: before / after, the package at git revision REV (exported
@@ -95,9 +97,10 @@ def time_steps(integ: Integrator, state: State, seconds: float = 0.25, repeats: 
 
 CONTACT_ROWS = {"gauss-seidel": "contact GS", "two-level": "contact 2L", "jacobi": "contact J"}
 PRECONDITIONER_OF_ROW = {row: p for p, row in CONTACT_ROWS.items()}
+TIGHT_ROW = "GS 1e-4"  # the default preconditioner at the tolerance before 0.3 (1e-4)
 
 
-def scaling_table(sizes, models=("mean-field", "contact GS", "contact 2L", "contact J"), rounds: int = 7):
+def scaling_table(sizes, models=("mean-field", "contact GS", TIGHT_ROW, "contact 2L", "contact J"), rounds: int = 7):
     """Every (N, model) timed one chunk per round, round after round, so that a burst of load
     on the shared machine hits all of them alike; the ratios are medians of per-round ratios."""
     print(f"\n## 1. cost per step, alpha = 10, phi = 0.93, durian law, {DEFAULTS}; medians of {rounds} interleaved rounds")
@@ -108,9 +111,11 @@ def scaling_table(sizes, models=("mean-field", "contact GS", "contact 2L", "cont
         spec = SimulationSpec(n=n)
         radii, positions, box_length = cached_packing(spec)
         for model in models:
-            integ = Integrator(spec.replace(dissipation=model.split()[0],
-                                            preconditioner=PRECONDITIONER_OF_ROW.get(model, spec.preconditioner)),
-                               radii, box_length)
+            changes = dict(dissipation="mean-field" if model == "mean-field" else "contact",
+                           preconditioner=PRECONDITIONER_OF_ROW.get(model, spec.preconditioner))
+            if model == TIGHT_ROW:
+                changes["solver_tolerance"] = 1e-4
+            integ = Integrator(spec.replace(**changes), radii, box_length)
             state = State.at_rest(positions)
             runs[n, model] = (integ, state, chunk_size(integ, state, 0.3 if model == "mean-field" else 0.6))
     times = {key: [] for key in runs}
@@ -126,7 +131,7 @@ def scaling_table(sizes, models=("mean-field", "contact GS", "contact 2L", "cont
             ref = (float(np.median(cpu / n / (times[2500, model][:, 0] / 2500))) if (2500, model) in times
                    else float("nan"))
             ratio = (float(np.median(cpu / times[n, "mean-field"][:, 0]))
-                     if model.startswith("contact") and (n, "mean-field") in times else float("nan"))
+                     if model != "mean-field" and (n, "mean-field") in times else float("nan"))
             print(f"{n:>7} {model:>11} {sec * 1e6:>10.1f} {wall * 1e6:>9.1f} {sec / n * 1e9:>17.2f} {ref:>10.2f}"
                   f" {ratio:>11.2f} {its:>11.1f}")
     return rows
@@ -238,8 +243,9 @@ def paper_run_table(rows):
 
 
 def solver_table(n: int):
+    tol = SimulationSpec().solver_tolerance
     print(f"\n## 4. contact solve, N = {n}, alpha = 10, CG: what each choice buys (one switched at a time"
-          " from the default: warm start, Gauss–Seidel, tolerance 1e-4)")
+          f" from the default: warm start, Gauss–Seidel, tolerance {tol:g})")
     spec = SimulationSpec(n=n, dissipation="contact")
     radii, positions, box_length = cached_packing(spec.replace(dissipation="mean-field"))
     # start from a state already sheared a little, so that the warm start is realistic
@@ -249,15 +255,13 @@ def solver_table(n: int):
     reference = None
     print(f"{'variant':>40} {'CG it/step':>11} {'us/step':>10}   rms error of the frame's nonaffine displacement")
     variants = [("tol 1e-10 (reference)", {"solver_tolerance": 1e-10}, True, True),
-                ("warm, Gauss-Seidel, tol 1e-4 (default)", {"solver_tolerance": 1e-4}, True, True),
-                ("cold start (w0 = 0), tol 1e-4", {"solver_tolerance": 1e-4}, False, True),
-                ("two-level, tol 1e-4", {"preconditioner": "two-level"}, True, True),
-                ("Jacobi, tol 1e-4", {"preconditioner": "jacobi"}, True, True),
-                ("no preconditioner, tol 1e-4", {"preconditioner": "jacobi"}, True, False),
-                ("tol 1e-3", {"solver_tolerance": 1e-3}, True, True),
-                ("tol 1e-5", {"solver_tolerance": 1e-5}, True, True),
-                ("tol 1e-6", {"solver_tolerance": 1e-6}, True, True),
-                ("tol 1e-8", {"solver_tolerance": 1e-8}, True, True)]
+                (f"warm, Gauss-Seidel, tol {tol:g} (default)", {}, True, True),
+                (f"cold start (w0 = 0), tol {tol:g}", {}, False, True),
+                (f"two-level, tol {tol:g}", {"preconditioner": "two-level"}, True, True),
+                (f"Jacobi, tol {tol:g}", {"preconditioner": "jacobi"}, True, True),
+                (f"no preconditioner, tol {tol:g}", {"preconditioner": "jacobi"}, True, False)]
+    variants += [(f"tol {v:g}", {"solver_tolerance": v}, True, True)
+                 for v in (1e-3, 5e-4, 2e-4, 1e-4, 1e-5, 1e-6, 1e-8) if v != tol]
     for name, changes, warm, jacobi in variants:
         integ = Integrator(spec.replace(**changes), radii, box_length)
         integ.warm_start, integ.jacobi = warm, jacobi
@@ -313,7 +317,7 @@ def two_level_table(sizes):
     print("\n## 4c. contact solve: iterations with a coarse-grid (two-level) preconditioner, measured in SciPy")
     print(f"{'N':>7} {'Jacobi':>7}   two-level, block side in <R> (aggregates): iterations")
     for n in sizes:
-        spec = SimulationSpec(n=n, dissipation="contact")
+        spec = SimulationSpec(n=n, dissipation="contact", solver_tolerance=1e-4)
         radii, positions, box_length = cached_packing(spec.replace(dissipation="mean-field"))
         state = State.at_rest(positions)
         integ = Integrator(spec, radii, box_length)
@@ -370,7 +374,7 @@ def warm_start_table(cases=((2500, 0.1, 200), (2500, 0.4, 200), (10_000, 0.4, 10
                 ("+ along its last 3 changes", 3, None, False),
                 ("+ that, and the exact response to new and lost contacts", 3, None, True))
     for n, dt, steps in cases:
-        spec = SimulationSpec(n=n, dissipation="contact", dt=dt)
+        spec = SimulationSpec(n=n, dissipation="contact", dt=dt, solver_tolerance=1e-4)
         radii, positions, box_length = cached_packing(SimulationSpec(n=n))
         integ = Integrator(spec, radii, box_length)
         state = State.at_rest(positions)

@@ -4,7 +4,7 @@ outputs, measured free of sampling noise (`polyshear.paired`), and what each cos
     python benchmarks/paired_windows.py [TRAJECTORY.nc] [--windows 30]
 
 Without a trajectory, one is simulated first (α = 10, N = 2500, φ = 0.93, γ̇ = 1e-4,
-strain 0.7 after the 0.2 transient, dt 0.4, tolerance 1e-4; ~3 min). From ``--windows``
+strain 0.7 after the 0.2 transient, the spec's dt 0.4 and tolerance 1e-3; ~2 min). From ``--windows``
 recorded states spread over it, every variant re-runs one window (Δγ = 0.005); per
 variant the table gives the cost per unit strain relative to dt 0.4 at
 tolerance 1e-6, CG iterations per step, and the rms over the radius bins of
@@ -31,11 +31,11 @@ from polyshear.trajectory import open_trajectory
 PAPER_WINDOWS = 1960
 KNOBS = {
     "dt (tolerance 1e-6)": {f"dt {v:g}": {"dt": v, "solver_tolerance": 1e-6} for v in (0.05, 0.1, 0.2, 0.4, 0.8)},
-    "tolerance (dt 0.4)": {f"tol {v:g}": {"dt": 0.4, "solver_tolerance": v} for v in (1e-10, 1e-6, 1e-5, 1e-4, 1e-3)},
+    "tolerance (dt 0.4)": {f"tol {v:g}": {"dt": 0.4, "solver_tolerance": v} for v in (1e-10, 1e-6, 1e-5, 1e-4, 5e-4, 1e-3)},
     "preconditioner (dt 0.4)": {f"{p} {v:g}": {"dt": 0.4, "solver_tolerance": v, "preconditioner": p}
-                                for p in ("gauss-seidel", "two-level", "jacobi") for v in (1e-6, 1e-4)},
+                                for p in ("gauss-seidel", "two-level", "jacobi") for v in (1e-6, 1e-3)},
     "dissipation (dt 0.4)": {"contact 1e-6": {"dt": 0.4, "solver_tolerance": 1e-6},
-                             "contact 1e-4": {"dt": 0.4, "solver_tolerance": 1e-4},
+                             "contact 1e-3": {"dt": 0.4, "solver_tolerance": 1e-3},
                              "mean-field": {"dt": 0.4, "dissipation": "mean-field"}},
 }
 
@@ -53,7 +53,7 @@ def main() -> None:
     if args.trajectory:
         ds = open_trajectory(args.trajectory)
     else:
-        spec = SimulationSpec(strain=0.9, dt=0.4, solver_tolerance=1e-4)
+        spec = SimulationSpec(strain=0.9)
         path = Path(tempfile.mkdtemp()) / "paired_source.nc"
         print(f"simulating {spec.n} disks, alpha = {spec.alpha:g}, to strain {spec.strain:g} ...", flush=True)
         ds = open_trajectory(run_simulation(spec, path, progress=True))

@@ -19,16 +19,24 @@ time τ = b<R>/k). Explicit (forward Euler) steps of ``spec.dt_used``:
   the system is assembled in the same pass over the list as the forces.
 
 Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
-- tolerance (default 1e-4, see `polyshear.spec`): at dt = 0.4, 7.7 Gauss–Seidel CG
-  iterations per step, and one frame's (Δγ = 0.005) nonaffine displacements differ from
-  a 1e-10 solve by 2.9e-4 of their rms (1e-3: 2.2e-3 at 2.4 iterations and 0.53x the
-  cost; 1e-6: 1.2e-5 at 23.7 iterations, 2.4x the cost; benchmarks table 4).
+- tolerance (default 1e-3 since 0.3, 1e-4 before; see `polyshear.spec`): at dt = 0.4,
+  2.9 Gauss–Seidel CG iterations per step at N = 2500 (1e-4: 8.9; 5e-4: 4.2; interleaved,
+  from a sheared state), and the contact step costs 4.2x a mean-field step (1e-4: 8.1x;
+  5e-4: 5.0x; 3.9-4.3x at 1e-3 for N = 1000 to 40 000). One frame's (Δγ = 0.005)
+  nonaffine displacements differ from a 1e-10 solve by 2.2e-3 of their rms at 1e-3
+  (1e-4: 2.9e-4; 1e-6: 1.2e-5 at 2.4x the cost of 1e-4; benchmarks table 4).
   `polyshear.paired` measures what that does to the outputs from the same recorded
-  states: at paper scale 1e-4 changes ⟨A₂,far⟩(R) by 2.9e-7 and 1e-3 by 2.2e-6, against
-  a full run's statistical error of 6.8e-5 (`python -m polyshear.paper`, trade.md).
-- the warm start cuts iterations 24 -> 7.7 (Gauss–Seidel, table 4; under Jacobi
+  states (60 windows of a paper-scale run, dt = 0.4, against 1e-10): 1e-3 changes
+  ⟨Δr²_NA⟩(R) by 8.5e-5 relative and ⟨A₂,far⟩(R) by 2.3e-6 at α = 10 (bidisperse: 2.5e-4
+  and 3e-8), each about its own paired noise and under 5 % of one full run's statistical
+  error (1.2e-2 and 5.9e-5; bidisperse 5.4e-3 and 9e-6); 1e-4 changes them by 5e-6 and
+  1.6e-7. The time step's own change at dt = 0.4 (against 0.05) is 5.3e-4 and 3.4e-7
+  (paired noise 3.4e-7). At small dt the warm start often passes the test untouched
+  (dt = 0.05: 0.8 iterations per step), and there the bidisperse ⟨A₂,far⟩ moved by 7.6e-7,
+  a tenth of its statistical error (docs/paper.md): tighten the tolerance with dt.
+- at 1e-4 the warm start cuts iterations 24 -> 7.7 (Gauss–Seidel, table 4; under Jacobi
   54 -> 8 at dt = 0.1), the Jacobi preconditioner 24 -> 17, Gauss–Seidel to 7.7. Where
-  the remaining iterations go (table 4d): to the steps whose contact set changed, 70 % of
+  the remaining iterations go at 1e-4 (table 4d): to the steps whose contact set changed, 70 % of
   them at N = 2500 and dt = 0.4 (23 % at dt = 0.1, 99 % at N = 10 000). A contact that
   forms or breaks switches a drag on or off, which puts a dipole into the residual whose response
   reaches far: 9.9 iterations on those steps, 6.8 on the others. Better starts were
