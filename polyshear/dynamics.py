@@ -31,9 +31,10 @@ Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
   and 3e-8), each about its own paired noise and under 5 % of one full run's statistical
   error (1.2e-2 and 5.9e-5; bidisperse 5.4e-3 and 9e-6); 1e-4 changes them by 5e-6 and
   1.6e-7. The time step's own change at dt = 0.4 (against 0.05) is 5.3e-4 and 3.4e-7
-  (paired noise 3.4e-7). At small dt the warm start often passes the test untouched
-  (dt = 0.05: 0.8 iterations per step), and there the bidisperse ⟨A₂,far⟩ moved by 7.6e-7,
-  a tenth of its statistical error (docs/paper.md): tighten the tolerance with dt.
+  (paired noise 3.4e-7). At smaller dt the warm start often passes the test untouched
+  (dt = 0.05: 0.8 iterations per step), yet the change is no larger: at dt = 0.05 / 0.1 /
+  0.2, 1e-3 changes the bidisperse ⟨Δr²_NA⟩(R) by 3.7 / 3.1 / 3.2e-4 and ⟨A₂,far⟩ by
+  at most 4e-8, and at α = 10 and dt = 0.05 by 5.3e-5 and 1.9e-6 (docs/paper.md).
 - at 1e-4 the warm start cuts iterations 24 -> 7.7 (Gauss–Seidel, table 4; under Jacobi
   54 -> 8 at dt = 0.1), the Jacobi preconditioner 24 -> 17, Gauss–Seidel to 7.7. Where
   the remaining iterations go at 1e-4 (table 4d): to the steps whose contact set changed, 70 % of
@@ -95,12 +96,13 @@ Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
   steps, medians of 5). It is also the more accurate at equal tolerance (paired windows:
   ⟨A₂,far⟩ changes 9e-8 against Jacobi's 2.4e-7), so it was the default until 0.2. It falls back to
   Jacobi below 8 blocks per side (L < 64 <R>), and for a step whose coarse rows overflow.
-- cost of a contact step (Gauss–Seidel, N = 2500, interleaved with mean-field at dt =
+- cost of a contact step at 1e-4 (Gauss–Seidel, N = 2500, interleaved with mean-field at dt =
   0.1 / 0.2 / 0.4): 211 / 261 / 345 µs at 3.9 / 6.0 / 8.9 CG iterations, i.e. ~108 µs
   before the first iteration (forces and system in one pass, the transposed contacts,
   the CG set-up: 2.7 mean-field steps) and ~27 µs per iteration; 5.7 / 7.0 / 8.4x a
   mean-field step (two-level: 7.2 / 8.7 / 9.6x at 5.9 / 8.3 / 10.8 iterations; under
-  0.1.0, before the system moved into the force pass, 6.8 / 8.1 / 9.5x).
+  0.1.0, before the system moved into the force pass, 6.8 / 8.1 / 9.5x). At the default
+  1e-3 and dt = 0.4: 178-184 µs at 2.8-2.9 iterations, 4.2x.
 - b0/b = 0.01: the background drag takes 0.8 % of the dissipated power (b0/b = 0.1:
   6 %, 0.001: 0.08 %), so the paper's relative-velocity dissipation dominates, and the
   solve costs the same within noise from 0.1 to 0.001 (6.3 -> 8.7 CG iterations).

@@ -48,13 +48,12 @@ class SimulationSpec:
     background_drag: float = 0.01
     # contact model: relative residual at which the velocity solve stops. 1e-3 (since 0.3;
     # 1e-4 before): paired at dt 0.4 against 1e-10, from the same recorded states, it
-    # changes ⟨Δr²_NA⟩(R) by 8.5e-5 relative and ⟨A₂,far⟩ by 2.3e-6 at α = 10 (bidisperse
-    # 2.5e-4 and 3e-8), each within its paired noise and under 5 % of one run's
-    # statistical error; the contact step then costs ~4.2x a mean-field step, against
-    # ~8x at 1e-4 (4e-5 relative, 1.6e-7). At small dt the warm start often passes the
-    # test untouched (0.8 CG iterations per step at dt 0.05), and the bidisperse change of
-    # ⟨A₂,far⟩ grows to 7.6e-7, a tenth of the statistical error: tighten it there
-    # (docs/paper.md, benchmarks/paired_windows.py, benchmarks/bench_simulate.py)
+    # changes ⟨Δr²_NA⟩(R) by 8.5e-5 relative and ⟨A₂,far⟩ by 2.3e-6 at α = 10 (1e-4: 5e-6
+    # and 1.6e-7; bidisperse 2.5e-4 and 3e-8), each about its paired noise and under 5 %
+    # of one run's statistical error, and by no more at dt 0.05 to 0.2 (where the warm
+    # start often passes the test untouched). The contact step then costs ~4.2x a
+    # mean-field step, against ~8x at 1e-4 (docs/paper.md, benchmarks/paired_windows.py,
+    # benchmarks/bench_simulate.py)
     solver_tolerance: float = 1e-3
     # contact model: preconditioner of the velocity solve, "gauss-seidel" (symmetric,
     # polyshear.gauss_seidel), "two-level" (polyshear.coarse) or "jacobi". It changes the
