@@ -22,9 +22,10 @@ Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
 - tolerance (default 1e-3 since 0.3, 1e-4 before; see `polyshear.spec`): at dt = 0.4,
   2.9 Gauss–Seidel CG iterations per step at N = 2500 (1e-4: 8.9; 5e-4: 4.2; interleaved,
   from a sheared state), and the contact step costs 4.2x a mean-field step (1e-4: 8.1x;
-  5e-4: 5.0x; 3.9-4.3x at 1e-3 for N = 1000 to 40 000). One frame's (Δγ = 0.005)
-  nonaffine displacements differ from a 1e-10 solve by 2.2e-3 of their rms at 1e-3
-  (1e-4: 2.9e-4; 1e-6: 1.2e-5 at 2.4x the cost of 1e-4; benchmarks table 4).
+  5e-4: 5.0x; at 1e-3 3.9-4.3x for N = 1000 to 40 000, and 4.4-4.8x in table 1, which
+  starts from rest). One frame's (Δγ = 0.005) nonaffine displacements differ from a
+  1e-10 solve by 2.3e-3 of their rms at 1e-3 (5e-4: 1.2e-3; 1e-4: 2.2e-4; 1e-6: 1.1e-5
+  at 2.4x the cost of 1e-4; benchmarks table 4).
   `polyshear.paired` measures what that does to the outputs from the same recorded
   states (60 windows of a paper-scale run, dt = 0.4, against 1e-10): 1e-3 changes
   ⟨Δr²_NA⟩(R) by 8.5e-5 relative and ⟨A₂,far⟩(R) by 2.3e-6 at α = 10 (bidisperse: 2.5e-4
@@ -66,7 +67,11 @@ Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
     every list build (a geometric nested dissection doubled the fill) and with bits that
     depend on where the factor was built; left out.
 - the preconditioner. Symmetric Gauss–Seidel (SSOR at ω = 1, disk-index order) is the
-  default since version 0.2: in interleaved runs at dt = 0.4 it took 7.1 / 8.9 / 10.4 /
+  default since version 0.2. At 1e-3 (table 1, N = 1000 / 2500 / 10 000 / 40 000) it
+  takes 2.5 / 2.8 / 2.9 / 2.6 iterations, and the step is 1.30 / 1.37 / 1.73 / 1.45x as
+  fast as under two-level (4.2-4.8 iterations) and 1.01 / 1.17 / 1.24 / 1.01x as fast as
+  under Jacobi (5.1-6.1), and its frame error (2.3e-3) lies between two-level's (9.4e-4)
+  and Jacobi's (3.1e-3; table 4). At 1e-4, in interleaved runs at dt = 0.4 it took 7.1 / 8.9 / 10.4 /
   9.4 CG iterations per step at N = 1000 / 2500 / 10 000 / 40 000, against 9.4 / 10.8 /
   12.0 / 11.2 for two-level, and the step was 1.23 / 1.14 / 1.14 / 1.14x as fast (at
   N = 2500 and dt = 0.1: 3.9 against 5.9 iterations, 1.27x). Each iteration is two
