@@ -57,9 +57,10 @@ class SimulationSpec:
     solver_tolerance: float = 1e-3
     # contact model: preconditioner of the velocity solve, "gauss-seidel" (symmetric,
     # polyshear.gauss_seidel), "two-level" (polyshear.coarse) or "jacobi". It changes the
-    # bits of a run, not its physics beyond the tolerance; at N = 2500, dt = 0.4 the step
-    # is 1.14x faster under gauss-seidel than under two-level, which is 1.3x faster than
-    # under jacobi (see polyshear.dynamics)
+    # bits of a run, not its physics beyond the tolerance; at N = 2500, dt = 0.4 and the
+    # default tolerance the step is 1.37x faster under gauss-seidel than under two-level
+    # and 1.17x faster than under jacobi (benchmarks/bench_simulate.py table 1, see
+    # polyshear.dynamics)
     preconditioner: str = "gauss-seidel"
 
     def __post_init__(self) -> None:
