@@ -33,7 +33,8 @@ import time
 import numpy as np
 import xarray as xr
 
-from polyshear import __version__, box
+from polyshear import box
+from polyshear.version import __version__
 from polyshear.analysis import fits, pipeline
 from polyshear.dynamics import Integrator, State, UnstableError
 from polyshear.errors import InputError

@@ -31,7 +31,6 @@ Crash safety (a run may be killed with SIGKILL at any instant):
 
 from __future__ import annotations
 
-import contextlib
 import fcntl
 import json
 import os
@@ -45,7 +44,9 @@ import netCDF4
 import numpy as np
 import xarray as xr
 
-from polyshear import __version__, box, schema
+from polyshear import box, schema
+from polyshear.atomic import atomic_write, fsync_folder
+from polyshear.version import __version__
 from polyshear.errors import InputError
 from polyshear.spec import SimulationSpec
 
@@ -188,31 +189,6 @@ def derived_columns(spec: SimulationSpec, box_length: float, step: np.ndarray) -
 # --- crash-safe files ---------------------------------------------------------------
 
 
-def _fsync_dir(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def atomic_write(path: Path, write) -> None:
-    """Call ``write(file)`` on a temporary file beside ``path``, fsync, then rename it onto ``path``."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-    _fsync_dir(path.parent)
-
-
 def _save_npz(path: Path, arrays: dict) -> None:
     atomic_write(path, lambda f: np.savez(f, **arrays))
 
@@ -247,7 +223,7 @@ def check_writable_folder(path) -> Path:
 
 
 _GROUP = re.compile(r"samples-(\d{6,})-(\d{6,})\.npz$")
-_PARTIAL_ENTRY = re.compile(r"(spec\.json|packing\.npz|checkpoint\.npz|samples-\d{6,}-\d{6,}\.npz|final\.nc|\..*\.tmp)$")
+_PARTIAL_ENTRY = re.compile(r"(spec\.json|packing\.npz|checkpoint\.npz|samples-\d{6,}-\d{6,}\.npz|final\.nc|\..*\.tmp(\.\w+)?)$")
 
 
 class PartialRun:
@@ -376,7 +352,7 @@ class PartialRun:
         with open(final, "rb+") as f:
             os.fsync(f.fileno())
         os.replace(final, self.target)
-        _fsync_dir(self.target.parent)
+        fsync_folder(self.target.parent)
         self.remove()
         return self.target
 

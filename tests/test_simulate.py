@@ -172,7 +172,7 @@ def test_sigkill_at_many_moments_then_resume_equals_uninterrupted(tmp_path, refe
         committed.append(0 if checkpoint is None else int(checkpoint["next_sample"]))
     # the kills happened where intended
     assert left["packing:1"] == [] and left["after_rename:1"] == ["packing.npz"]
-    assert any(name.endswith(".tmp") for name in left["before_fsync:3"]) and "spec.json" not in left["before_fsync:3"]
+    assert any(".tmp" in name for name in left["before_fsync:3"]) and "spec.json" not in left["before_fsync:3"]
     assert "final.nc" in left["final_write:1"]
     assert committed == sorted(committed) and committed[-1] == len(simulate.schedule(SPEC))  # resumed, never restarted
     proc = run_driver(out, SPEC, "cleanup:1")  # after the final rename, before removing the partial run

@@ -8,7 +8,7 @@ import xarray as xr
 from hypothesis import given, strategies as st
 from hypothesis.extra import numpy as hnp
 
-from polyshear import box, schema, trajectory
+from polyshear import atomic, box, schema, trajectory
 from polyshear.errors import InputError
 from polyshear.spec import SimulationSpec
 
@@ -115,16 +115,16 @@ def test_open_refuses_files_that_are_not_trajectories(tmp_path):
 @given(st.binary(max_size=200), st.binary(max_size=200))
 def test_atomic_write_leaves_old_or_new_content(tmp_path_factory, old, new):
     path = tmp_path_factory.mktemp("aw") / "f.bin"
-    trajectory.atomic_write(path, lambda f: f.write(old))
+    atomic.atomic_write(path, lambda f: f.write(old))
 
     def failing(f):
         f.write(new)
         raise RuntimeError("disk full")
 
     with pytest.raises(RuntimeError):
-        trajectory.atomic_write(path, failing)
+        atomic.atomic_write(path, failing)
     assert path.read_bytes() == old
-    trajectory.atomic_write(path, lambda f: f.write(new))
+    atomic.atomic_write(path, lambda f: f.write(new))
     assert path.read_bytes() == new
     assert [p.name for p in path.parent.iterdir()] == ["f.bin"]  # no temporary files left
 

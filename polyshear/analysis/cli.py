@@ -11,10 +11,10 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
+from polyshear.atomic import atomic_path
 from polyshear.errors import InputError
 
 
@@ -86,14 +86,8 @@ def run(args: argparse.Namespace) -> int:
     res = analyze(ds, options, progress=not args.no_progress, num_workers=args.workers,
                   source=str(Path(args.trajectory).resolve()))
     res.attrs["wall_time_seconds"] = round(time.perf_counter() - t0, 3)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
-    os.close(fd)
-    try:
+    with atomic_path(out) as tmp:
         res.to_netcdf(tmp)
-        os.replace(tmp, out)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     print(f"wrote {out} ({res.attrs['n_windows']} windows, R* = {float(res['rstar']):.3g}, "
           f"beta = {float(res['beta']):.3g}, {res.attrs['wall_time_seconds']:.1f} s)", file=sys.stderr)
     return 0

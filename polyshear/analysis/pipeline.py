@@ -22,7 +22,8 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 import xarray as xr
 
-from polyshear import __version__, schema, sizes
+from polyshear import schema, sizes
+from polyshear.version import __version__
 from polyshear.analysis import d2min as d2min_mod
 from polyshear.analysis import fields, fits, nonaffine
 from polyshear.errors import InputError

@@ -19,15 +19,13 @@ moved into place with ``os.replace``, so a reader never sees half a file.
 from __future__ import annotations
 
 import ast
-import contextlib
 import functools
 import hashlib
 import json
-import os
-import tempfile
 from pathlib import Path
 
-from polyshear import __version__
+from polyshear.atomic import atomic_path, read_json, write_json, write_text  # noqa: F401  (the cache's writers)
+from polyshear.version import __version__
 
 
 def canonical_json(obj) -> str:
@@ -82,36 +80,3 @@ def step_key(kind: str, params: dict, inputs: tuple[str, ...] = ()) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
-@contextlib.contextmanager
-def atomic_path(path: Path):
-    """Yield a temporary path beside ``path``; on success move it onto ``path``.
-
-    On an exception the temporary file is removed and ``path`` is left as it was.
-    The temporary name keeps the suffix, so libraries that choose a format by
-    extension (matplotlib, netCDF) still do.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent)
-    os.close(fd)
-    tmp = Path(tmp)
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
-def write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` atomically."""
-    with atomic_path(path) as tmp:
-        tmp.write_text(text)
-
-
-def write_json(path: Path, obj) -> None:
-    """Write ``obj`` as indented JSON atomically (NaN refused: use None)."""
-    write_text(path, json.dumps(obj, indent=2, sort_keys=True, allow_nan=False) + "\n")
-
-
-def read_json(path: Path):
-    return json.loads(Path(path).read_text())

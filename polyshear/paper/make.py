@@ -13,7 +13,7 @@ from pathlib import Path
 
 import xarray as xr
 
-from polyshear import __version__
+from polyshear.version import __version__
 from polyshear.errors import InputError
 from polyshear.paper import cache, pipeline, steps, style
 from polyshear.paper.paths import Layout

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from polyshear import __version__
+from polyshear.version import __version__
 from polyshear.paper import cache
 from polyshear.paper.paths import Layout
 

@@ -39,7 +39,7 @@ import xarray as xr
 
 from polyshear.paper import cache, pipeline
 from polyshear.paper.pipeline import Step, register
-from polyshear.paper.presets import SYSTEMS, Settings
+from polyshear.paper.presets import Settings
 from polyshear.spec import SimulationSpec
 
 # settings each analysis kind reads (everything else may change without invalidating it)

@@ -13,7 +13,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from polyshear import __version__  # noqa: E402
+from polyshear.version import __version__  # noqa: E402
 from polyshear.paper import cache  # noqa: E402
 
 RC = {
