@@ -16,6 +16,7 @@ from polyshear.errors import InputError
 SUBCOMMANDS = {
     "simulate": ("polyshear.simulate", "run one sheared simulation and write a NetCDF trajectory"),
     "analyze": ("polyshear.analysis.cli", "every analysis of one trajectory, written as one NetCDF Dataset"),
+    "export": ("polyshear.export.cli", "a trajectory as GSD (HOOMD, freud, OVITO) or AMBER NetCDF (MDAnalysis)"),
 }
 
 
