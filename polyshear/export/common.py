@@ -64,6 +64,9 @@ def sheared_cell_frame(position, image, box_length: float, le_offset: float, ori
     under = x < row_start
     x[under] += L
     k[under] -= 1
+    # a row edge that rounding makes unreachable from both sides (x = 0 below an edge at 1e-38):
+    # clamp, a move within rounding of the exact position
+    x = np.minimum(np.maximum(x, row_start), np.nextafter(row_start + L, -np.inf))
     i_x = img[:, 0] + m * img[:, 1] + k.astype(np.int64)
     return np.stack([x, y], axis=1), np.stack([i_x, img[:, 1]], axis=1), t
 
