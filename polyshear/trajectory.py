@@ -77,21 +77,30 @@ def spec_of(ds: xr.Dataset) -> SimulationSpec:
     return SimulationSpec.from_attrs(ds.attrs)
 
 
-def open_trajectory(path, chunks: dict | None = None) -> xr.Dataset:
-    """Open a trajectory lazily (dask-backed) and check it against the schema.
+def open_trajectory(path, chunks: dict | None = None, validate: bool = True) -> xr.Dataset:
+    """Open a trajectory lazily (dask-backed) and check it against the schema and its own values.
 
     ``chunks`` defaults to ``{}`` (the file's own chunks); pass e.g. ``{"frame": 100}``.
-    Raises `InputError` for a missing file, a file that is not NetCDF, or one that does
-    not follow the schema.
+    Raises `InputError` for a missing file, a file that is not NetCDF, one that does
+    not follow the schema, or values that contradict each other (`polyshear.validate`).
+    ``validate=False`` skips only the pass over every frame's positions and image counts,
+    for trusted files; the header checks still run.
     """
+    from polyshear import validate as values
+
     path = Path(path)
     if not path.is_file():
-        raise InputError(f"no such trajectory file: {path}")
+        raise InputError(values.missing_file_message(path, PARTIAL_SUFFIX))
     try:
         ds = xr.open_dataset(path, chunks={} if chunks is None else chunks)
     except Exception as exc:  # netCDF4/h5py raise several types for a non-NetCDF file
         raise InputError(f"{path} is not a readable NetCDF file ({type(exc).__name__})") from None
     schema.validate(ds, "trajectory", source=str(path))
+    try:
+        values.check(ds, source=str(path), frames=validate)
+    except BaseException:
+        ds.close()
+        raise
     return ds
 
 

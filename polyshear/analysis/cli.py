@@ -4,18 +4,21 @@ Bad input (a file that is not a trajectory, a window that is not a multiple of t
 frame spacing, an empty reference range, ...) is one line on stderr and exit status 2;
 the output is written to a temporary file beside the target and renamed into place
 only when complete, so nothing half-written is ever left under the target's name.
+
+The output is checked before any work (`polyshear.analysis.output`): never one of the
+inputs, never anything but a regular file that is a polyshear results file (replaced
+only with ``--overwrite``), and the temporary file is created before the analysis so
+that an unwritable folder or a name too long fails at once. The flow-field accumulators
+are bounded (`output.check_memory`, ``MAX_ACCUMULATOR_BYTES``).
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from pathlib import Path
 
-from polyshear.atomic import atomic_path
-from polyshear.errors import InputError
 
 
 def _range(text: str) -> tuple[float, float]:
@@ -32,15 +35,23 @@ def _bins(text: str):
     try:
         if len(parts) == 1:
             n = int(parts[0])
-            return n
-        return tuple(float(p) for p in parts)
+        else:
+            return tuple(float(p) for p in parts)
     except ValueError:
         raise argparse.ArgumentTypeError(f"radius bins {text!r}: give a count (10) or edges (0.5,1,2,5)") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"radius bins {text!r}: a count must be >= 1")
+    return n
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("trajectory", help="trajectory NetCDF file (data_schema/trajectory.json)")
-    p.add_argument("--out", required=True, help="results NetCDF file to write (data_schema/results.json)")
+    p.add_argument("--out", required=True, help="results NetCDF file to write (data_schema/results.json); "
+                   "never one of the inputs, and an existing results file only with --overwrite")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing polyshear results file at --out")
+    p.add_argument("--no-validate", action="store_true",
+                   help="trusted input: skip the per-frame check of positions and image counts "
+                        "(the header and value checks of the per-frame scalars still run)")
     p.add_argument("--window", type=float, default=0.005, help="strain window, a multiple of the frame spacing (default 0.005)")
     p.add_argument("--stride", type=int, default=None, help="frames between window starts (default: the window, no overlap)")
     p.add_argument("--affine-y", choices=("start", "mid"), default="start",
@@ -64,17 +75,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from polyshear.analysis import output
     from polyshear.analysis.pipeline import AnalysisOptions, analyze
     from polyshear.analysis.fields import FieldGrid
     from polyshear.trajectory import open_trajectory
 
-    out = Path(args.out)
-    if not out.parent.is_dir():
-        raise InputError(f"output folder {out.parent} does not exist")
-    if not os.access(out.parent, os.W_OK):
-        raise InputError(f"output folder {out.parent} is not writable")
+    out = output.check_output(args.out, [args.trajectory], overwrite=args.overwrite)
     chunk = max(1, int(args.chunk))
-    ds = open_trajectory(args.trajectory, chunks={"frame": chunk})
+    ds = open_trajectory(args.trajectory, chunks={"frame": chunk}, validate=not args.no_validate)
     options = AnalysisOptions(
         window=args.window, stride=args.stride, affine_y=args.affine_y, relative=args.relative,
         radius_bins=args.radius_bins,
@@ -82,12 +90,14 @@ def run(args: argparse.Namespace) -> int:
         grid=FieldGrid(r_max=args.r_max, n_r=args.n_r, n_theta=args.n_theta, xy_extent=args.xy_extent, n_xy=args.n_xy),
         far_offset=args.far_offset, far_max=args.far_max, d2min_factor=args.d2min_factor,
         n_blocks=args.blocks, chunk_windows=args.chunk)
-    t0 = time.perf_counter()
-    res = analyze(ds, options, progress=not args.no_progress, num_workers=args.workers,
-                  source=str(Path(args.trajectory).resolve()))
-    res.attrs["wall_time_seconds"] = round(time.perf_counter() - t0, 3)
-    with atomic_path(out) as tmp:
-        res.to_netcdf(tmp)
+    output.check_memory(ds, options)
+    with output.results_file(out) as tmp:  # the temporary file exists before the analysis starts
+        t0 = time.perf_counter()
+        with output.reading(args.trajectory):
+            res = analyze(ds, options, progress=not args.no_progress, num_workers=args.workers,
+                          source=str(Path(args.trajectory).resolve()))
+        res.attrs["wall_time_seconds"] = round(time.perf_counter() - t0, 3)
+        output.write(res, tmp, out)
     print(f"wrote {out} ({res.attrs['n_windows']} windows, R* = {float(res['rstar']):.3g}, "
           f"beta = {float(res['beta']):.3g}, {res.attrs['wall_time_seconds']:.1f} s)", file=sys.stderr)
     return 0

@@ -28,6 +28,7 @@ import xarray as xr
 
 from polyshear.analysis import kernels, nonaffine
 from polyshear.errors import InputError
+from polyshear.validate import check_kernel_input
 
 DEFAULT_FACTOR = 1.2
 
@@ -46,6 +47,7 @@ def d2min_frame(pos, disp, radius, box_length: float, shift: float,
     radius = np.ascontiguousarray(radius, dtype=float)
     if pos.shape != disp.shape or pos.shape != (radius.size, 2):
         raise InputError(f"positions {pos.shape}, displacements {disp.shape}, radii {radius.shape} do not match")
+    check_kernel_input(pos, box_length, shift, radius, disp)  # the kernel indexes cells with these
     reach = factor * 2.0 * radius.max()
     if reach > box_length / 2:
         raise InputError(f"D2min neighbour reach {reach:g} exceeds half the box {box_length / 2:g}")

@@ -31,6 +31,8 @@ import math
 import numba
 import numpy as np
 
+from polyshear.errors import InputError
+
 NEIGHBOUR_CAP = 4096  # D²_min neighbours per disk kept in the kernel's buffer
 
 @numba.njit(cache=True, nogil=True)
@@ -40,6 +42,8 @@ def build_cells(pos, box_length, nc):
     cell = np.empty(n, dtype=np.int64)
     start = np.zeros(nc * nc + 1, dtype=np.int64)
     for i in range(n):
+        if not (0.0 <= pos[i, 0] < box_length and 0.0 <= pos[i, 1] < box_length):  # NaN fails too
+            raise InputError("positions must be finite and wrapped into [0, box_length)^2")
         cx = min(int(pos[i, 0] * nc / box_length), nc - 1)
         cy = min(int(pos[i, 1] * nc / box_length), nc - 1)
         cell[i] = cy * nc + cx
@@ -276,6 +280,8 @@ def bin_pairs_frames(pos, disp, box_length, shifts, class_ptr, class_idx, relati
             edge_cos[k] = -edge_cos[k - h]
             edge_sin[k] = -edge_sin[k - h]
     for w in range(pos.shape[0]):
+        if not 0.0 <= shifts[w] < box_length:  # a NaN offset would make the cell ranges unbounded
+            raise InputError("Lees-Edwards offsets must be finite and in [0, box_length)")
         _bin_one_frame(pos[w], disp[w], box_length, shifts[w], class_ptr, class_idx, relative, with_polar,
                        r_max, n_r, n_theta, xy_extent, n_xy, n_xy_classes, nc, edge_cos, edge_sin,
                        polar, xy)
@@ -292,10 +298,14 @@ def d2min_frame(pos, disp, radius, box_length, shift, factor, nc, out, n_neigh):
     D²_min = Σ |d1 − J d0|² / n_i. NaN when n_i < 3 or Y is singular.
     """
     n = pos.shape[0]
+    if not 0.0 <= shift < box_length:
+        raise InputError("Lees-Edwards offset must be finite and in [0, box_length)")
     start, order = build_cells(pos, box_length, nc)
     cs = box_length / nc
     r_big = 0.0
     for i in range(n):
+        if not 0.0 < radius[i] < box_length:
+            raise InputError("radii must be finite and > 0")
         r_big = max(r_big, radius[i])
     cap = NEIGHBOUR_CAP
     nb = np.empty(cap, dtype=np.int64)
