@@ -47,15 +47,22 @@ def run_guarded(run, args, prog: str) -> int:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"{prog}: interrupted", file=sys.stderr)
-        return 130
+        return interrupted(prog)
 
 
 def main(argv=None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if args._module is None:
-        print(f"python -m polyshear {args.command}: error: not available in this version", file=sys.stderr)
-        return 2
-    module = importlib.import_module(args._module)
+    try:
+        parser = build_parser()  # imports every subcommand: seconds of start-up a Ctrl-C may interrupt
+        args = parser.parse_args(argv)
+        if args._module is None:
+            print(f"python -m polyshear {args.command}: error: not available in this version", file=sys.stderr)
+            return 2
+        module = importlib.import_module(args._module)
+    except KeyboardInterrupt:
+        return interrupted("python -m polyshear")
     return run_guarded(module.run, args, f"python -m polyshear {args.command}")
+
+
+def interrupted(prog: str) -> int:
+    print(f"{prog}: interrupted", file=sys.stderr)
+    return 130

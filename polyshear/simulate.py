@@ -118,12 +118,10 @@ def run_simulation(spec: SimulationSpec, out, overwrite: bool = False, progress:
     out = Path(out)
     if not (isinstance(checkpoint_every, (int, float)) and 0 <= checkpoint_every < math.inf):
         raise InputError(f"checkpoint_every must be a finite number of seconds >= 0 (got {checkpoint_every})")
+    check_feasible(spec)
     if check_output(spec, out, overwrite):
         _say(progress, f"{out} is already complete with these parameters; nothing to do")
-        leftover = trajectory.PartialRun(out)
-        with contextlib.suppress(InputError):  # a damaged leftover is left alone
-            if leftover.is_ours() and leftover.has_spec() and leftover.recorded()[0] == spec:
-                leftover.remove()  # a kill after the final rename left it behind
+        _remove_leftover(trajectory.PartialRun(out), spec)
         return out
 
     Integrator, State, jammed_packing, UnstableError = _physics()
@@ -169,7 +167,12 @@ def run_simulation(spec: SimulationSpec, out, overwrite: bool = False, progress:
                 # the last step's strain can round one ulp past the total
                 bar.update(min(state.step * spec.strain_per_step, spec.strain) - bar.n)
         frames = [i for i, (_, frame) in enumerate(samples) if frame >= 0]
-        partial.finish(spec, frames, list(range(len(samples))))
+        try:
+            partial.finish(spec, frames, list(range(len(samples))))
+        except (OSError, RuntimeError) as exc:  # netCDF4 reports a full disk as "NetCDF: HDF error"
+            (partial.dir / "final.nc").unlink(missing_ok=True)  # give the space back
+            raise InputError(f"could not write the finished file {out} ({exc}); every frame is kept in "
+                             f"{partial.dir}: free some space and rerun the same command to finish it") from None
     except UnstableError:
         partial.remove()
         raise
@@ -177,6 +180,28 @@ def run_simulation(spec: SimulationSpec, out, overwrite: bool = False, progress:
         partial.unlock()
     _say(progress, f"wrote {out} ({spec.n_frames} frames)")
     return out
+
+
+def check_feasible(spec: SimulationSpec) -> None:
+    """Refuse, before anything is written, a box too small for its largest disks (n too small)."""
+    from polyshear import neighbors
+    from polyshear.packing import random_placement
+
+    radii, _, box_length = random_placement(spec)  # the packing's own seeded radii: cheap, no relaxation
+    neighbors.check_box(radii, box_length, neighbors.DEFAULT_SKIN)
+
+
+def _remove_leftover(leftover: "trajectory.PartialRun", spec: SimulationSpec) -> None:
+    """Remove a partial run left beside a finished target: a kill after the final rename, or
+    during the removal itself (which may already have deleted spec.json, so a folder of our
+    own files without it is removed too). Never a folder another process holds locked."""
+    with contextlib.suppress(InputError):  # a damaged or foreign leftover is left alone
+        if not (leftover.exists() and leftover.is_ours()):
+            return
+        if leftover.has_spec() and leftover.recorded()[0] != spec:
+            return
+        leftover.lock()  # InputError if another process is running it
+        leftover.remove()
 
 
 def _say(enabled: bool, message: str) -> None:

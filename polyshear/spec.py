@@ -19,6 +19,7 @@ CONTACT_LAWS = ("durian", "harmonic")
 PRECONDITIONERS = ("jacobi", "two-level", "gauss-seidel")
 # values of fields added after files were first written, for files that lack them
 LEGACY_ATTRS = {"preconditioner": "jacobi"}
+MAX_SEED = 2**63  # a NetCDF attribute holds a signed 64-bit integer
 
 
 @dataclass(frozen=True)
@@ -152,8 +153,8 @@ def validate(spec: SimulationSpec) -> None:
         raise InputError(f"unknown dissipation {spec.dissipation!r} (choose from {', '.join(DISSIPATIONS)})")
     if spec.contact_law not in CONTACT_LAWS:
         raise InputError(f"unknown contact_law {spec.contact_law!r} (choose from {', '.join(CONTACT_LAWS)})")
-    if isinstance(spec.seed, bool) or int(spec.seed) != spec.seed or spec.seed < 0:
-        raise InputError(f"seed must be an integer >= 0 (got {spec.seed})")
+    if isinstance(spec.seed, bool) or int(spec.seed) != spec.seed or not 0 <= spec.seed < MAX_SEED:
+        raise InputError(f"seed must be an integer in [0, 2**63) (got {spec.seed}): it is stored as a 64-bit attribute")
     if spec.background_drag <= 0:
         raise InputError(f"background_drag must be > 0 (got {spec.background_drag})")
     if not 0 < spec.solver_tolerance < 1:
