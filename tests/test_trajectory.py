@@ -40,7 +40,9 @@ def test_write_read_round_trip_is_identical_and_validates(tmp_path_factory, data
     log = dict(step=columns["step"][::-1].copy(), potential_energy=columns["potential_energy"],
                shear_stress=columns["shear_stress"])
     trajectory.write_trajectory(path, spec, box_length, radius, blocks, len(columns["step"]), log=log)
-    with trajectory.open_trajectory(path) as ds:
+    # the values are arbitrary, so not those of a run: the writer is checked here, the
+    # value checks of open_trajectory in test_validate.py
+    with xr.open_dataset(path) as ds:
         schema.validate(ds, "trajectory")
         for name in ("step", "position", "image", "potential_energy", "shear_stress"):
             assert ds[name].dtype == columns[name].dtype
@@ -160,7 +162,7 @@ def test_partial_run_commits_checkpoints_and_finishes(tmp_path):
     assert run.is_ours()
     run.finish(SPEC, [1, 2, 3, 4], [0, 1, 2, 3, 4])
     assert not run.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["t.nc"]
-    with trajectory.open_trajectory(target) as ds:
+    with xr.open_dataset(target) as ds:  # made-up values, not a run's (see test_validate.py)
         np.testing.assert_array_equal(ds.step.values, [10, 20, 30, 40])
         np.testing.assert_array_equal(ds.position.values, [positions + i for i in (1, 2, 3, 4)])
         np.testing.assert_array_equal(ds.image.values[:, 0, 0], [1, 2, 3, 4])
