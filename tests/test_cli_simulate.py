@@ -84,6 +84,8 @@ BAD = [
     (["--dissipation", "viscous"], "--dissipation"), (["--contact-law", "hertz"], "--contact-law"),
     (["--distribution", "gaussian"], "--distribution"), (["--preconditioner", "multigrid"], "--preconditioner"), (["--alpah", "3"], "unrecognized"),
     (["--checkpoint-every", "nan"], "checkpoint_every"), (["--checkpoint-every=-1"], "checkpoint_every"),
+    (["--seed", "18446744073709551616"], "seed must be an integer in [0, 2**63)"), (["--seed", str(2**63)], "2**63"),
+    (["--n", "2"], "too small for the largest disks"), (["--n", "10"], "too small for the largest disks"),
 ]
 
 
@@ -170,3 +172,69 @@ def test_an_unstable_step_is_one_line_naming_dt_and_leaves_nothing(tmp_path, cap
     code, err = cli(argv, capsys)
     assert code == 2 and err.count("\n") == 1 and "dt=50" in err and "Traceback" not in err, err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_full_disk_during_the_final_write_is_one_line_and_the_run_finishes_later(tmp_path, capsys, monkeypatch,
+                                                                                   finished):
+    out = tmp_path / "t.nc"
+    original = trajectory.write_trajectory
+
+    def full_disk(path, *args, **kwargs):
+        with open(path, "wb") as f:  # netCDF4 has begun the file when HDF5 fails
+            f.write(b"\0" * 1000)
+        raise RuntimeError("NetCDF: HDF error")
+
+    monkeypatch.setattr(trajectory, "write_trajectory", full_disk)
+    code, err = cli([*TINY, "--out", str(out), "--quiet"], capsys)
+    assert code == 2 and err.count("\n") == 1 and "HDF error" in err and "rerun the same command" in err, err
+    partial = trajectory.PartialRun(out)
+    assert not out.exists() and partial.has_spec() and not (partial.dir / "final.nc").exists()
+    monkeypatch.setattr(trajectory, "write_trajectory", original)
+    monkeypatch.setattr(trajectory.PartialRun, "start", lambda *a: pytest.fail("the run started afresh"))
+    code, err = cli([*TINY, "--out", str(out), "--quiet"], capsys)
+    assert code == 0 and not partial.exists()
+    with trajectory.open_trajectory(out) as a, trajectory.open_trajectory(finished) as b:
+        assert a.identical(b.load().assign_attrs(a.attrs))
+
+
+@pytest.mark.parametrize("left", [[], ["packing.npz"], ["checkpoint.npz", "samples-000000-000003.npz"]])
+def test_a_leftover_partial_folder_without_spec_is_cleaned_on_rerun(tmp_path, capsys, finished, left):
+    out = tmp_path / "done.nc"
+    out.write_bytes(finished.read_bytes())
+    partial = trajectory.PartialRun(out)
+    partial.dir.mkdir()  # what a kill during the removal of the finished run's folder leaves
+    for name in left:
+        (partial.dir / name).write_bytes(b"x")
+    code, err = cli([*TINY, "--out", str(out)], capsys)
+    assert code == 0 and "nothing to do" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["done.nc"]
+
+
+def test_a_leftover_locked_by_another_process_is_left_alone(tmp_path, capsys, finished):
+    out = tmp_path / "done.nc"
+    out.write_bytes(finished.read_bytes())
+    other = trajectory.PartialRun(out)
+    other.lock()
+    try:
+        assert cli([*TINY, "--out", str(out)], capsys)[0] == 0
+        assert other.exists()
+    finally:
+        other.remove()
+
+
+def test_ctrl_c_during_start_up_is_one_line_and_status_130(tmp_path):
+    import signal
+    import time
+
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "import runpy, locale"], check=True)
+    python = time.perf_counter() - t0  # the interpreter's own start-up: no program can catch a signal there
+    for delay in (python + 0.2, python + 1.0, python + 3.0):
+        proc = subprocess.Popen([sys.executable, "-m", "polyshear", "simulate", *TINY, "--quiet", "--out",
+                                 str(tmp_path / "t.nc")],
+                                stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+        time.sleep(delay)
+        proc.send_signal(signal.SIGINT)
+        err = proc.communicate(timeout=120)[1]
+        assert proc.returncode == 130 and "Traceback" not in err and err.strip().count("\n") <= 1, (delay, err)
+        assert "interrupted" in err
