@@ -5,7 +5,7 @@ that the values agree with each other, and refuses with a one-line `InputError` 
 the variable and the frame. Two parts:
 
 - `check_header` (O(frames + particles), always run, even with ``validate=False``):
-  at least 2 particles and 1 frame; ``box_length`` finite and > 0; the recorded
+  float64 radius, position, strain and le_offset (as written); at least 2 particles and 1 frame; ``box_length`` finite and > 0; the recorded
   parameters form a valid `SimulationSpec` whose ``n`` is the particle count and whose
   derived attributes (``strain_per_step``, ``steps_per_frame``, ``transient_steps``)
   are the ones recorded; radii finite and > 0, consistent with the distribution
@@ -52,6 +52,9 @@ def check_header(ds, source: str = "dataset") -> dict:
     """The O(frames + particles) checks; returns what `check_frames` needs."""
     from polyshear.spec import SimulationSpec
 
+    for name in ("radius", "position", "strain", "le_offset"):  # the writer's; float32 would change results
+        if ds[name].dtype != np.float64:
+            raise InputError(f"{source}: variable {name} has dtype {ds[name].dtype}, expected float64")
     n, n_frames = int(ds.sizes["particle"]), int(ds.sizes["frame"])
     if n < 2:
         raise InputError(f"{source}: has {n} particle(s), a trajectory needs at least 2")
