@@ -94,12 +94,12 @@ def check_header(ds, source: str = "dataset") -> dict:
     strain = _read(ds, "strain", source).astype(float)
     want = step * spec.strain_per_step
     _first_bad(~(np.abs(strain - want) <= STRAIN_RTOL * np.maximum(np.abs(want), 1.0)), "strain", source,
-               lambda k: f"is {strain[k]!r}, expected step x strain_per_step = {want[k]!r}")
+               lambda k: f"is {float(strain[k])!r}, expected step x strain_per_step = {float(want[k])!r}")
     offset = _read(ds, "le_offset", source).astype(float)
     want = L * (strain - np.floor(strain))
     miss = np.abs((offset - want + 0.5 * L) % L - 0.5 * L)  # modulo L: L(γ mod 1) may round to L or 0
     _first_bad(~((miss <= OFFSET_RTOL * L) & (offset >= 0) & (offset < L)), "le_offset", source,
-               lambda k: f"is {offset[k]!r}, expected box_length x (strain mod 1) = {want[k]!r}")
+               lambda k: f"is {float(offset[k])!r}, expected box_length x (strain mod 1) = {float(want[k])!r}")
     return dict(L=L, strain=strain, offset=offset)
 
 
@@ -111,28 +111,31 @@ def check_frames(ds, source: str, header: dict) -> None:
     for f0, f1 in _frame_chunks(pos_a, ds.sizes["particle"]):
         pos = _read_block(pos_a, f0, f1, "position", source).astype(float, copy=False)
         img = _read_block(img_a, f0, f1, "image", source)
-        good = np.isfinite(pos).all(axis=-1)
-        _first_bad_frame(~good, f0, "position", source, "is not finite")
-        inside = ((pos >= 0) & (pos < L)).all(axis=-1)
-        _first_bad_frame(~inside, f0, "position", source, f"lies outside [0, box_length = {L:.6g})^2")
-        _first_bad_frame((np.abs(img) >= MAX_IMAGE).any(axis=-1), f0, "image", source, f"exceeds {MAX_IMAGE}")
+        # fast path: whole-array reductions; the per-particle search runs only on failure
+        if not np.isfinite(pos).all():
+            _first_bad_frame(~np.isfinite(pos).all(axis=-1), f0, "position", source, "is not finite")
+        if not (((pos >= 0) & (pos < L)).all()):
+            _first_bad_frame(~((pos >= 0) & (pos < L)).all(axis=-1), f0, "position", source,
+                             f"lies outside [0, box_length = {L:.6g})^2")
+        if not (np.abs(img) < MAX_IMAGE).all():
+            _first_bad_frame((np.abs(img) >= MAX_IMAGE).any(axis=-1), f0, "image", source, f"exceeds {MAX_IMAGE}")
         s = offset[f0:f1, None]
-        u = np.empty_like(pos)
-        u[..., 0] = pos[..., 0] + img[..., 0] * L + img[..., 1] * s
-        u[..., 1] = pos[..., 1] + img[..., 1] * L
+        ux = pos[..., 0] + img[..., 0] * L + img[..., 1] * s
+        uy = pos[..., 1] + img[..., 1] * L
         g = strain[f0:f1]
         if previous is not None:
-            u = np.concatenate([previous[0][None], u])
-            g = np.concatenate([[previous[1]], g])
-        if u.shape[0] > 1:
-            du = u[1:] - u[:-1]
-            du[..., 0] -= np.diff(g)[:, None] * u[:-1, :, 1]
-            jump = ~((du**2).sum(axis=-1) < (0.5 * L) ** 2)
-            first = f0 if previous is None else f0 - 1
-            _first_bad_frame(jump, first + 1, "image", source,
-                             f"moves the disk by more than half the box (L/2 = {L / 2:.6g}) since the previous "
-                             "frame: inconsistent image counts or positions")
-        previous = (u[-1], g[-1])
+            ux, uy = np.concatenate([previous[0][None], ux]), np.concatenate([previous[1][None], uy])
+            g = np.concatenate([[previous[2]], g])
+        if ux.shape[0] > 1:
+            dx = ux[1:] - ux[:-1] - np.diff(g)[:, None] * uy[:-1]  # nonaffine, window-start y
+            dy = uy[1:] - uy[:-1]
+            ok = dx * dx + dy * dy < (0.5 * L) ** 2
+            if not ok.all():
+                first = f0 if previous is None else f0 - 1
+                _first_bad_frame(~ok, first + 1, "image", source,
+                                 f"moves the disk by more than half the box (L/2 = {L / 2:.6g}) since the previous "
+                                 "frame: inconsistent image counts or positions")
+        previous = (ux[-1], uy[-1], g[-1])
 
 
 def _frame_chunks(data, n_particles: int):
