@@ -6,9 +6,9 @@ a global attribute), writes the file, and runs `open_trajectory` then `analyze`.
 a `ValueError` (`InputError` is one) with a one-line message, or results identical to
 the clean file's: never a crash, never a silent difference.
 
-Not covered, because the file cannot reveal it: raising ``alpha`` above the radii's
-span (the analytic δ and the fraction above R* then follow the declared α), and moving
-a disk by less than half the box within one frame.
+Not covered, because the file cannot reveal it: an ``alpha`` that the radii allow
+(>= their span R_max/R_min; the analytic δ and the fraction above R* then follow the
+declared α), and moving a disk by less than half the box within one frame.
 """
 
 import os
@@ -28,6 +28,7 @@ OPTIONS = AnalysisOptions(grid=FieldGrid(r_max=8.0, n_r=4, n_theta=8, xy_extent=
 EXAMPLES = 12 if os.environ.get("HYPOTHESIS_PROFILE", "ci") == "ci" else 500
 CLEAN = synthetic_trajectory(n=150, n_frames=5, a2=-0.01, n_sources=3, noise=0.01, first_strain=0.4, seed=2)
 ATTRS = sorted(CLEAN.attrs)
+SPAN = float(CLEAN.radius.max() / CLEAN.radius.min())
 VALUES = [np.nan, np.inf, -np.inf, 1e300, -1e300, 1e12, -1.0, 0.0]
 
 
@@ -106,8 +107,8 @@ def perturbed_attribute(draw):
         new = draw(st.sampled_from(["", "bidisperse", "contact", "x"]))
     else:
         new = None
-    if name == "alpha" and isinstance(new, (int, float)) and np.isfinite(new) and new > old:
-        new = old / 2  # raising alpha is not detectable (module docstring); lowering it is
+    if name == "alpha" and isinstance(new, (int, float)) and np.isfinite(new) and new >= SPAN:
+        new = SPAN / 2  # an alpha the radii allow is not detectable (module docstring); one below their span is
 
     def perturb(ds):
         ds = ds.copy()
