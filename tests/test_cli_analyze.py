@@ -176,3 +176,16 @@ def test_nan_positions_never_crash_the_kernels_even_unvalidated(traj, tmp_path):
         assert run.returncode == 2, (run.returncode, run.stderr[-2000:])
         assert run.stderr.count("\n") == 1 and "position" in run.stderr, run.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["nan.nc"]
+
+
+@pytest.mark.parametrize("extra", [[], ["--no-validate"]])
+def test_flipped_bytes_in_a_compressed_chunk_are_one_line(traj, tmp_path, capsys, extra):
+    path = tmp_path / "flipped.nc"
+    n = traj[1].sizes["particle"]
+    traj[1].to_netcdf(path, encoding={v: dict(zlib=True, complevel=1, chunksizes=(5, n, 2)) for v in ("position", "image")})
+    data = bytearray(path.read_bytes())
+    for k in range(len(data) // 2, len(data) // 2 + 64):  # the compressed chunks are the file's bulk
+        data[k] ^= 0xFF
+    path.write_bytes(bytes(data))
+    one_line(*cli([path, "--out", tmp_path / "r.nc", *G, *extra], capsys), "damaged")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["flipped.nc"]
