@@ -4,7 +4,6 @@ what would make them index out of bounds."""
 
 import numpy as np
 import pytest
-import xarray as xr
 
 from polyshear import validate
 from polyshear.analysis import d2min, fields
@@ -113,7 +112,6 @@ def test_validate_false_skips_only_the_per_frame_pass(clean, tmp_path):
 def test_a_flipped_byte_in_a_compressed_chunk_is_one_line(clean, tmp_path):
     path = mutated(clean, tmp_path, lambda ds: None, position=dict(zlib=True, complevel=1, chunksizes=(8, 80, 2)))
     data = bytearray(path.read_bytes())
-    ref = clean[0].position.values.tobytes()
     # the compressed chunk lies after the header; corrupt its middle
     size = len(data)
     for k in range(size // 2, size // 2 + 64):
@@ -153,7 +151,7 @@ def test_kernel_wrappers_refuse_unchecked_positions():
 
 
 def test_in_memory_dataset_with_nan_gives_an_error_not_a_crash(clean):
-    from polyshear.analysis import AnalysisOptions, FieldGrid, analyze
+    from polyshear.analysis import AnalysisOptions, FieldGrid
 
     ds = clean[0].copy(deep=True)
     ds.position.values[2, 4, 0] = np.nan
