@@ -3,12 +3,31 @@
 Simulate with ``python -m polyshear simulate`` (or `polyshear.simulate.run_simulation`),
 analyse with ``python -m polyshear analyze`` (or the ``ds.polyshear`` accessor), and
 regenerate the paper with ``python -m polyshear.paper``.
+
+The names below are loaded on first use (PEP 562), so ``import polyshear.box`` (or any
+other submodule) loads only what that module imports, not xarray and netCDF4. The
+``ds.polyshear`` accessor is registered by importing `polyshear.analysis` (or any of its
+modules) or on first use of `polyshear.open_trajectory`.
 """
 
 from polyshear.version import __version__
-from polyshear.errors import InputError
-from polyshear.spec import SimulationSpec
-from polyshear.trajectory import open_trajectory
-from polyshear.analysis import accessor as _accessor  # noqa: F401  (registers ds.polyshear)
 
 __all__ = ["InputError", "SimulationSpec", "__version__", "open_trajectory"]
+
+
+def __getattr__(name):
+    if name == "InputError":
+        from polyshear.errors import InputError as value
+    elif name == "SimulationSpec":
+        from polyshear.spec import SimulationSpec as value
+    elif name == "open_trajectory":
+        from polyshear.analysis import accessor  # noqa: F401  (a trajectory opened here has ds.polyshear)
+        from polyshear.trajectory import open_trajectory as value
+    else:
+        raise AttributeError(f"module 'polyshear' has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted({*globals(), *__all__})

@@ -74,24 +74,26 @@ def test_code_fingerprint_follows_code_not_comments_or_docstrings(tmp_path):
 
 
 def test_every_step_kind_has_code_and_the_simulator_is_not_analysis():
-    from polyshear.paper import pipeline
+    from polyshear.paper import codegraph, pipeline, steps
 
-    pipeline.kind("simulate")  # registers every kind
-    package_kinds = [k.name for k in pipeline.KINDS.values() if k.fn.__module__ == pipeline.STEP_MODULE]
-    assert len(package_kinds) >= 6
-    for name in package_kinds:
-        assert cache.code_fingerprint(name), name
-    assert cache.code_fingerprint("simulate") != cache.code_fingerprint("accumulate")
-    assert "analysis/*" not in cache.CODE["simulate"] and "dynamics" not in cache.CODE["accumulate"]
+    kinds = [k for k in pipeline.KINDS.values() if k.fn.__module__ == steps.__name__]
+    assert len(kinds) >= 6
+    prints = {k.name: cache.code_fingerprint(k.fn) for k in kinds}
+    assert all(prints.values()) and len(set(prints.values())) == len(prints)
+    tree = codegraph.Tree(cache.ROOT)
+    closure = {k.name: codegraph.function_closure(tree, steps.__name__, k.fn.__name__)[1] for k in kinds}
+    assert not any(m.startswith("polyshear.analysis") for m in closure["simulate"])
+    assert "polyshear.simulate" in closure["simulate"] and "polyshear.simulate" not in closure["accumulate"]
+    # drawing code is in no step's closure
+    assert not any(m.startswith(("polyshear.paper.figures", "polyshear.paper.style")) for c in closure.values() for m in c)
 
 
 def test_accumulation_runs_no_fit_so_its_key_may_leave_the_fits_out(monkeypatch):
-    # the "accumulate" fingerprint omits analysis/fits: that is right only while the pass
-    # over the frames calls nothing in it
+    # whether "accumulate" fingerprints analysis/fits follows its imports; whatever they are,
+    # the pass over the frames calls nothing in the fits
     from polyshear.analysis import AnalysisOptions, FieldGrid, accumulate, fits
     from polyshear.synthetic import synthetic_trajectory
 
-    assert "analysis/*" in cache.CODE["results"] and "analysis/fits" not in cache.CODE["accumulate"]
     traj = synthetic_trajectory(n=200, n_frames=5, a2=-0.01, n_sources=3, noise=0.01, seed=1)
     options = AnalysisOptions(grid=FieldGrid(r_max=8.0, n_r=8, n_theta=12, xy_extent=5.0, n_xy=5),
                               reference_ranges=((2.0, 2.8),), radius_bins=5, far_offset=2.0, far_max=8.0, n_blocks=2)

@@ -2,7 +2,7 @@
 
 import pytest
 
-from polyshear.paper import make, presets, scenes
+from polyshear.paper import catalog, make, presets
 from polyshear.paper.paths import Layout
 
 TINY = ["n=150", "strain=0.3", "strain_rate=1e-2", "transient=0.1", "r_max=8", "far_offset=2", "field_extent=5",
@@ -30,7 +30,7 @@ def client(cluster):
 def test_selected_figures_on_a_local_cluster(tmp_path, client):
     layout = Layout(tmp_path)
     settings = presets.resolve("quick", TINY)
-    chosen = scenes.select(["fig1a", "fig3"])
+    chosen = catalog.select(["fig1a", "fig3"])
     first = make.make(settings, chosen, layout, client=client, progress=False)
     # fig1a and fig3 need the α = 10 and bidisperse runs only
     assert first.report.count("computed", "simulate") == 2

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from polyshear.paper import make, presets, scenes, steps, style
+from polyshear.paper import catalog, make, presets, steps, style
 from polyshear.paper.paths import Layout
 
 SYNTH = ["source=synthetic", "n=150", "strain=0.3", "strain_rate=1e-2", "transient=0.1", "r_max=8", "far_offset=2",
@@ -19,14 +19,14 @@ SYNTH = ["source=synthetic", "n=150", "strain=0.3", "strain_rate=1e-2", "transie
 def built(tmp_path_factory):
     layout = Layout(tmp_path_factory.mktemp("paper"))
     settings = presets.resolve("quick", SYNTH)
-    summary = make.make(settings, scenes.select(None), layout, progress=False)
+    summary = make.make(settings, catalog.select(None), layout, progress=False)
     return layout, settings, summary
 
 
 def test_every_scene_writes_its_files(built):
     layout, _, summary = built
     names = {p.name for p in summary.outputs}
-    for scene in scenes.registry().values():
+    for scene in catalog.registry().values():
         if scene.kind == "figure":
             assert {f"{scene.name}.png", f"{scene.name}.pdf"} <= names
     assert {"numbers.json", "numbers.md", "trade.png", "trade.pdf", "trade.json", "trade.md"} <= names
@@ -58,7 +58,7 @@ def test_numbers_json_structure(built):
 
 def test_second_run_hits_the_cache(built):
     layout, settings, summary = built
-    again = make.make(settings, scenes.select(None), layout, progress=False)
+    again = make.make(settings, catalog.select(None), layout, progress=False)
     assert again.report.count("computed") == 0
     assert again.report.count("hits") == summary.report.count("computed")
 
@@ -66,7 +66,7 @@ def test_second_run_hits_the_cache(built):
 def test_changed_analysis_parameter_recomputes_only_analyses(built):
     layout, settings, _ = built
     changed = presets.resolve("quick", [*SYNTH, "size_bins=5"])
-    report = make.make(changed, scenes.select(["fig2a", "fig1a"]), layout, progress=False).report
+    report = make.make(changed, catalog.select(["fig2a", "fig1a"]), layout, progress=False).report
     assert report.count("computed", "synthetic") == 0 and report.count("computed", "snapshot") == 0
     assert report.count("computed", "accumulate") == 6 and report.count("computed", "results") == 6
     with xr.open_dataset(steps.results(changed, "alpha10").data(layout)) as res:
@@ -76,7 +76,7 @@ def test_changed_analysis_parameter_recomputes_only_analyses(built):
 def test_changed_run_parameter_recomputes_that_run_only(built):
     layout, settings, _ = built
     changed = presets.resolve("quick", [*SYNTH, "n_bidisperse=160"])
-    report = make.make(changed, scenes.select(["fig3"]), layout, progress=False).report
+    report = make.make(changed, catalog.select(["fig3"]), layout, progress=False).report
     assert [s.params["distribution"] for s in report.computed if s.kind == "synthetic"] == ["bidisperse"]
     assert report.count("computed", "accumulate") == 1 and report.count("hits", "accumulate") == 1
 
@@ -93,7 +93,7 @@ def test_interrupted_figure_write_leaves_old_files_and_no_temporaries(built, mon
 
     monkeypatch.setattr("matplotlib.figure.Figure.savefig", crash)
     with pytest.raises(KeyboardInterrupt):
-        make.make(settings, scenes.select(["fig2a"]), layout, progress=False)
+        make.make(settings, catalog.select(["fig2a"]), layout, progress=False)
     assert png.read_bytes() == before
     assert not [p for p in layout.out.glob(".*")]
 

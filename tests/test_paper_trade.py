@@ -61,7 +61,7 @@ def test_synthetic_source_has_no_paired_step():
 
 def test_an_unstable_run_is_cached_reported_by_the_trade_and_stops_a_figure(tmp_path):
     from polyshear.errors import InputError
-    from polyshear.paper import scenes, steps
+    from polyshear.paper import catalog, steps
 
     layout = Layout(tmp_path)
     settings = presets.resolve("quick", TINY)
@@ -75,4 +75,4 @@ def test_an_unstable_run_is_cached_reported_by_the_trade_and_stops_a_figure(tmp_
     again = pipeline.run([bad], layout, progress=False)
     assert again.count("computed") == 0  # the unstable outcome is cached like any result
     with pytest.raises(InputError, match="unstable"):
-        make.make(presets.resolve("quick", [*TINY, "dt=8", "strain_rate=1e-4"]), scenes.select(["fig4a"]), layout, progress=False)
+        make.make(presets.resolve("quick", [*TINY, "dt=8", "strain_rate=1e-4"]), catalog.select(["fig4a"]), layout, progress=False)

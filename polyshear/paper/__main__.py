@@ -70,10 +70,10 @@ def writable_folder(out: Path) -> Path:
 
 
 def run(args) -> int:
-    from polyshear.paper import make, paths, pipeline, presets, scenes, steps
+    from polyshear.paper import catalog, make, paths, pipeline, presets, steps
 
     settings = presets.resolve(args.preset, args.overrides)
-    selected = scenes.select(args.figure)
+    selected = catalog.select(args.figure)
     plans = make.plan(selected, settings)  # builds and validates every step before anything runs
     if args.list:
         print(steps.describe(selected, plans, settings))

@@ -1,19 +1,32 @@
-"""Content-addressed cache of pipeline steps, and atomic file writes.
+"""Content-addressed cache of pipeline steps.
 
 A step is identified by its kind, its parameters, the keys of the steps it reads and the
 code it runs: ``key = sha256(canonical JSON of {kind, params, inputs, polyshear version,
-code})[:20]``, ``code`` the fingerprint of the package modules that kind runs (`CODE`):
-a hash of their syntax trees without docstrings, so an edit of a comment or docstring
-keeps every entry while a changed line of the simulator re-runs the simulations (and
-everything downstream), a changed analysis line only the analyses.
+code})[:20]``, ``code`` = `code_fingerprint` of the kind's step function: a hash of the
+syntax trees (docstrings removed; comments never reach the tree) of exactly the code that
+function can run, read from the source by `polyshear.paper.codegraph.function_closure`:
+
+- the function's own definition and the module-level definitions of its module that it
+  names (helpers, constants), transitively; not the rest of that module, so the six step
+  functions of `polyshear.paper.steps` share a file without sharing a fingerprint;
+- every package module those statements import (module-level imports they name, and
+  imports inside them), with that module's whole import closure (module-level and
+  function-level imports, ``from polyshear import sub``, relative imports).
+
+Nothing is listed by hand: a module that moves, splits or appears is fingerprinted by
+whichever step functions reach it through the imports. An edit of a comment or
+docstring keeps every entry; a changed line of the simulator re-runs the simulations
+(and everything downstream), a changed analysis line only the analyses. A function
+defined outside the package (a test's toy kind) has the fingerprint "".
 Canonical JSON: sorted keys, no spaces, NaN refused, so equal parameters give equal
 bytes. A changed parameter changes the key of that step and of everything downstream,
 and nothing else.
 
 An entry is a data file plus a small JSON record (parameters, inputs, wall time) that is
 written last: an entry without its record is unfinished and is recomputed (or, for a
-simulation, resumed). Every file is written to a temporary name in the same folder and
-moved into place with ``os.replace``, so a reader never sees half a file.
+simulation, resumed). Every file is written atomically (`polyshear.atomic`), so a reader
+never sees half a file; an entry that is there but cannot be read (a truncated or
+damaged file) is recomputed (`readable`).
 """
 
 from __future__ import annotations
@@ -25,6 +38,7 @@ import json
 from pathlib import Path
 
 from polyshear.atomic import atomic_path, read_json, write_json, write_text  # noqa: F401  (the cache's writers)
+from polyshear.paper import codegraph
 from polyshear.version import __version__
 
 
@@ -33,50 +47,86 @@ def canonical_json(obj) -> str:
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
-PACKAGE = Path(__file__).resolve().parents[1]
-_SIMULATOR = ("spec", "sizes", "box", "packing", "neighbors", "forces", "coarse", "dynamics", "simulate",
-              "trajectory", "schema")
-# the one pass over the frames; the fits (analysis/fits) come after it, in "results"
-_ACCUMULATION = ("sizes", "trajectory", "schema", "analysis/kernels", "analysis/nonaffine", "analysis/fields",
-                 "analysis/d2min", "analysis/pipeline", "paper/steps")
-_ANALYSIS = ("sizes", "trajectory", "schema", "analysis/*", "paper/steps")
-# package modules (paths under polyshear/, no suffix) whose code each step kind runs
-CODE = {
-    "simulate": _SIMULATOR,
-    "synthetic": ("synthetic", "spec", "sizes", "box", "trajectory", "schema", "paper/steps"),
-    "accumulate": _ACCUMULATION,
-    "results": _ANALYSIS,
-    "snapshot": _ANALYSIS,
-    "paired": (*_SIMULATOR, *_ANALYSIS, "paired"),
-}
+ROOT = Path(__file__).resolve().parents[2]  # the folder holding polyshear/
 
 
-def source_fingerprint(paths) -> str:
-    """Hash of the Python files' syntax trees with docstrings removed (comments never reach the tree)."""
-    digest = hashlib.sha256()
+def _strip_docstrings(tree: ast.AST) -> ast.AST:
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and body
+                and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+                and isinstance(body[0].value.value, str)):
+            node.body = body[1:] or [ast.Pass()]
+    return tree
+
+
+def source_fingerprint(paths, extra: str = "") -> str:
+    """Hash of the Python files' syntax trees with docstrings removed (comments never reach
+    the tree), plus ``extra`` text."""
+    digest = hashlib.sha256(extra.encode() + b"\0")
     for path in sorted(Path(p) for p in paths):
-        tree = ast.parse(Path(path).read_text())
-        for node in ast.walk(tree):
-            body = getattr(node, "body", None)
-            if (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and body
-                    and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
-                    and isinstance(body[0].value.value, str)):
-                node.body = body[1:] or [ast.Pass()]
+        tree = _strip_docstrings(ast.parse(Path(path).read_text()))
         digest.update(path.name.encode() + b"\0" + ast.dump(tree).encode() + b"\0")
     return digest.hexdigest()[:16]
 
 
+def function_fingerprint(root, module: str, name: str) -> str:
+    """Fingerprint of what function ``name`` of ``module`` can run, in the tree at ``root``."""
+    tree = codegraph.Tree(Path(root))
+    statements, modules = codegraph.function_closure(tree, module, name)
+    own = "\n".join(ast.dump(_strip_docstrings(node)) for node in statements)
+    files = [tree.file(m) for m in sorted(modules)]
+    return source_fingerprint(files, extra=f"{module}:{own}")
+
+
 @functools.lru_cache(maxsize=None)
-def code_fingerprint(kind: str) -> str:
-    """`source_fingerprint` of the modules of ``kind`` (`CODE`); "" for a kind not listed."""
-    files = [f for m in CODE.get(kind, ()) for f in sorted(PACKAGE.glob(m + ".py"))]
-    return source_fingerprint(files) if files else ""
+def _cached_fingerprint(module: str, name: str) -> str:
+    return function_fingerprint(ROOT, module, name)
 
 
-def step_key(kind: str, params: dict, inputs: tuple[str, ...] = ()) -> str:
-    """Hex key of a step: its kind, parameters, input keys, the package version and its code."""
-    text = canonical_json(dict(kind=kind, params=params, inputs=list(inputs), version=__version__,
-                               code=code_fingerprint(kind)))
+@functools.lru_cache(maxsize=None)
+def code_fingerprint(fn) -> str:
+    """`function_fingerprint` of the step function ``fn``; "" when it is not the package's."""
+    module = getattr(fn, "__module__", "") or ""
+    if codegraph.Tree(ROOT).file(module) is None or not module.startswith(codegraph.PACKAGE + "."):
+        return ""
+    return _cached_fingerprint(module, fn.__name__)
+
+
+def step_key(kind: str, params: dict, inputs: tuple[str, ...] = (), code: str = "") -> str:
+    """Hex key of a step: its kind, parameters, input keys, the package version and the
+    fingerprint ``code`` of its function (`code_fingerprint`)."""
+    text = canonical_json(dict(kind=kind, params=params, inputs=list(inputs), version=__version__, code=code))
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
+def unreadable(data: Path, record: Path) -> str:
+    """Why a finished entry cannot be used ("" if it can): its record must parse as JSON and
+    its data file open (NetCDF: the file and its metadata; ``.npz``: every array, whose
+    CRCs zip checks; JSON: the whole text). Opening costs milliseconds, not a read of a
+    trajectory's frames, so a damaged chunk inside a NetCDF variable is not caught here."""
+    try:
+        read_json(record)
+    except (OSError, ValueError) as exc:
+        return f"{record.name}: {_why(exc)}"
+    try:
+        if data.suffix == ".nc":
+            import netCDF4
+
+            netCDF4.Dataset(data, "r").close()
+        elif data.suffix == ".npz":
+            import numpy as np
+
+            with np.load(data, allow_pickle=False) as z:
+                for name in z.files:
+                    z[name]
+        else:
+            read_json(data)
+    except Exception as exc:  # noqa: BLE001  (any failure to read means: recompute)
+        return f"{data.name}: {_why(exc)}"
+    return ""
+
+
+def _why(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {text[:120]}" if text else type(exc).__name__

@@ -58,7 +58,7 @@ def make(settings: Settings, scenes: list[Scene], layout: Layout, client=None, p
     start = time.perf_counter()
     plans = plan(scenes, settings)
     targets = [s for named in plans.values() for s in named.values()]
-    report = pipeline.run(targets, layout, client=client, progress=progress)
+    report = pipeline.run(targets, layout, client=client, progress=progress, warm_up=steps.warm_up)
     summary = Summary(report)
     for scene in scenes:
         results = {name: open_result(step, layout, report.records) for name, step in plans[scene.name].items()}

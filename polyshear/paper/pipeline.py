@@ -11,14 +11,18 @@ across steps), writes its data file atomically, and the record is written after 
 Step functions are registered with `register(kind, ext)` and called as
 ``fn(params: dict, inputs: list[Path], out: Path) -> dict | None``; the returned dict is
 stored in the record (the wall time is added). The functions must be importable on the
-workers (they live in `polyshear.paper.steps`).
+workers. This runner knows no kind by name: the module defining the step functions
+(`polyshear.paper.steps` for the paper) registers them when it is imported, and the
+caller passes its warm-up function to `run`, so the runner never imports its steps.
+
+A cache entry that is there but cannot be read (`cache.unreadable`: a truncated data file
+or record) is deleted, announced in one line on stderr, and computed again.
 """
 
 from __future__ import annotations
 
 import contextlib
 import datetime
-import importlib
 import json
 import logging
 import sys
@@ -30,8 +34,6 @@ from typing import Callable
 from polyshear.version import __version__
 from polyshear.paper import cache
 from polyshear.paper.paths import Layout
-
-STEP_MODULE = "polyshear.paper.steps"
 
 
 @dataclass(frozen=True)
@@ -55,9 +57,12 @@ def register(name: str, ext: str):
 
 
 def kind(name: str) -> Kind:
-    if name not in KINDS:
-        importlib.import_module(STEP_MODULE)
-    return KINDS[name]
+    """The registered step kind ``name`` (its module must have been imported)."""
+    try:
+        return KINDS[name]
+    except KeyError:
+        raise KeyError(f"no step kind {name!r} is registered (import the module that defines it, "
+                       f"e.g. polyshear.paper.steps)") from None
 
 
 @dataclass(frozen=True)
@@ -79,7 +84,8 @@ class Step:
 
     @property
     def key(self) -> str:
-        return cache.step_key(self.kind, self.params, tuple(s.key for s in self.inputs))
+        return cache.step_key(self.kind, self.params, tuple(s.key for s in self.inputs),
+                              code=cache.code_fingerprint(kind(self.kind).fn))
 
     def data(self, layout: Layout) -> Path:
         return layout.step_data(self.kind, self.key, kind(self.kind).ext)
@@ -158,12 +164,16 @@ def _args(step: Step, layout: Layout) -> tuple:
     )
 
 
-def run(targets, layout: Layout, client=None, progress: bool = True) -> Report:
-    """Compute every missing step that ``targets`` need; ``client=None`` runs inline."""
+def run(targets, layout: Layout, client=None, progress: bool = True, warm_up: Callable | None = None) -> Report:
+    """Compute every missing step that ``targets`` need; ``client=None`` runs inline.
+
+    ``warm_up(models)``, if given, runs on every worker before the first simulation or
+    accumulation (``models``: the (dissipation, contact_law) pairs to be simulated).
+    """
     report = Report()
     pending = []
     for step in closure(targets):
-        if step.done(layout):
+        if step.done(layout) and not _damaged(step, layout):
             report.hits.append(step)
             report.records[step.key] = cache.read_json(step.record(layout))
         else:
@@ -171,8 +181,8 @@ def run(targets, layout: Layout, client=None, progress: bool = True) -> Report:
     if not pending:
         return report
     models = sorted({(s.params["dissipation"], s.params["contact_law"]) for s in pending if s.kind == "simulate"})
-    if models or any(s.kind == "accumulate" for s in pending):
-        _warm_up(client, models, progress)
+    if warm_up is not None and (models or any(s.kind == "accumulate" for s in pending)):
+        _warm_up(warm_up, client, models, progress)
     bar = _bar(len(pending), progress)
     try:
         if client is None:
@@ -188,10 +198,21 @@ def run(targets, layout: Layout, client=None, progress: bool = True) -> Report:
     return report
 
 
-def _warm_up(client, models, progress: bool) -> None:
-    """Compile the kernels on every worker first (keeps compilation out of recorded wall times)."""
-    from polyshear.paper.steps import warm_up
+def _damaged(step: Step, layout: Layout) -> bool:
+    """True (after deleting the entry and saying so) when a finished entry cannot be read."""
+    data, record = step.data(layout), step.record(layout)
+    why = cache.unreadable(data, record)
+    if not why:
+        return False
+    print(f"polyshear.paper: damaged cache entry {data.relative_to(layout.out)} ({why}): computing it again",
+          file=sys.stderr)
+    record.unlink(missing_ok=True)  # the record first: without it the entry reads as unfinished
+    data.unlink(missing_ok=True)
+    return True
 
+
+def _warm_up(warm_up: Callable, client, models, progress: bool) -> None:
+    """Compile the kernels on every worker first (keeps compilation out of recorded wall times)."""
     if progress:
         print("polyshear.paper: compiling / loading the Numba kernels on the workers", file=sys.stderr)
     if client is None:

@@ -1,6 +1,7 @@
-"""Which figure needs what: the registry from figure names to requirements and drawing.
+"""What a figure is: its requirements (`Need`) and its drawing (`Scene`).
 
-A `Scene` is one output of ``python -m polyshear.paper``: a figure (PNG + PDF), or a
+The list of every scene is `polyshear.paper.catalog` (which imports the figure modules;
+they import this module, never the catalog). A `Scene` is one output of ``python -m polyshear.paper``: a figure (PNG + PDF), or a
 table (``numbers``). It declares its requirements as `Need` items (a system, an
 analysis step and its options); `steps.request` turns each into a cached analysis
 `Step` on top of the system's simulation `Step`, so two figures that need the same
@@ -18,7 +19,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
-from polyshear.errors import InputError
 
 
 @dataclass(frozen=True)
@@ -43,21 +43,3 @@ class Scene:
     needs: Callable  # settings -> tuple[Need, ...] or dict[name, Step]
     kind: str = "figure"  # "figure" (PNG + PDF) or "table" (draw writes its own files)
     reports_unstable: bool = False  # draw() reports unstable runs itself (else they stop the scene)
-
-
-def registry() -> dict[str, Scene]:
-    """Every scene, in the order the paper shows them."""
-    from polyshear.paper.figures import ALL
-
-    return {s.name: s for s in ALL}
-
-
-def select(names: list[str] | None) -> list[Scene]:
-    """The scenes called ``names`` (all when None); unknown names are an `InputError`."""
-    scenes = registry()
-    if not names:
-        return list(scenes.values())
-    unknown = [n for n in names if n not in scenes]
-    if unknown:
-        raise InputError(f"unknown figure {unknown[0]!r} (choose from {', '.join(scenes)})")
-    return [scenes[n] for n in dict.fromkeys(names)]
