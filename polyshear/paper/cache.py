@@ -32,6 +32,7 @@ damaged file) is recomputed (`readable`).
 from __future__ import annotations
 
 import ast
+import copy
 import functools
 import hashlib
 import json
@@ -65,16 +66,21 @@ def source_fingerprint(paths, extra: str = "") -> str:
     the tree), plus ``extra`` text."""
     digest = hashlib.sha256(extra.encode() + b"\0")
     for path in sorted(Path(p) for p in paths):
-        tree = _strip_docstrings(ast.parse(Path(path).read_text()))
-        digest.update(path.name.encode() + b"\0" + ast.dump(tree).encode() + b"\0")
+        digest.update(path.name.encode() + b"\0" + _code_text(Path(path).read_text()).encode() + b"\0")
     return digest.hexdigest()[:16]
+
+
+@functools.lru_cache(maxsize=1024)
+def _code_text(source: str) -> str:
+    """The syntax tree of ``source`` without docstrings, as text."""
+    return ast.dump(_strip_docstrings(ast.parse(source)))
 
 
 def function_fingerprint(root, module: str, name: str) -> str:
     """Fingerprint of what function ``name`` of ``module`` can run, in the tree at ``root``."""
     tree = codegraph.Tree(Path(root))
     statements, modules = codegraph.function_closure(tree, module, name)
-    own = "\n".join(ast.dump(_strip_docstrings(node)) for node in statements)
+    own = "\n".join(ast.dump(_strip_docstrings(copy.deepcopy(node))) for node in statements)
     files = [tree.file(m) for m in sorted(modules)]
     return source_fingerprint(files, extra=f"{module}:{own}")
 

@@ -20,6 +20,7 @@ hold the step functions of several kinds with each kind's closure being what it 
 from __future__ import annotations
 
 import ast
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -52,7 +53,13 @@ class Tree:
         return sorted(names)
 
     def parse(self, module: str) -> ast.Module:
-        return ast.parse(self.file(module).read_text(), filename=str(self.file(module)))
+        """The module's syntax tree (shared between callers: do not modify it)."""
+        return parse_text(self.file(module).read_text())
+
+
+@functools.lru_cache(maxsize=1024)
+def parse_text(text: str) -> ast.Module:
+    return ast.parse(text)
 
 
 def _base(tree: Tree, module: str, node: ast.ImportFrom) -> str | None:
@@ -120,9 +127,19 @@ def imports_in(tree: Tree, module: str, nodes) -> set[str]:
     return found
 
 
+def module_imports(tree: Tree, module: str) -> set[str]:
+    """The package modules ``module`` imports (module level and inside functions)."""
+    return set(_module_imports(tree, module, tree.file(module).read_text()))
+
+
+@functools.lru_cache(maxsize=4096)
+def _module_imports(tree: Tree, module: str, text: str) -> frozenset:
+    return frozenset(imports_in(tree, module, [parse_text(text)]))
+
+
 def graph(tree: Tree) -> dict[str, set[str]]:
     """Every module → the package modules it imports (module level and inside functions)."""
-    return {m: imports_in(tree, m, [tree.parse(m)]) for m in tree.modules()}
+    return {m: module_imports(tree, m) for m in tree.modules()}
 
 
 def module_closure(tree: Tree, modules, edges: dict[str, set[str]] | None = None) -> set[str]:
@@ -135,7 +152,7 @@ def module_closure(tree: Tree, modules, edges: dict[str, set[str]] | None = None
             continue
         seen.add(m)
         if m not in edges:
-            edges[m] = imports_in(tree, m, [tree.parse(m)])
+            edges[m] = module_imports(tree, m)
         todo.extend(edges[m] - seen)
     return seen
 

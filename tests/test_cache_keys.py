@@ -1,0 +1,142 @@
+"""Cache keys follow the code each step kind runs: edits of a copied package tree.
+
+Every module in any step function's closure is edited in a copy of the package (a real
+statement: a number in the code changed), and the fingerprints of every kind are
+recomputed from the copy: exactly the kinds whose closure holds the module change. The
+module lists come from the package itself; the named expectations below (the simulator,
+the Gauss–Seidel solve, the analysis kernels) are found by what the modules define, so
+they survive modules being moved or split.
+"""
+
+import ast
+import shutil
+from pathlib import Path
+
+import pytest
+
+from polyshear.paper import cache, codegraph, pipeline, steps
+
+KINDS = {k.name: k.fn.__name__ for k in pipeline.KINDS.values() if k.fn.__module__ == steps.__name__}
+STEPS = steps.__name__
+
+
+@pytest.fixture(scope="module")
+def copy(tmp_path_factory):
+    root = tmp_path_factory.mktemp("tree")
+    shutil.copytree(cache.ROOT / "polyshear", root / "polyshear", ignore=shutil.ignore_patterns("__pycache__"))
+    return root
+
+
+def fingerprints(root) -> dict:
+    return {kind: cache.function_fingerprint(root, STEPS, fn) for kind, fn in KINDS.items()}
+
+
+def closures(root) -> dict:
+    tree = codegraph.Tree(Path(root))
+    return {kind: codegraph.function_closure(tree, STEPS, fn)[1] for kind, fn in KINDS.items()}
+
+
+def edit_statement(path: Path) -> str:
+    """Change one number in the code of ``path`` (the last one; else add an assignment)."""
+    text = path.read_text()
+    numbers = [n for n in ast.walk(ast.parse(text)) if isinstance(n, ast.Constant) and type(n.value) in (int, float)
+               and n.lineno == n.end_lineno]
+    if not numbers:
+        return text + "\n_edited = 1\n"
+    node = max(numbers, key=lambda n: (n.lineno, n.col_offset))
+    lines = text.splitlines(keepends=True)
+    line = lines[node.lineno - 1]
+    lines[node.lineno - 1] = line[:node.col_offset] + repr(node.value + 1) + line[node.end_col_offset:]
+    return "".join(lines)
+
+
+def edit_commentary(path: Path) -> str:
+    """Add a comment and change (or add) the module docstring: no code changes."""
+    tree = ast.parse(path.read_text())
+    doc = ast.get_docstring(tree, clean=False)
+    text = path.read_text()
+    if doc is not None:
+        first = tree.body[0]
+        lines = text.splitlines(keepends=True)
+        body = "".join(lines[: first.end_lineno])
+        text = '"""Rewritten docstring."""\n' + text[len(body):]
+    return "# a new comment\n" + text.replace("\n\n", "\n\n# another comment\n\n", 1)
+
+
+def changed_kinds(root: Path, module: str, new_text: str, base: dict) -> set:
+    path = codegraph.Tree(root).file(module)
+    old = path.read_text()
+    try:
+        path.write_text(new_text)
+        after = fingerprints(root)
+    finally:
+        path.write_text(old)
+    return {k for k in base if after[k] != base[k]}
+
+
+@pytest.fixture(scope="module")
+def state(copy):
+    base = fingerprints(copy)
+    assert base == {kind: cache.code_fingerprint(pipeline.KINDS[kind].fn) for kind in KINDS}  # the copy is the package
+    return base, closures(copy)
+
+
+def test_editing_any_module_changes_exactly_the_kinds_that_run_it(copy, state):
+    base, closure = state
+    modules = sorted(set().union(*closure.values()))
+    assert len(modules) >= 20
+    wrong = {}
+    for module in modules:
+        path = codegraph.Tree(copy).file(module)
+        got = changed_kinds(copy, module, edit_statement(path), base)
+        expected = {k for k, mods in closure.items() if module in mods}
+        if got != expected:
+            wrong[module] = (sorted(got), sorted(expected))
+    assert not wrong, wrong
+
+
+def test_comments_and_docstrings_change_no_key(copy, state):
+    base, closure = state
+    for module in sorted(set().union(*closure.values())) + [STEPS]:
+        path = codegraph.Tree(copy).file(module)
+        assert changed_kinds(copy, module, edit_commentary(path), base) == set(), module
+
+
+def defining(closure_modules, root, predicate) -> list:
+    tree = codegraph.Tree(root)
+    return [m for m in sorted(closure_modules)
+            if any(isinstance(n, ast.FunctionDef) and predicate(n.name) for n in ast.walk(tree.parse(m)))]
+
+
+def test_the_simulator_and_the_gauss_seidel_solve_re_run_simulations_only(copy, state):
+    base, closure = state
+    loop = defining(closure["simulate"], copy, lambda name: name == "run_simulation")
+    gauss_seidel = defining(closure["simulate"], copy, lambda name: "gauss_seidel" in name.lower())
+    assert loop and gauss_seidel  # the default preconditioner is in the simulation's key (it was not)
+    analyses = {"accumulate", "results", "snapshot", "synthetic"}
+    for module in loop:  # the run loop: the paired windows step the integrator without it
+        got = changed_kinds(copy, module, edit_statement(codegraph.Tree(copy).file(module)), base)
+        assert "simulate" in got and not got & analyses, module
+    for module in gauss_seidel:  # the contact solve: simulations and paired windows
+        got = changed_kinds(copy, module, edit_statement(codegraph.Tree(copy).file(module)), base)
+        assert {"simulate", "paired"} <= got and not got & analyses, module
+
+
+def test_analysis_kernels_re_run_analyses_only(copy, state):
+    base, closure = state
+    kernels = [m for m in sorted(closure["accumulate"]) if m.startswith("polyshear.analysis.")]
+    assert kernels
+    for module in kernels:
+        got = changed_kinds(copy, module, edit_statement(codegraph.Tree(copy).file(module)), base)
+        assert {"accumulate", "results"} <= got and not got & {"simulate", "synthetic"}, module
+
+
+def test_a_step_function_edit_changes_its_own_kind_only(copy, state):
+    base, _ = state
+    path = codegraph.Tree(copy).file(STEPS)
+    tree = ast.parse(path.read_text())
+    fn = next(n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == KINDS["snapshot"])
+    lines = path.read_text().splitlines(keepends=True)
+    indent = " " * fn.body[-1].col_offset
+    lines.insert(fn.body[-1].end_lineno, f"{indent}_edited = 1\n")
+    assert changed_kinds(copy, STEPS, "".join(lines), base) == {"snapshot"}
