@@ -3,16 +3,26 @@
 ``make(settings, scenes, layout, client)`` turns the scenes' requirements into steps,
 runs the missing ones (`pipeline.run`), then draws every scene from the cached results
 and writes it atomically. Returns a `Summary` (cache hits, computed steps, outputs).
+
+A run holds a shared lock on the output folder (`in_folder`). Temporary files that a
+killed run (or a killed worker) left behind (`polyshear.atomic.TEMPORARY` names, only
+under the output folder) are deleted at the start and at the end of a run, when no other
+run holds the lock: never a live writer's file.
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
+import os
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import xarray as xr
 
+from polyshear import atomic
 from polyshear.version import __version__
 from polyshear.errors import InputError
 from polyshear.paper import cache, pipeline, steps, style
@@ -54,7 +64,41 @@ def open_result(step: pipeline.Step, layout: Layout, records: dict) -> Result:
     return Result(data, records[step.key], step, upstream)
 
 
+@contextlib.contextmanager
+def in_folder(layout: Layout):
+    """Hold a shared lock on ``layout``'s folder for the block; remove stale temporary files
+    before and after it when this is the only run there."""
+    layout.lock.parent.mkdir(parents=True, exist_ok=True)
+    fd = os.open(layout.lock, os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        _clean_if_alone(fd, layout)
+        fcntl.flock(fd, fcntl.LOCK_SH)
+        yield
+        _clean_if_alone(fd, layout)
+    finally:
+        os.close(fd)  # releases the lock
+
+
+def _clean_if_alone(fd: int, layout: Layout) -> None:
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:  # another run uses the folder: its temporary files may be live
+        return
+    try:
+        removed = atomic.remove_stale(layout.out)
+    finally:
+        fcntl.flock(fd, fcntl.LOCK_SH)
+    if removed:
+        print(f"polyshear.paper: removed {len(removed)} temporary file(s) left by an interrupted run "
+              f"(e.g. {removed[0].relative_to(layout.out)})", file=sys.stderr)
+
+
 def make(settings: Settings, scenes: list[Scene], layout: Layout, client=None, progress: bool = True) -> Summary:
+    with in_folder(layout):
+        return _make(settings, scenes, layout, client, progress)
+
+
+def _make(settings: Settings, scenes: list[Scene], layout: Layout, client, progress: bool) -> Summary:
     start = time.perf_counter()
     plans = plan(scenes, settings)
     targets = [s for named in plans.values() for s in named.values()]

@@ -8,6 +8,7 @@ current folder when the package is not run from a source tree)::
     <out>/trade.json, trade.md          the speed-accuracy table
     <out>/cache/<kind>/<key>.<ext>      one cached step result (NetCDF or JSON)
     <out>/cache/<kind>/<key>.record.json  its record; written last, so it marks the entry done
+    <out>/cache/.lock                   held (shared) by every run using the folder
 
 With ``--scheduler`` the workers must see the same cache folder (a shared file system).
 """
@@ -35,6 +36,10 @@ class Layout:
     @property
     def cache(self) -> Path:
         return self.out / "cache"
+
+    @property
+    def lock(self) -> Path:
+        return self.cache / ".lock"
 
     def figure(self, name: str, ext: str) -> Path:
         return self.out / f"{name}.{ext}"
