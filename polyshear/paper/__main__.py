@@ -70,7 +70,7 @@ def writable_folder(out: Path) -> Path:
 
 
 def run(args) -> int:
-    from polyshear.paper import catalog, make, paths, pipeline, presets, steps
+    from polyshear.paper import catalog, make, paths, presets, scheduler, steps
 
     settings = presets.resolve(args.preset, args.overrides)
     selected = catalog.select(args.figure)
@@ -79,7 +79,7 @@ def run(args) -> int:
         print(steps.describe(selected, plans, settings))
         return 0
     out = check_folder(args.out or paths.default_out())
-    with pipeline.open_client(args.scheduler) as client:
+    with scheduler.open_client(args.scheduler) as client:
         layout = paths.Layout(writable_folder(out))
         summary = make.make(settings, selected, layout, client=client, progress=not args.no_progress)
     r = summary.report

@@ -21,10 +21,8 @@ or record) is deleted, announced in one line on stderr, and computed again.
 
 from __future__ import annotations
 
-import contextlib
 import datetime
 import json
-import logging
 import sys
 import time
 from dataclasses import dataclass, field
@@ -275,46 +273,3 @@ def _bar(total: int, progress: bool):
     from tqdm.auto import tqdm
 
     return tqdm(total=total, desc="steps", unit="step", disable=not progress, dynamic_ncols=True)
-
-
-def _probe(address: str) -> None:
-    """Fail fast (one line) when nothing listens at a tcp:// scheduler address."""
-    import socket
-    from urllib.parse import urlsplit
-
-    from polyshear.errors import InputError
-
-    parts = urlsplit(address if "://" in address else f"tcp://{address}")
-    if parts.scheme != "tcp":
-        return  # other transports: let dask try
-    try:
-        host, port = parts.hostname, parts.port
-    except ValueError:
-        raise InputError(f"bad dask scheduler address {address!r}") from None
-    if not host or not port:
-        raise InputError(f"bad dask scheduler address {address!r} (expected tcp://HOST:PORT)")
-    try:
-        socket.create_connection((host, port), timeout=3).close()
-    except OSError as exc:
-        raise InputError(f"cannot reach dask scheduler {address!r} ({exc.strerror or type(exc).__name__})") from None
-
-
-@contextlib.contextmanager
-def open_client(scheduler: str | None):
-    """A dask client: on ``scheduler`` (an address) if given, else a local 2-process cluster."""
-    from distributed import Client, LocalCluster
-
-    if scheduler:
-        from polyshear.errors import InputError
-
-        _probe(scheduler)
-        try:
-            client = Client(scheduler, timeout=10)
-        except (OSError, ValueError, TimeoutError) as exc:
-            raise InputError(f"cannot reach dask scheduler {scheduler!r} ({type(exc).__name__})") from None
-        with client:
-            yield client
-        return
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
-                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
-        yield client
