@@ -216,7 +216,8 @@ def _warm_up(warm_up: Callable, client, models, progress: bool) -> None:
     if client is None:
         warm_up(models)
     else:
-        client.run(warm_up, models)
+        # a worker lost meanwhile is replaced by one that compiles on its first step: not an error
+        client.run(warm_up, models, on_error="return")
 
 
 def _run_distributed(pending: list[Step], layout: Layout, client, report: Report, bar) -> None:
