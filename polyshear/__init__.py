@@ -3,20 +3,36 @@
 Simulate with ``python -m polyshear simulate`` (or `polyshear.simulate.run_simulation`),
 analyse with ``python -m polyshear analyze`` (or the ``ds.polyshear`` accessor), and
 regenerate the paper with ``python -m polyshear.paper``.
+
+The names below are loaded on first use (PEP 562), so ``import polyshear.box`` (or any
+other submodule) loads only what that module imports, not xarray and netCDF4. The
+``ds.polyshear`` accessor is registered by importing `polyshear.analysis` (or any of its
+modules) or on first use of `polyshear.open_trajectory`.
 """
 
-import sys
-
-try:  # numpy, xarray and numba load for seconds: Ctrl-C then, under python -m polyshear, is one line
-    from polyshear.version import __version__
-    from polyshear.errors import InputError
-    from polyshear.spec import SimulationSpec
-    from polyshear.trajectory import open_trajectory
-    from polyshear.analysis import accessor as _accessor  # noqa: F401  (registers ds.polyshear)
-except KeyboardInterrupt:
-    if sys.argv[:1] != ["-m"]:  # runpy sets argv[0] to "-m" while it imports the package to run
-        raise
-    print("python -m polyshear: interrupted", file=sys.stderr)
-    raise SystemExit(130) from None
+from polyshear.version import __version__
 
 __all__ = ["InputError", "SimulationSpec", "__version__", "open_trajectory"]
+_SUBMODULES = ("analysis", "box", "export", "paired", "schema", "simulate", "sizes", "spec", "trajectory", "validate")
+
+
+def __getattr__(name):
+    if name == "InputError":
+        from polyshear.errors import InputError as value
+    elif name == "SimulationSpec":
+        from polyshear.spec import SimulationSpec as value
+    elif name == "open_trajectory":
+        from polyshear.analysis import accessor  # noqa: F401  (a trajectory opened here has ds.polyshear)
+        from polyshear.trajectory import open_trajectory as value
+    elif name in _SUBMODULES:  # `import polyshear; polyshear.simulate.run_simulation(...)` works
+        import importlib
+
+        value = importlib.import_module(f"polyshear.{name}")
+    else:
+        raise AttributeError(f"module 'polyshear' has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted({*globals(), *__all__})

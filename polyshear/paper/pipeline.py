@@ -11,16 +11,18 @@ across steps), writes its data file atomically, and the record is written after 
 Step functions are registered with `register(kind, ext)` and called as
 ``fn(params: dict, inputs: list[Path], out: Path) -> dict | None``; the returned dict is
 stored in the record (the wall time is added). The functions must be importable on the
-workers (they live in `polyshear.paper.steps`).
+workers. This runner knows no kind by name: the module defining the step functions
+(`polyshear.paper.steps` for the paper) registers them when it is imported, and the
+caller passes its warm-up function to `run`, so the runner never imports its steps.
+
+A cache entry that is there but cannot be read (`cache.unreadable`: a truncated data file
+or record) is deleted, announced in one line on stderr, and computed again.
 """
 
 from __future__ import annotations
 
-import contextlib
 import datetime
-import importlib
 import json
-import logging
 import sys
 import time
 from dataclasses import dataclass, field
@@ -30,8 +32,6 @@ from typing import Callable
 from polyshear.version import __version__
 from polyshear.paper import cache
 from polyshear.paper.paths import Layout
-
-STEP_MODULE = "polyshear.paper.steps"
 
 
 @dataclass(frozen=True)
@@ -55,9 +55,12 @@ def register(name: str, ext: str):
 
 
 def kind(name: str) -> Kind:
-    if name not in KINDS:
-        importlib.import_module(STEP_MODULE)
-    return KINDS[name]
+    """The registered step kind ``name`` (its module must have been imported)."""
+    try:
+        return KINDS[name]
+    except KeyError:
+        raise KeyError(f"no step kind {name!r} is registered (import the module that defines it, "
+                       f"e.g. polyshear.paper.steps)") from None
 
 
 @dataclass(frozen=True)
@@ -79,7 +82,8 @@ class Step:
 
     @property
     def key(self) -> str:
-        return cache.step_key(self.kind, self.params, tuple(s.key for s in self.inputs))
+        return cache.step_key(self.kind, self.params, tuple(s.key for s in self.inputs),
+                              code=cache.code_fingerprint(kind(self.kind).fn))
 
     def data(self, layout: Layout) -> Path:
         return layout.step_data(self.kind, self.key, kind(self.kind).ext)
@@ -158,12 +162,16 @@ def _args(step: Step, layout: Layout) -> tuple:
     )
 
 
-def run(targets, layout: Layout, client=None, progress: bool = True) -> Report:
-    """Compute every missing step that ``targets`` need; ``client=None`` runs inline."""
+def run(targets, layout: Layout, client=None, progress: bool = True, warm_up: Callable | None = None) -> Report:
+    """Compute every missing step that ``targets`` need; ``client=None`` runs inline.
+
+    ``warm_up(models)``, if given, runs on every worker before the first simulation or
+    accumulation (``models``: the (dissipation, contact_law) pairs to be simulated).
+    """
     report = Report()
     pending = []
     for step in closure(targets):
-        if step.done(layout):
+        if step.done(layout) and not _damaged(step, layout):
             report.hits.append(step)
             report.records[step.key] = cache.read_json(step.record(layout))
         else:
@@ -171,8 +179,8 @@ def run(targets, layout: Layout, client=None, progress: bool = True) -> Report:
     if not pending:
         return report
     models = sorted({(s.params["dissipation"], s.params["contact_law"]) for s in pending if s.kind == "simulate"})
-    if models or any(s.kind == "accumulate" for s in pending):
-        _warm_up(client, models, progress)
+    if warm_up is not None and (models or any(s.kind == "accumulate" for s in pending)):
+        _warm_up(warm_up, client, models, progress)
     bar = _bar(len(pending), progress)
     try:
         if client is None:
@@ -188,16 +196,28 @@ def run(targets, layout: Layout, client=None, progress: bool = True) -> Report:
     return report
 
 
-def _warm_up(client, models, progress: bool) -> None:
-    """Compile the kernels on every worker first (keeps compilation out of recorded wall times)."""
-    from polyshear.paper.steps import warm_up
+def _damaged(step: Step, layout: Layout) -> bool:
+    """True (after deleting the entry and saying so) when a finished entry cannot be read."""
+    data, record = step.data(layout), step.record(layout)
+    why = cache.unreadable(data, record)
+    if not why:
+        return False
+    print(f"polyshear.paper: damaged cache entry {data.relative_to(layout.out)} ({why}): computing it again",
+          file=sys.stderr)
+    record.unlink(missing_ok=True)  # the record first: without it the entry reads as unfinished
+    data.unlink(missing_ok=True)
+    return True
 
+
+def _warm_up(warm_up: Callable, client, models, progress: bool) -> None:
+    """Compile the kernels on every worker first (keeps compilation out of recorded wall times)."""
     if progress:
         print("polyshear.paper: compiling / loading the Numba kernels on the workers", file=sys.stderr)
     if client is None:
         warm_up(models)
     else:
-        client.run(warm_up, models)
+        # a worker lost meanwhile is replaced by one that compiles on its first step: not an error
+        client.run(warm_up, models, on_error="return")
 
 
 def _run_distributed(pending: list[Step], layout: Layout, client, report: Report, bar) -> None:
@@ -254,46 +274,3 @@ def _bar(total: int, progress: bool):
     from tqdm.auto import tqdm
 
     return tqdm(total=total, desc="steps", unit="step", disable=not progress, dynamic_ncols=True)
-
-
-def _probe(address: str) -> None:
-    """Fail fast (one line) when nothing listens at a tcp:// scheduler address."""
-    import socket
-    from urllib.parse import urlsplit
-
-    from polyshear.errors import InputError
-
-    parts = urlsplit(address if "://" in address else f"tcp://{address}")
-    if parts.scheme != "tcp":
-        return  # other transports: let dask try
-    try:
-        host, port = parts.hostname, parts.port
-    except ValueError:
-        raise InputError(f"bad dask scheduler address {address!r}") from None
-    if not host or not port:
-        raise InputError(f"bad dask scheduler address {address!r} (expected tcp://HOST:PORT)")
-    try:
-        socket.create_connection((host, port), timeout=3).close()
-    except OSError as exc:
-        raise InputError(f"cannot reach dask scheduler {address!r} ({exc.strerror or type(exc).__name__})") from None
-
-
-@contextlib.contextmanager
-def open_client(scheduler: str | None):
-    """A dask client: on ``scheduler`` (an address) if given, else a local 2-process cluster."""
-    from distributed import Client, LocalCluster
-
-    if scheduler:
-        from polyshear.errors import InputError
-
-        _probe(scheduler)
-        try:
-            client = Client(scheduler, timeout=10)
-        except (OSError, ValueError, TimeoutError) as exc:
-            raise InputError(f"cannot reach dask scheduler {scheduler!r} ({type(exc).__name__})") from None
-        with client:
-            yield client
-        return
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
-                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
-        yield client
