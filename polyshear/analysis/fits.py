@@ -84,24 +84,31 @@ def power_law(radius, value, error=None) -> tuple[float, float, float]:
     return float(coef[0]), float(np.sqrt(cov[0, 0])), float(np.exp(coef[1]))
 
 
-def zero_crossing(radius, value, error=None, degree: int = 2) -> tuple[float, np.ndarray, str]:
+def zero_crossing(radius, value, error=None, degree: int = 2, *, weights=None) -> tuple[float, np.ndarray, str]:
     """R* where a polynomial fit (degree ≤ points − 1) of value(R) crosses zero inside the data.
 
-    Returns (R*, coefficients highest power first, reason). With several crossings in
-    range, the one where the fit falls from positive to negative (small disks weak,
-    large strong) nearest the data's own sign change is taken. R* is NaN and ``reason``
-    says why when there is none; ``reason`` is "" otherwise.
+    The fit minimises Σ w_k² (value_k − p(R_k))² with w = 1/error, or w = ``weights``
+    (give at most one; neither: w = 1). Bins whose error or weight is not finite and
+    positive are left out. Returns (R*, coefficients highest power first, reason). With
+    several crossings in range, the one where the fit falls from positive to negative
+    (small disks weak, large strong) nearest the data's own sign change is taken. R* is
+    NaN and ``reason`` says why when there is none; ``reason`` is "" otherwise.
     """
     radius, value = np.asarray(radius, float), np.asarray(value, float)
-    ok = np.isfinite(radius) & np.isfinite(value)
+    if error is not None and weights is not None:
+        raise InputError("zero_crossing takes an error or weights, not both")
     if error is not None:
-        error = np.asarray(error, float)
-        ok &= np.isfinite(error) & (error > 0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            weights = 1.0 / np.asarray(error, float)
+    ok = np.isfinite(radius) & np.isfinite(value)
+    if weights is not None:
+        weights = np.asarray(weights, float)
+        ok &= np.isfinite(weights) & (weights > 0)
     n = int(ok.sum())
     if n < 2:
         return np.nan, np.full(degree + 1, np.nan), f"only {n} radius bins with a far-field value"
     deg = min(degree, n - 1)
-    w = 1.0 / error[ok] if error is not None else None
+    w = weights[ok] if weights is not None else None
     coef = np.polyfit(radius[ok], value[ok], deg, w=w)
     coef = np.concatenate([np.zeros(degree - deg), coef])
     lo, hi = radius[ok].min(), radius[ok].max()
@@ -119,6 +126,32 @@ def zero_crossing(radius, value, error=None, degree: int = 2) -> tuple[float, np
     change = np.nonzero(np.diff(np.sign(v)) != 0)[0]
     target = radius[ok][order][change[0]] if change.size else 0.5 * (lo + hi)
     return float(pick[np.argmin(np.abs(pick - target))]), coef, ""
+
+
+def rstar_error_weighted(radius, a2_far, a2_far_error, degree: int = 2) -> tuple[float, np.ndarray, str]:
+    """R* as polyshear ≤ 0.3 estimated it, kept for comparison: the fit of ⟨A₂,far⟩(R)
+    weighted by 1/(its block-jackknife error), unweighted when fewer than 2 bins have one.
+
+    The weights are themselves noisy estimates that change with the blocking, so R* does
+    too (docs/statistics.md): use `rstar_count_weighted`.
+    """
+    err = np.asarray(a2_far_error, float)
+    err = np.where(np.isfinite(err) & (err > 0), err, np.nan)
+    return zero_crossing(radius, a2_far, err if np.isfinite(err).sum() >= 2 else None, degree)
+
+
+def rstar_count_weighted(radius, a2_far, disk_count, degree: int = 2) -> tuple[float, np.ndarray, str]:
+    """R*: zero crossing of the fit of ⟨A₂,far⟩(R) with weights √(disks in the bin).
+
+    A bin's far-field mean averages its reference disks, so its variance goes as
+    1/(disks); weighting by counts is then the binned form of the unbinned least-squares
+    fit of every reference disk's own far field against its radius (each disk weighs
+    alike), and it does not change with the number of strain blocks. The binned form
+    places each disk at its bin's mean radius; docs/statistics.md measures what is left
+    of the dependence on the binning.
+    """
+    count = np.asarray(disk_count, float)
+    return zero_crossing(radius, a2_far, degree=degree, weights=np.sqrt(np.where(count > 0, count, np.nan)))
 
 
 def fraction_above(radius: np.ndarray, rstar: float, distribution: str, alpha: float) -> tuple[float, float]:
