@@ -1,0 +1,147 @@
+"""Pooling K independent runs (seeds) of one system, with errors from the scatter between runs.
+
+Input: one ``(acc, attrs)`` pair per run — ``acc`` the per-block sums of
+`polyshear.analysis.accumulate` (or `polyshear.paper.steps.load_sums`), ``attrs`` the
+trajectory's global attributes. Runs must agree on every physical and analysis parameter
+(`PHYSICAL`, the radius bins, reference ranges and the shapes of the sums) and have
+distinct seeds; otherwise `InputError` names the first parameter that differs.
+
+Estimate: the results of all runs' sums together (every strain block of every run side by
+side, as `results_dataset` sees a single long run), so a pooled value is the same whether
+a quantity is a ratio, a fit or a zero crossing. Runs are put in seed order first, so the
+result does not depend on the order they are given in (sums are added in one order).
+
+Errors, for every pooled quantity X (``docs/statistics.md``):
+
+- ``X_error_within_run``: the block jackknife over all strain blocks of all runs (the
+  pipeline's error; the schema's ``X_error`` / ``X_jackknife_error`` hold the same values);
+- ``X_error_between_runs``: the leave-one-run-out jackknife — X of the pool without run k,
+  for each k, through `polyshear.stats.between_runs`. NaN with fewer than 3 runs, the
+  variable's ``note`` and the global ``between_run_error`` attribute saying so;
+- ``n_runs`` (scalar), and ``run_seeds`` (run) in the order used.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from polyshear import stats
+from polyshear.analysis import pipeline
+from polyshear.errors import InputError
+
+# trajectory attributes that make two runs different systems (the seed must differ; the
+# total strain may: a longer run only adds blocks)
+PHYSICAL = ("distribution", "alpha", "n", "phi", "strain_rate", "dt", "dissipation", "contact_law",
+            "background_drag", "solver_tolerance", "preconditioner", "record_every", "transient")
+
+# pooled quantity → the schema's within-run (block-jackknife) error of it
+WITHIN_RUN = {
+    "msd": "msd_error", "d2min": "d2min_error", "size_radial_flow": "size_radial_flow_error",
+    "size_a2": "size_a2_jackknife_error", "a2_far": "a2_far_error", "flow_x": "flow_x_error",
+    "flow_y": "flow_y_error", "radial_flow": "radial_flow_error", "a2": "a2_jackknife_error",
+    "reference_a2_far": "reference_a2_far_error", "rstar": "rstar_error",
+}
+# float variables that are errors or bookkeeping, not estimates
+_NOT_ESTIMATES = {"a2_error", "size_a2_error", "beta_error", "a2_far_bins", "delta_analytic"}
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, (float, int, np.floating, np.integer)) and isinstance(b, (float, int, np.floating, np.integer)):
+        return bool(np.isclose(float(a), float(b), rtol=1e-9, atol=0.0))  # attrs may carry float noise
+    return str(a) == str(b)
+
+
+def check_runs(runs) -> None:
+    """Raise `InputError` unless the (acc, attrs) ``runs`` are distinct seeds of one system."""
+    if not runs:
+        raise InputError("pooling needs at least one run")
+    acc0, attrs0 = runs[0]
+    for k, (acc, attrs) in enumerate(runs[1:], start=1):
+        for name in PHYSICAL:
+            a, b = attrs0.get(name), attrs.get(name)
+            if not _same(a, b):
+                raise InputError(f"runs 0 and {k} differ in {name} ({a!r} vs {b!r}): not one system")
+        params0, params = acc0.get("params"), acc.get("params")
+        if params0 is not None and params is not None:
+            for name in sorted(set(params0) | set(params)):
+                if not _same(params0.get(name), params.get(name)):
+                    raise InputError(f"runs 0 and {k} differ in analysis option {name} "
+                                     f"({params0.get(name)!r} vs {params.get(name)!r})")
+        if not np.array_equal(acc["edges"], acc0["edges"]):
+            raise InputError(f"runs 0 and {k} differ in radius_bins (bin edges)")
+        if tuple(map(tuple, acc["ranges"])) != tuple(map(tuple, acc0["ranges"])):
+            raise InputError(f"runs 0 and {k} differ in reference_ranges")
+        for key, val in acc0["sums"].items():
+            if key not in acc["sums"] or acc["sums"][key].shape[1:] != val.shape[1:]:
+                raise InputError(f"runs 0 and {k} differ in the grid of {key} (analysis options)")
+    seeds = [int(attrs.get("seed", -1)) for _, attrs in runs]
+    if len(set(seeds)) != len(seeds):
+        dup = next(s for s in seeds if seeds.count(s) > 1)
+        raise InputError(f"two runs have seed {dup}: pooled runs must be independent (distinct seeds)")
+
+
+def concatenate(runs) -> tuple[dict, dict]:
+    """One accumulation holding every run's blocks in the given order (``runs`` checked by the caller)."""
+    acc0, attrs0 = runs[0]
+    bw = [np.asarray(acc["block_windows"]) for acc, _ in runs]
+    acc = dict(sums={key: np.concatenate([a["sums"][key] for a, _ in runs]) for key in acc0["sums"]},
+               edges=acc0["edges"], ranges=acc0["ranges"],
+               radius=np.concatenate([a["radius"] for a, _ in runs]),
+               block_windows=np.concatenate(bw), n_windows=int(sum(b.sum() for b in bw)))
+    attrs = dict(attrs0)
+    attrs["seed"] = ",".join(str(a.get("seed")) for _, a in runs)
+    return acc, attrs
+
+
+def _estimates(ds: xr.Dataset) -> list[str]:
+    """The float data variables of a results Dataset that are estimates (not errors or counts)."""
+    return [name for name, da in ds.data_vars.items()
+            if da.dtype.kind == "f" and not name.endswith("_error") and name not in _NOT_ESTIMATES]
+
+
+def pool(runs, options: pipeline.AnalysisOptions | None = None, source: str = "") -> xr.Dataset:
+    """Results of K runs of one system pooled, with within-run and between-run errors.
+
+    ``runs``: (acc, attrs) pairs (see the module docstring). Returns the results Dataset
+    (``data_schema/results.json``) of all runs together plus, for every estimate X,
+    ``X_error_between_runs`` and (where the schema has a block-jackknife error)
+    ``X_error_within_run``, and ``n_runs`` / ``run_seeds``.
+    """
+    options = pipeline.AnalysisOptions() if options is None else options
+    runs = [(acc, dict(attrs)) for acc, attrs in runs]
+    check_runs(runs)
+    runs.sort(key=lambda r: int(r[1].get("seed", 0)))
+    acc, attrs = concatenate(runs)
+    res = pipeline.results_dataset(acc, options, attrs, source=source)
+    k = len(runs)
+    names = _estimates(res)
+    if k >= stats.MIN_RUNS:
+        loo = [pipeline.results_dataset(concatenate(runs[:j] + runs[j + 1:])[0], options, attrs) for j in range(k)]
+    for name in names:
+        da = res[name]
+        if k >= stats.MIN_RUNS:
+            err, note = stats.between_runs(np.stack([np.asarray(d[name].values, dtype=float) for d in loo]))
+        else:
+            err, note = np.full(da.shape, np.nan), stats.FEWER_THAN_MIN
+        res[f"{name}_error_between_runs"] = (da.dims, err, {
+            "units": da.attrs.get("units", "1"),
+            "long_name": f"between-run standard error of {name} (leave-one-run-out jackknife over {k} runs)",
+            **({"note": note} if note else {})})
+        if name in WITHIN_RUN and WITHIN_RUN[name] in res:
+            within = res[WITHIN_RUN[name]]
+            res[f"{name}_error_within_run"] = (da.dims, within.values, {
+                "units": da.attrs.get("units", "1"),
+                "long_name": f"within-run standard error of {name} (block jackknife over the {res.sizes['block']} "
+                             f"strain blocks of all runs; same values as {WITHIN_RUN[name]})",
+                **({"note": within.attrs["note"]} if within.attrs.get("note") else {})})
+    res["n_runs"] = ((), np.int64(k), {"units": "1", "long_name": "number of independent runs pooled"})
+    res["run_seeds"] = ("run", np.array([int(a.get("seed", -1)) for _, a in runs], dtype=np.int64),
+                        {"units": "1", "long_name": "seed of each pooled run, in the order their blocks are stored"})
+    res.attrs["n_runs"] = k
+    res.attrs["between_run_error"] = stats.FEWER_THAN_MIN if k < stats.MIN_RUNS else \
+        f"leave-one-run-out jackknife over {k} runs"
+    return res
+
+
+__all__ = ["PHYSICAL", "WITHIN_RUN", "check_runs", "concatenate", "pool"]
