@@ -58,22 +58,31 @@ def far_field(a2: np.ndarray, r_centres: np.ndarray, reference_radius: np.ndarra
     return mean, n
 
 
-def power_law(radius, value, error=None) -> tuple[float, float, float]:
-    """Fit value = a R^β on log–log axes (weights 1/relative error if given): (β, σ_β, a).
+def power_law(radius, value, error=None, *, weights=None) -> tuple[float, float, float]:
+    """Fit value = a R^β on log–log axes: (β, σ_β, a).
 
-    Points that are not finite and positive are ignored; fewer than 2 give NaN. With 3 or
-    more, σ_β is scaled by the scatter about the line; with 2 (a bidisperse system) it is
-    the propagated error of the two points, and NaN without errors.
+    Weights on the log axes: 1/relative error if ``error`` is given, ``weights`` if those
+    are (at most one of the two), else 1. Points that are not finite and positive (value,
+    error or weight) are ignored; fewer than 2 give NaN. With 3 or more, σ_β is scaled by
+    the scatter about the line; with 2 (a bidisperse system) it is the propagated error
+    of the two points, and NaN without errors.
     """
     radius, value = np.asarray(radius, float), np.asarray(value, float)
-    err = np.ones_like(value) if error is None else np.asarray(error, float)
+    if error is not None and weights is not None:
+        raise InputError("power_law takes an error or weights, not both")
     ok = np.isfinite(radius) & np.isfinite(value) & (radius > 0) & (value > 0)
     if error is not None:
+        err = np.asarray(error, float)
         ok &= np.isfinite(err) & (err > 0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            weights = value / err
+    elif weights is not None:
+        weights = np.asarray(weights, float)
+        ok &= np.isfinite(weights) & (weights > 0)
     if ok.sum() < 2:
         return np.nan, np.nan, np.nan
     x, y = np.log(radius[ok]), np.log(value[ok])
-    w = value[ok] / err[ok] if error is not None else np.ones(x.size)
+    w = weights[ok] if weights is not None else np.ones(x.size)
     a = np.column_stack([x, np.ones_like(x)]) * w[:, None]
     coef, *_ = np.linalg.lstsq(a, y * w, rcond=None)
     if ok.sum() == 2:  # a line through two points: no scatter to scale by
@@ -82,6 +91,14 @@ def power_law(radius, value, error=None) -> tuple[float, float, float]:
     resid = (y - (coef[0] * x + coef[1])) * w
     cov = np.linalg.inv(a.T @ a) * (resid @ resid) / (x.size - 2)
     return float(coef[0]), float(np.sqrt(cov[0, 0])), float(np.exp(coef[1]))
+
+
+def power_law_count_weighted(radius, value, disk_count) -> tuple[float, float, float]:
+    """β with weights √(disks in the bin) on the log axes: a bin's relative error goes as
+    1/√disks when every disk of a size scatters alike, and the weights do not move with
+    the blocking (as 1/jackknife errors do). (β, σ_β from the scatter, a)."""
+    count = np.asarray(disk_count, float)
+    return power_law(radius, value, weights=np.sqrt(np.where(count > 0, count, np.nan)))
 
 
 def zero_crossing(radius, value, error=None, degree: int = 2, *, weights=None) -> tuple[float, np.ndarray, str]:
