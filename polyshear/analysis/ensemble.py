@@ -19,6 +19,11 @@ Errors, for every pooled quantity X (``docs/statistics.md``):
   for each k, through `polyshear.stats.between_runs`. NaN with fewer than 3 runs, the
   variable's ``note`` and the global ``between_run_error`` attribute saying so;
 - ``n_runs`` (scalar), and ``run_seeds`` (run) in the order used.
+
+R* and β: ``weights="counts"`` fits them with weights √(disks in the bin) (`count_weighted`),
+which do not move with the blocking; ``"jackknife-errors"`` keeps the pipeline's fits
+weighted by 1/(block-jackknife error). With count weights the leave-one-run-out pools
+need no block errors, so each is evaluated on its total alone.
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ import numpy as np
 import xarray as xr
 
 from polyshear import stats
-from polyshear.analysis import pipeline
+from polyshear.analysis import fits, pipeline
 from polyshear.errors import InputError
 
 # trajectory attributes that make two runs different systems (the seed must differ; the
@@ -42,6 +47,7 @@ WITHIN_RUN = {
     "flow_y": "flow_y_error", "radial_flow": "radial_flow_error", "a2": "a2_jackknife_error",
     "reference_a2_far": "reference_a2_far_error", "rstar": "rstar_error",
 }
+WEIGHTS = ("counts", "jackknife-errors")
 # float variables that are errors or bookkeeping, not estimates
 _NOT_ESTIMATES = {"a2_error", "size_a2_error", "beta_error", "a2_far_bins", "delta_analytic"}
 
@@ -100,24 +106,86 @@ def _estimates(ds: xr.Dataset) -> list[str]:
             if da.dtype.kind == "f" and not name.endswith("_error") and name not in _NOT_ESTIMATES]
 
 
-def pool(runs, options: pipeline.AnalysisOptions | None = None, source: str = "") -> xr.Dataset:
+def count_weighted(res: xr.Dataset, acc: dict, options: pipeline.AnalysisOptions) -> xr.Dataset:
+    """``res`` with R* (its fit, block-jackknife error and the fractions above it) and β
+    from the count-weighted fits (`fits.rstar_count_weighted`, `fits.power_law_count_weighted`)
+    in place of the pipeline's fits weighted by 1/jackknife error."""
+    res = res.copy()
+    n_named, degree = len(acc["ranges"]), options.rstar_degree
+    radius_mean, counts = res["radius_mean"].values, res["disk_count"].values
+    ref_radius = np.concatenate([res["reference_radius_mean"].values, radius_mean])
+    r_c = res["r"].values
+
+    def rstar_of(total):
+        far = fits.far_field(fits.fit_a2(total)[0], r_c, ref_radius, options.far_offset, options.far_max)[0]
+        return fits.rstar_count_weighted(radius_mean, far[n_named:], counts, degree)[0]
+
+    rstar, coef, reason = fits.rstar_count_weighted(radius_mean, res["a2_far"].values, counts, degree)
+    polar = acc["sums"]["polar"]
+    note = ""
+    if np.isfinite(rstar) and polar.shape[0] >= 2:
+        err = float(stats.block_jackknife(rstar_of, polar.sum(axis=0), polar)[1])
+        if not np.isfinite(err):
+            note = "R* is missing from some leave-one-block-out samples: no jackknife error"
+    else:
+        err, note = np.nan, "needs R* and at least 2 blocks"
+    how = "fit weighted by sqrt(disks in the bin)"
+    res["rstar"] = ((), rstar, {**res["rstar"].attrs, "reason": reason, "estimator": how})
+    res["rstar_error"] = ((), err, {**res["rstar_error"].attrs, "note": note})
+    res["rstar_fit_coefficients"] = (("power",), coef, {**res["rstar_fit_coefficients"].attrs, "estimator": how})
+    a = res.attrs
+    frac_s, frac_d = fits.fraction_above(acc["radius"], rstar, a.get("trajectory_distribution", "exponential"),
+                                         float(a.get("trajectory_alpha", 10.0)))
+    res["fraction_above_rstar_sampled"] = ((), frac_s, res["fraction_above_rstar_sampled"].attrs)
+    res["fraction_above_rstar_distribution"] = ((), frac_d, res["fraction_above_rstar_distribution"].attrs)
+    beta, beta_err, prefactor = fits.power_law_count_weighted(radius_mean, res["msd"].values, counts)
+    res["beta"] = ((), beta, {**res["beta"].attrs, "estimator": "log-log fit weighted by sqrt(disks in the bin)"})
+    res["beta_error"] = ((), beta_err, {**res["beta_error"].attrs,
+                                        "long_name": "standard error of beta from the scatter about the count-weighted fit"})
+    res["msd_prefactor"] = ((), prefactor, res["msd_prefactor"].attrs)
+    return res
+
+
+def _one_block(acc: dict) -> dict:
+    """``acc`` with its blocks summed into one (for estimates that need no block errors)."""
+    return {**acc, "sums": {k: v.sum(axis=0, keepdims=True) for k, v in acc["sums"].items()},
+            "block_windows": np.asarray(acc["block_windows"]).sum(keepdims=True)}
+
+
+def results(acc: dict, options: pipeline.AnalysisOptions, attrs: dict, weights: str = "jackknife-errors",
+            source: str = "", errors: bool = True) -> xr.Dataset:
+    """The results Dataset of one accumulation with the chosen fit weights of R* and β
+    (`WEIGHTS`: "counts" or "jackknife-errors", the pipeline's own).
+    ``errors=False`` skips the within-run errors (the estimates are the same)."""
+    if weights not in WEIGHTS:
+        raise InputError(f"weights must be one of {', '.join(WEIGHTS)} (got {weights!r})")
+    if weights == "jackknife-errors":  # the estimate itself needs the blocks
+        return pipeline.results_dataset(acc, options, attrs, source=source)
+    acc = acc if errors else _one_block(acc)
+    return count_weighted(pipeline.results_dataset(acc, options, attrs, source=source), acc, options)
+
+
+def pool(runs, options: pipeline.AnalysisOptions | None = None, weights: str = "jackknife-errors",
+         source: str = "") -> xr.Dataset:
     """Results of K runs of one system pooled, with within-run and between-run errors.
 
     ``runs``: (acc, attrs) pairs (see the module docstring). Returns the results Dataset
     (``data_schema/results.json``) of all runs together plus, for every estimate X,
     ``X_error_between_runs`` and (where the schema has a block-jackknife error)
-    ``X_error_within_run``, and ``n_runs`` / ``run_seeds``.
+    ``X_error_within_run``, and ``n_runs`` / ``run_seeds``. ``weights``: how R* and β
+    are fitted (see `results`); one run alone gives `analyze`'s results with them.
     """
     options = pipeline.AnalysisOptions() if options is None else options
     runs = [(acc, dict(attrs)) for acc, attrs in runs]
     check_runs(runs)
     runs.sort(key=lambda r: int(r[1].get("seed", 0)))
     acc, attrs = concatenate(runs)
-    res = pipeline.results_dataset(acc, options, attrs, source=source)
+    res = results(acc, options, attrs, weights, source=source)
     k = len(runs)
     names = _estimates(res)
     if k >= stats.MIN_RUNS:
-        loo = [pipeline.results_dataset(concatenate(runs[:j] + runs[j + 1:])[0], options, attrs) for j in range(k)]
+        loo = [results(concatenate(runs[:j] + runs[j + 1:])[0], options, attrs, weights, errors=False)
+               for j in range(k)]
     for name in names:
         da = res[name]
         if k >= stats.MIN_RUNS:
@@ -144,4 +212,4 @@ def pool(runs, options: pipeline.AnalysisOptions | None = None, source: str = ""
     return res
 
 
-__all__ = ["PHYSICAL", "WITHIN_RUN", "check_runs", "concatenate", "pool"]
+__all__ = ["PHYSICAL", "WEIGHTS", "WITHIN_RUN", "check_runs", "concatenate", "count_weighted", "pool", "results"]
