@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from polyshear import stats, synthetic
-from polyshear.analysis import AnalysisOptions, FieldGrid, accumulate, ensemble, results_dataset
+from polyshear.analysis import AnalysisOptions, FieldGrid, accumulate, ensemble
 from polyshear.errors import InputError
 
 SEEDS = (11, 12, 13, 14, 15)
@@ -74,10 +74,12 @@ def test_pooling_does_not_depend_on_the_order_of_the_runs(runs, order):
 @given(pick=copies())
 def test_copies_of_one_run_pool_to_that_run_with_no_scatter(runs, pick):
     j, k = pick
-    single = results_dataset(runs[j][0], OPTIONS, runs[j][1])
+    single = ensemble.results(runs[j][0], OPTIONS, runs[j][1])
     pooled = ensemble.pool([relabel(runs[j], 100 + i) for i in range(k)], OPTIONS)
-    for name in ("msd", "d2min", "a2", "size_a2", "a2_far", "radial_flow", "flow_x", "beta", "reference_a2_far"):
+    for name in ("msd", "d2min", "a2", "size_a2", "a2_far", "radial_flow", "flow_x", "beta", "reference_a2_far",
+                 "rstar", "rstar_fit_coefficients", "fraction_above_rstar_sampled"):
         np.testing.assert_allclose(pooled[name].values, single[name].values, rtol=1e-9, atol=1e-13, err_msg=name)
+    # the pipeline's jackknife-error weights would move R* here: K copies have other block errors
     assert int(pooled["n_runs"]) == k
     for name, err in between(pooled).items():
         if k < 3:

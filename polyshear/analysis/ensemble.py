@@ -20,7 +20,7 @@ Errors, for every pooled quantity X (``docs/statistics.md``):
   variable's ``note`` and the global ``between_run_error`` attribute saying so;
 - ``n_runs`` (scalar), and ``run_seeds`` (run) in the order used.
 
-R* and β: ``weights="counts"`` fits them with weights √(disks in the bin) (`count_weighted`),
+R* and β: ``weights="counts"`` (the default) fits them with weights √(disks in the bin) (`count_weighted`),
 which do not move with the blocking; ``"jackknife-errors"`` keeps the pipeline's fits
 weighted by 1/(block-jackknife error). With count weights the leave-one-run-out pools
 need no block errors, so each is evaluated on its total alone.
@@ -152,10 +152,11 @@ def _one_block(acc: dict) -> dict:
             "block_windows": np.asarray(acc["block_windows"]).sum(keepdims=True)}
 
 
-def results(acc: dict, options: pipeline.AnalysisOptions, attrs: dict, weights: str = "jackknife-errors",
+def results(acc: dict, options: pipeline.AnalysisOptions, attrs: dict, weights: str = "counts",
             source: str = "", errors: bool = True) -> xr.Dataset:
     """The results Dataset of one accumulation with the chosen fit weights of R* and β
-    (`WEIGHTS`: "counts" or "jackknife-errors", the pipeline's own).
+    (`WEIGHTS`: "counts", the default, or "jackknife-errors", `analyze`'s own until the
+    pipeline calls `count_weighted`).
     ``errors=False`` skips the within-run errors (the estimates are the same)."""
     if weights not in WEIGHTS:
         raise InputError(f"weights must be one of {', '.join(WEIGHTS)} (got {weights!r})")
@@ -165,7 +166,7 @@ def results(acc: dict, options: pipeline.AnalysisOptions, attrs: dict, weights: 
     return count_weighted(pipeline.results_dataset(acc, options, attrs, source=source), acc, options)
 
 
-def pool(runs, options: pipeline.AnalysisOptions | None = None, weights: str = "jackknife-errors",
+def pool(runs, options: pipeline.AnalysisOptions | None = None, weights: str = "counts",
          source: str = "") -> xr.Dataset:
     """Results of K runs of one system pooled, with within-run and between-run errors.
 
