@@ -122,6 +122,11 @@ def test_equal_seeds_other_bins_and_empty_input_are_refused(runs):
     acc, attrs = runs[1]
     with pytest.raises(InputError, match="radius_bins"):
         ensemble.pool([runs[0], ({**acc, "edges": acc["edges"] * 1.01}, attrs)], OPTIONS)
+    with pytest.raises(InputError, match="option window"):
+        ensemble.pool([runs[0], ({**acc, "ends": acc["ends"] + 1}, attrs)], OPTIONS)
+    with pytest.raises(InputError, match="option affine_y"):
+        ensemble.pool([({**runs[0][0], "options": {"affine_y": "start"}}, runs[0][1]),
+                       ({**acc, "options": {"affine_y": "mid"}}, attrs)], OPTIONS)
     with pytest.raises(InputError, match="at least one run"):
         ensemble.pool([], OPTIONS)
 

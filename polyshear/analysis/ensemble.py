@@ -58,6 +58,14 @@ def _same(a, b) -> bool:
     return str(a) == str(b)
 
 
+def _windows(acc: dict) -> dict:
+    """Window length and stride in frames, from the window starts and ends `accumulate` returns."""
+    starts, ends = np.asarray(acc.get("starts", [])), np.asarray(acc.get("ends", []))
+    if starts.size == 0:
+        return {}
+    return dict(window=int(ends[0] - starts[0]), stride=int(starts[1] - starts[0]) if starts.size > 1 else None)
+
+
 def check_runs(runs) -> None:
     """Raise `InputError` unless the (acc, attrs) ``runs`` are distinct seeds of one system."""
     if not runs:
@@ -74,6 +82,16 @@ def check_runs(runs) -> None:
                 if not _same(params0.get(name), params.get(name)):
                     raise InputError(f"runs 0 and {k} differ in analysis option {name} "
                                      f"({params0.get(name)!r} vs {params.get(name)!r})")
+        for name in ("window", "stride"):
+            a, b = _windows(acc0).get(name), _windows(acc).get(name)
+            if a is not None and b is not None and a != b:
+                raise InputError(f"runs 0 and {k} differ in analysis option {name} ({a} vs {b} frames)")
+        opts0, opts = acc0.get("options"), acc.get("options")  # recorded by accumulate, if it does
+        if opts0 is not None and opts is not None:
+            for name in sorted(set(opts0) | set(opts)):
+                if not _same(opts0.get(name), opts.get(name)):
+                    raise InputError(f"runs 0 and {k} differ in analysis option {name} "
+                                     f"({opts0.get(name)!r} vs {opts.get(name)!r})")
         if not np.array_equal(acc["edges"], acc0["edges"]):
             raise InputError(f"runs 0 and {k} differ in radius_bins (bin edges)")
         if tuple(map(tuple, acc["ranges"])) != tuple(map(tuple, acc0["ranges"])):
