@@ -20,9 +20,9 @@ Errors, for every pooled quantity X (``docs/statistics.md``):
   variable's ``note`` and the global ``between_run_error`` attribute saying so;
 - ``n_runs`` (scalar), and ``run_seeds`` (run) in the order used.
 
-R* and β: ``weights="counts"`` (the default) fits them with weights √(disks in the bin) (`count_weighted`),
-which do not move with the blocking; ``"jackknife-errors"`` keeps the pipeline's fits
-weighted by 1/(block-jackknife error). With count weights the leave-one-run-out pools
+R* and β: ``weights="counts"`` (the default) fits them with weights √(disks in the bin)
+(`count_weighted`), which do not move with the blocking; ``"jackknife-errors"`` keeps the
+pipeline's fits weighted by 1/(block-jackknife error). With count weights the leave-one-run-out pools
 need no block errors, so each is evaluated on its total alone.
 """
 
