@@ -71,7 +71,7 @@ def equal_blocks(draw):
 
 @given(blocks=equal_blocks())
 def test_the_jackknife_of_a_mean_is_its_textbook_standard_error(blocks):
-    # (B−1)/B: for equal blocks σ_J = s/√B exactly; with 1/B it would be s/(√B (B−1)),
+    # (B−1)/B: for equal blocks σ_J = s/√B exactly; with 1/B it would be s/√(B (B−1)),
     # with no factor √(B/(B−1)) times too big — both fail here
     means = blocks[:, 1] / blocks[:, 0]
     want = np.std(means, ddof=1) / np.sqrt(len(means))
