@@ -16,7 +16,7 @@ import os
 import numpy as np
 import pytest
 import xarray as xr
-from hypothesis import given, note, settings
+from hypothesis import example, given, note, settings
 from hypothesis import strategies as st
 
 from polyshear.analysis import AnalysisOptions, FieldGrid, analyze
@@ -125,8 +125,21 @@ def perturbed_attribute(draw):
 mutations = st.one_of(dropped_variable(), changed_dtype(), shuffled_frames(), injected_value(), perturbed_attribute())
 
 
+def _pinned(label, change):
+    def mutate(ds):
+        ds = ds.copy(deep=True)
+        change(ds)
+        return ds
+    return label, mutate
+
+
+# the fault campaign's silent wrong answers (issue 17), pinned so every profile runs them
 @settings(max_examples=EXAMPLES, deadline=None)
 @given(mutation=mutations)
+@example(mutation=_pinned("le_offset = 0", lambda ds: ds.le_offset.values.fill(0.0)))
+@example(mutation=_pinned("image x set to 5 at frame 2", lambda ds: ds.image.values.__setitem__((2, slice(None), 0), 5)))
+@example(mutation=_pinned("box_length doubled", lambda ds: ds.attrs.update(box_length=2 * ds.attrs["box_length"])))
+@example(mutation=_pinned("one NaN position", lambda ds: ds.position.values.__setitem__((3, 7, 0), np.nan)))
 def test_a_mutated_file_is_refused_in_one_line_or_gives_the_same_results(reference, tmp_path_factory, mutation):
     label, mutate = mutation
     note(label)
