@@ -129,10 +129,12 @@ def unreadable(data: Path, record: Path) -> str:
         else:
             read_json(data)
     except Exception as exc:  # noqa: BLE001  (any failure to read means: recompute)
-        return f"{data.name}: {_why(exc)}"
+        return f"{data.name}: {_why(exc, data)}"
     return ""
 
 
-def _why(exc: BaseException) -> str:
+def _why(exc: BaseException, path: Path | None = None) -> str:
     text = " ".join(str(exc).split())
+    if path is not None:  # the caller names the file already
+        text = text.replace(f"'{path}'", "").replace(str(path), "").strip(" :")
     return f"{type(exc).__name__}: {text[:120]}" if text else type(exc).__name__
