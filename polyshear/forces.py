@@ -25,7 +25,7 @@ import math
 import numba
 import numpy as np
 
-from polyshear import neighbors
+from polyshear import box, neighbors
 from polyshear.errors import InputError
 
 LAWS = {"durian": 0, "harmonic": 1}
@@ -52,32 +52,17 @@ def pair_energy(overlap, sigma, law):
     return 0.5 * overlap * overlap
 
 
-@numba.njit(cache=True, inline="always")
-def separation(xi, yi, xj, yj, box_length, half, shift):
-    """r_i - r_j for wrapped positions (|Δ| < L): branches instead of floor, same image."""
-    dx = xi - xj
-    dy = yi - yj
-    if dy > half:
-        dy -= box_length
-        dx -= shift
-    elif dy < -half:
-        dy += box_length
-        dx += shift
-    while dx > half:
-        dx -= box_length
-    while dx < -half:
-        dx += box_length
-    return dx, dy
-
-
 @numba.njit(cache=True, error_model="numpy")
-def pair_forces(positions, radii, box_length, shift, row_start, partners, law, forces):
-    """Contact forces into ``forces``; returns (n_contacts, energy, Σ x_ij F_ij,y, max overlap/σ).
+def system_forces_jit(positions, radii, box_length, shift, row_start, partners, law, forces):
+    """Contact forces of the whole system into ``forces``; returns (n_contacts, energy,
+    Σ x_ij F_ij,y, max overlap/σ).
 
-    The plain one-pass form, with energy and virial: used for observables and relaxation.
+    The plain one-pass form over the CSR half list, with energy and virial: used for
+    observables and relaxation (`system_forces` is its Python front end).
     """
     n = positions.shape[0]
     half = 0.5 * box_length
+    inverse = 1.0 / box_length
     for i in range(n):
         forces[i, 0] = 0.0
         forces[i, 1] = 0.0
@@ -93,7 +78,8 @@ def pair_forces(positions, radii, box_length, shift, row_start, partners, law, f
         fyi = 0.0
         for p in range(row_start[i], row_start[i + 1]):
             j = partners[p]
-            dx, dy = separation(xi, yi, positions[j, 0], positions[j, 1], box_length, half, shift)
+            dx, dy = box.minimum_image_wrapped(xi - positions[j, 0], yi - positions[j, 1], box_length, half,
+                                               inverse, shift)
             sigma = ri + radii[j]
             d2 = dx * dx + dy * dy
             if d2 >= sigma * sigma:
@@ -140,11 +126,7 @@ def _block_terms(dx, dy, sigma, m, box_length, shift, durian, fx, fy):
         x = dx[q]
         y = dy[q]
         s = sigma[q]
-        up = y > half
-        down = y < -half
-        y = y - box_length if up else (y + box_length if down else y)
-        x = x - shift if up else (x + shift if down else x)
-        x -= box_length * np.floor(x * inverse + 0.5)
+        x, y = box.minimum_image_wrapped(x, y, box_length, half, inverse, shift)
         d = np.sqrt(x * x + y * y)
         overlap = np.maximum(s - d, 0.0)
         # magnitude overlap / σ (durian) or overlap (harmonic), along r_ij / d
@@ -217,8 +199,13 @@ def system_forces(positions, radii, box_length, shift, contact_law="durian", pai
     if pairs is None:
         pairs = neighbors.build(positions, radii, box_length, shift)
     forces = np.empty_like(positions)
-    _, energy, virial_xy, _ = pair_forces(
+    _, energy, virial_xy, _ = system_forces_jit(
         positions, radii, float(box_length), float(shift), pairs[0], pairs[1], law_code(contact_law), forces
     )
     n = len(radii)
     return forces, energy / n, -virial_xy / box_length**2
+
+
+# the old name of `system_forces_jit` (a whole-system sum, not a pair formula), kept
+# while polyshear.dynamics still calls it
+pair_forces = system_forces_jit

@@ -11,7 +11,7 @@ pair would make every small disk scan ~(2 R_max)² / <R>² times too many candid
 
 Lees–Edwards: a cell row reached across the y boundary belongs to an image displaced
 by n_y·s in x, so its search window is shifted by -n_y·s before the columns are
-wrapped; the pair test itself takes the minimum image (as `box.minimum_image`), so a
+wrapped; the pair test itself takes the minimum image (`box.minimum_image_wrapped`), so a
 window that is too wide can add nothing wrong. When the window would wrap onto itself (a box not much larger
 than the search range) every cell is scanned instead, which stays correct.
 
@@ -36,6 +36,7 @@ import math
 import numba
 import numpy as np
 
+from polyshear import box
 from polyshear.errors import InputError
 
 # in <R>. Measured (mean-field, N = 2500, alpha = 10): skin 0.2 / 0.35 / 0.5 / 0.8 give
@@ -79,14 +80,24 @@ def build(positions, radii, box_length, shift, skin=DEFAULT_SKIN):
     return build_kernel(positions, radii, size_rank(radii), float(box_length), float(shift), float(skin))
 
 
-@numba.njit(cache=True, inline="always")
-def _nearest(dx, dy, box_length, inverse, shift):
-    """`box.minimum_image` with a multiplication instead of a division (the same image)."""
-    ny = np.floor(dy * inverse + 0.5)  # a float (math.floor converts to int and back)
-    dy -= ny * box_length
-    dx -= ny * shift
-    dx -= np.floor(dx * inverse + 0.5) * box_length
-    return dx, dy
+@numba.njit(cache=True, nogil=True)
+def counting_sort(cell_of, n_cells, order):
+    """Particles sorted by cell, deterministically: ``order`` (at least N slots; the rest is
+    left as it is) receives the particles of cell 0, then cell 1, ..., each in increasing
+    index. Returns ``cell_start`` (n_cells + 1,) int64: cell c is
+    ``order[cell_start[c]:cell_start[c + 1]]``. ``cell_of`` (N,) is computed by the caller
+    with the arithmetic of its own search (here and in `polyshear.analysis.kernels`)."""
+    n = cell_of.shape[0]
+    cell_start = np.zeros(n_cells + 1, dtype=np.int64)
+    for i in range(n):
+        cell_start[cell_of[i] + 1] += 1
+    for c in range(n_cells):
+        cell_start[c + 1] += cell_start[c]
+    fill = cell_start[:-1].copy()
+    for i in range(n):
+        order[fill[cell_of[i]]] = i
+        fill[cell_of[i]] += 1
+    return cell_start
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -101,13 +112,14 @@ def _keep_close(positions, radii, box_length, shift, skin, cand_i, cand_j, m, fi
         grown = np.empty(capacity, dtype=np.uint32)
         grown[:count] = second[:count]
         second = grown
+    half = 0.5 * box_length
     inverse = 1.0 / box_length
     keep = np.empty(m, dtype=np.uint8)
     for q in range(m):  # no loop-carried dependence: vectorises
         i = cand_i[q]
         j = cand_j[q]
-        dx, dy = _nearest(positions[i, 0] - positions[j, 0], positions[i, 1] - positions[j, 1], box_length,
-                          inverse, shift)
+        dx, dy = box.minimum_image_wrapped(positions[i, 0] - positions[j, 0], positions[i, 1] - positions[j, 1],
+                                           box_length, half, inverse, shift)
         cut = radii[i] + radii[j] + skin
         keep[q] = dx * dx + dy * dy < cut * cut
     for q in range(m):
@@ -125,21 +137,14 @@ def build_kernel(positions, radii, rank, box_length, shift, skin):
     n = positions.shape[0]
     ncell = max(1, int(box_length / (2.0 + skin)))
     cell = box_length / ncell
-    # counting sort of particles into cells (row-major), deterministic
+    # particles into cells (row-major)
     cell_of = np.empty(n, dtype=np.int32)
-    cell_start = np.zeros(ncell * ncell + 1, dtype=np.int64)
     for i in range(n):
         cx = min(int(positions[i, 0] / cell), ncell - 1)
         cy = min(int(positions[i, 1] / cell), ncell - 1)
         cell_of[i] = cy * ncell + cx
-        cell_start[cell_of[i] + 1] += 1
-    for c in range(ncell * ncell):
-        cell_start[c + 1] += cell_start[c]
-    fill = cell_start[:-1].copy()
     items = np.zeros(n + RUN, dtype=np.uint32)  # padded: a window's run is read RUN items at a time
-    for i in range(n):
-        items[fill[cell_of[i]]] = i
-        fill[cell_of[i]] += 1
+    cell_start = counting_sort(cell_of, ncell * ncell, items)
 
     # Candidates (i, j), rank j < rank i, from every window into a buffer, then their
     # distances in one flat loop (testing each inside its window's short loop was ~1.15x

@@ -27,7 +27,7 @@ import numpy as np
 
 from polyshear import box, neighbors, sizes
 from polyshear.errors import InputError
-from polyshear.forces import law_code, pair_forces
+from polyshear.forces import law_code, system_forces_jit
 
 FORCE_TOLERANCE = 1e-9
 MAX_ITERATIONS = 1_000_000
@@ -81,7 +81,7 @@ def _fire(positions, radii, rank, box_length, law, skin, force_tolerance, max_it
             row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length, 0.0, skin)
             moved[:, :] = 0.0
             max_moved = 0.0
-        pair_forces(positions, radii, box_length, 0.0, row_start, partners, law, forces)
+        system_forces_jit(positions, radii, box_length, 0.0, row_start, partners, law, forces)
         power = 0.0
         f2_max = 0.0
         v2 = 0.0

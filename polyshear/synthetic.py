@@ -29,25 +29,8 @@ from polyshear.errors import InputError
 from polyshear.spec import SimulationSpec
 from polyshear.trajectory import global_attrs
 
-
-def wrap_unwrapped(u: np.ndarray, box_length: float, shift: float) -> tuple[np.ndarray, np.ndarray]:
-    """Wrapped positions in [0, L)² and images (n_x, n_y) with unwrap(...) == u, for one frame."""
-    L = box_length
-    ny = np.floor(u[:, 1] / L)
-    y = u[:, 1] - ny * L
-    xt = u[:, 0] - ny * shift
-    nx = np.floor(xt / L)
-    x = xt - nx * L
-    # rounding can leave a coordinate at exactly L: move it to the next image
-    over_y = y >= L
-    y[over_y] -= L
-    ny[over_y] += 1
-    over_x = x >= L
-    x[over_x] -= L
-    nx[over_x] += 1
-    x[x < 0] = 0.0  # -0.0 or -1e-17 after subtraction: inside the box to rounding
-    y[y < 0] = 0.0
-    return np.stack([x, y], axis=1), np.stack([nx, ny], axis=1).astype(np.int64)
+# the generator's callers (tests, notebooks) wrap their own motions with it
+wrap_unwrapped = box.wrap_unwrapped
 
 
 def from_unwrapped(u: np.ndarray, strain: np.ndarray, radius: np.ndarray, box_length: float,
@@ -64,11 +47,11 @@ def from_unwrapped(u: np.ndarray, strain: np.ndarray, radius: np.ndarray, box_le
     if not np.allclose(spacing, record_every, rtol=1e-9, atol=1e-12) or record_every <= 0:
         raise InputError("synthetic frames must be equally spaced in increasing strain")
     L = float(box_length)
-    shifts = np.array([box.offset(g, L) for g in strain])
+    shifts = box.offset_array(strain, L)
     pos = np.empty_like(u)
     img = np.empty(u.shape, dtype=np.int64)
     for k in range(n_frames):
-        pos[k], img[k] = wrap_unwrapped(u[k], L, shifts[k])
+        pos[k], img[k] = box.wrap_unwrapped(u[k], L, shifts[k])
     spec = SimulationSpec(distribution=distribution, alpha=float(alpha), n=int(n),
                           phi=float(min(0.99, np.pi * np.sum(radius**2) / L**2)),
                           strain_rate=strain_rate, strain=float(strain[-1]), record_every=record_every,
@@ -110,16 +93,6 @@ def integrate(u0: np.ndarray, strain: np.ndarray, increments: np.ndarray) -> np.
     return u
 
 
-def minimum_image_array(d: np.ndarray, box_length: float, shift: float) -> np.ndarray:
-    """`polyshear.box.minimum_image` on an (M, 2) array of separations."""
-    d = np.array(d, dtype=float)
-    ny = np.floor(d[:, 1] / box_length + 0.5)
-    d[:, 1] -= ny * box_length
-    d[:, 0] -= ny * shift
-    d[:, 0] -= np.floor(d[:, 0] / box_length + 0.5) * box_length
-    return d
-
-
 def quadrupole_increments(pos: np.ndarray, box_length: float, shift: float, sources, a2: float,
                           r_max: float = np.inf) -> np.ndarray:
     """Nonaffine increment (N, 2) of a radial field A₂ cos 2θ_p around each source disk.
@@ -133,7 +106,7 @@ def quadrupole_increments(pos: np.ndarray, box_length: float, shift: float, sour
     """
     out = np.zeros_like(pos, dtype=float)
     for i in np.atleast_1d(sources):
-        d = minimum_image_array(pos - pos[i], box_length, shift)
+        d = box.minimum_image_array(pos - pos[i], box_length, shift)
         r = np.hypot(d[:, 0], d[:, 1])
         near = (r > 0) & (r < r_max)
         near[i] = False
@@ -163,7 +136,7 @@ def synthetic_trajectory(n: int = 300, n_frames: int = 11, record_every: float =
         inc = noise * rng.standard_normal((n, 2))
         if sources.size:
             shift = box.offset(strain[k], L)
-            inc += quadrupole_increments(wrap_unwrapped(u[k], L, shift)[0], L, shift, sources, a2)
+            inc += quadrupole_increments(box.wrap_unwrapped(u[k], L, shift)[0], L, shift, sources, a2)
         u[k + 1] = u[k] + inc
         u[k + 1, :, 0] += (strain[k + 1] - strain[k]) * u[k, :, 1]
     return from_unwrapped(u, strain, radius, L, distribution, alpha,

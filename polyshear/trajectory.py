@@ -183,7 +183,7 @@ def derived_columns(spec: SimulationSpec, box_length: float, step: np.ndarray) -
     step = np.asarray(step, dtype=np.int64)
     strain = step * spec.strain_per_step
     return dict(step=step, strain=strain, time=step * spec.dt_used,
-                le_offset=np.array([box.offset(g, box_length) for g in strain], dtype=np.float64))
+                le_offset=box.offset_array(strain, box_length))
 
 
 # --- crash-safe files ---------------------------------------------------------------

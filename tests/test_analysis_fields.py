@@ -5,7 +5,7 @@ from hypothesis import strategies as st
 
 from polyshear.analysis import fields
 from polyshear.errors import InputError
-from polyshear.synthetic import minimum_image_array
+from polyshear.box import minimum_image_array
 
 L = 20.0
 GRID = fields.FieldGrid(r_max=9.0, n_r=6, n_theta=12, xy_extent=6.0, n_xy=8)

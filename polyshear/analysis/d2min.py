@@ -26,6 +26,7 @@ import math
 import numpy as np
 import xarray as xr
 
+from polyshear import box
 from polyshear.analysis import kernels, nonaffine
 from polyshear.errors import InputError
 
@@ -60,12 +61,10 @@ def d2min_frame(pos, disp, radius, box_length: float, shift: float,
 
 def d2min_reference(pos, disp, radius, box_length: float, shift: float, factor: float = DEFAULT_FACTOR) -> np.ndarray:
     """Slow NumPy version of `d2min_frame` (all-pairs minimum image, lstsq per disk)."""
-    from polyshear.synthetic import minimum_image_array
-
     pos, disp, radius = (np.asarray(a, dtype=float) for a in (pos, disp, radius))
     out = np.full(radius.size, np.nan)
     for i in range(radius.size):
-        d0 = minimum_image_array(pos - pos[i], box_length, shift)
+        d0 = box.minimum_image_array(pos - pos[i], box_length, shift)
         near = np.hypot(d0[:, 0], d0[:, 1]) < factor * (radius[i] + radius)
         near[i] = False
         if near.sum() < 3:
@@ -88,7 +87,7 @@ def d2min_windows(ds: xr.Dataset, window: float = nonaffine.DEFAULT_WINDOW, fact
     out = np.empty((starts.size, radius.size))
     for w, (a, b) in enumerate(zip(starts, ends)):
         f = ds.isel(frame=[a, b]).load()
-        u = nonaffine.unwrap_frames(f["position"].values, f["image"].values, f["le_offset"].values, L)
+        u = box.unwrap(f["position"].values, f["image"].values, L, f["le_offset"].values)
         na = nonaffine.nonaffine_from_unwrapped(u[:1], u[1:], [strain[b] - strain[a]], "start")[0]
         out[w] = d2min_frame(f["position"].values[0], na, radius, L, float(f["le_offset"].values[0]), factor)[0]
     return xr.DataArray(out, dims=("window", "particle"), name="d2min",

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from polyshear import box
 from polyshear.analysis import kernels
 from polyshear.errors import InputError
 
@@ -157,8 +158,6 @@ def bin_pairs(pos, disp, box_length: float, shifts, classes: ReferenceClasses, g
 def bin_pairs_reference(pos, disp, box_length: float, shift: float, classes: ReferenceClasses,
                         grid: FieldGrid = FieldGrid(), relative: bool = False) -> dict[str, np.ndarray]:
     """Slow, obviously right NumPy version of `bin_pairs` for one frame (all-pairs minimum image)."""
-    from polyshear.synthetic import minimum_image_array
-
     pos = np.asarray(pos, dtype=float)
     disp = np.asarray(disp, dtype=float)
     sums = empty_sums(classes.n_classes, classes.n_named, grid)
@@ -166,7 +165,7 @@ def bin_pairs_reference(pos, disp, box_length: float, shift: float, classes: Ref
         cls = classes.class_idx[classes.class_ptr[i]:classes.class_ptr[i + 1]]
         if cls.size == 0:
             continue
-        d = minimum_image_array(pos - pos[i], box_length, shift)
+        d = box.minimum_image_array(pos - pos[i], box_length, shift)
         v = disp - disp[i] if relative else disp
         r = np.hypot(d[:, 0], d[:, 1])
         keep = (np.arange(pos.shape[0]) != i) & (r > 0)

@@ -31,27 +31,21 @@ import math
 import numba
 import numpy as np
 
+from polyshear.neighbors import counting_sort
+
 NEIGHBOUR_CAP = 4096  # D²_min neighbours per disk kept in the kernel's buffer
 
 @numba.njit(cache=True, nogil=True)
 def build_cells(pos, box_length, nc):
-    """Counting sort of particles into nc × nc cells: (cell_start (nc²+1,), order (N,))."""
+    """Particles sorted into nc × nc cells (`neighbors.counting_sort`): (cell_start (nc²+1,), order (N,))."""
     n = pos.shape[0]
     cell = np.empty(n, dtype=np.int64)
-    start = np.zeros(nc * nc + 1, dtype=np.int64)
     for i in range(n):
         cx = min(int(pos[i, 0] * nc / box_length), nc - 1)
         cy = min(int(pos[i, 1] * nc / box_length), nc - 1)
         cell[i] = cy * nc + cx
-        start[cell[i] + 1] += 1
-    for c in range(nc * nc):
-        start[c + 1] += start[c]
-    fill = start[:-1].copy()
     order = np.empty(n, dtype=np.int64)
-    for i in range(n):
-        order[fill[cell[i]]] = i
-        fill[cell[i]] += 1
-    return start, order
+    return counting_sort(cell, nc * nc, order), order
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

@@ -26,6 +26,7 @@ import math
 import numpy as np
 import xarray as xr
 
+from polyshear import box
 from polyshear.errors import InputError
 
 AFFINE_Y = ("start", "mid")
@@ -59,17 +60,6 @@ def check_affine_y(affine_y: str) -> None:
         raise InputError(f"affine_y must be one of {', '.join(AFFINE_Y)} (got {affine_y!r})")
 
 
-def unwrap_frames(position, image, le_offset, box_length: float) -> np.ndarray:
-    """Unwrapped positions (F, N, 2) from wrapped positions, images and offsets (F,)."""
-    position = np.asarray(position, dtype=float)
-    image = np.asarray(image)
-    s = np.asarray(le_offset, dtype=float)[:, None]
-    u = position.copy()
-    u[..., 0] += image[..., 0] * box_length + image[..., 1] * s
-    u[..., 1] += image[..., 1] * box_length
-    return u
-
-
 def nonaffine_from_unwrapped(u_start, u_end, dstrain, affine_y: str = "start") -> np.ndarray:
     """Δr_NA (W, N, 2) from unwrapped start/end positions (W, N, 2) and Δγ (W,)."""
     check_affine_y(affine_y)
@@ -81,13 +71,13 @@ def nonaffine_from_unwrapped(u_start, u_end, dstrain, affine_y: str = "start") -
 
 def unwrapped_positions(ds: xr.Dataset) -> xr.DataArray:
     """Unwrapped positions u(frame, particle, spatial), lazy if ``ds`` is dask-backed."""
+    core = ["particle", "spatial"]
     L = float(ds.attrs["box_length"])
-    s = ds["le_offset"]
-    pos, img = ds["position"], ds["image"]
-    x, y = (pos.isel(spatial=k, drop=True) for k in (0, 1))
-    nx, ny = (img.isel(spatial=k, drop=True) for k in (0, 1))
-    u = xr.concat([x + nx * L + ny * s, y + ny * L], dim="spatial").transpose("frame", "particle", "spatial")
-    return u.assign_coords(spatial=ds["spatial"]).rename("unwrapped_position")
+    u = xr.apply_ufunc(lambda pos, img, s: box.unwrap(pos, img, L, s), ds["position"], ds["image"], ds["le_offset"],
+                       input_core_dims=[core, core, []], output_core_dims=[core],
+                       dask="parallelized", output_dtypes=[float], keep_attrs=False,
+                       dask_gufunc_kwargs=dict(allow_rechunk=True))
+    return u.transpose("frame", "particle", "spatial").rename("unwrapped_position")
 
 
 def nonaffine_displacement(ds: xr.Dataset, window: float = DEFAULT_WINDOW, affine_y: str = "start",

@@ -22,7 +22,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 import xarray as xr
 
-from polyshear import schema, sizes
+from polyshear import box, schema, sizes
 from polyshear.version import __version__
 from polyshear.analysis import d2min as d2min_mod
 from polyshear.analysis import fields, fits, nonaffine
@@ -91,7 +91,7 @@ def plan_chunks(n_windows: int, n_blocks: int, chunk_windows: int) -> list[tuple
 def _chunk_sums(position, image, le_offset, strain, starts, ends, radius, bin_of, n_bins, box_length,
                 classes, grid, affine_y, relative, d2min_factor):
     """Sums and counts of one chunk; frame arrays start at the chunk's first frame."""
-    u = nonaffine.unwrap_frames(position, image, le_offset, box_length)
+    u = box.unwrap(position, image, box_length, le_offset)
     dstrain = strain[ends] - strain[starts]
     na_start = nonaffine.nonaffine_from_unwrapped(u[starts], u[ends], dstrain, "start")
     na = na_start if affine_y == "start" else nonaffine.nonaffine_from_unwrapped(u[starts], u[ends], dstrain, affine_y)
