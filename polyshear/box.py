@@ -22,10 +22,12 @@ Three forms of each idea, the same bits wherever they overlap:
 - jitted, Numba, inlined into kernels: `offset_jit`, `minimum_image_jit`,
   `minimum_image_wrapped` (for differences of wrapped positions: selects instead of a
   floor in y, a multiplication instead of a division, so it vectorises; the same image
-  except at exact ties |Δ| = L/2), `wrap_one`, `wrap`.
+  except at exact ties |Δ| = L/2) and `minimum_image_wrapped_scalar` (the same with
+  branches, for loops that do not vectorise), `wrap_one`, `wrap`.
 
-Minimum image ties: a separation of exactly half a box has two nearest images; the
-forms may pick either (both at the same distance, ≥ L/2, which no contact or cutoff reaches).
+Minimum image: y is folded first, then x in that row, which finds the nearest image
+whenever one is shorter than L/2 (every cutoff is). A component of exactly half a box
+is a tie between two rows or columns; the forms may pick either (both at least L/2 long).
 Arrays: positions (..., N, 2) float64, images (..., N, 2) int64.
 """
 
@@ -108,6 +110,23 @@ def minimum_image_wrapped(dx, dy, box_length, half, inverse, shift):
     return dx, dy
 
 
+@numba.njit(cache=True, inline="always")
+def minimum_image_wrapped_scalar(dx, dy, box_length, half, shift):
+    """`minimum_image_wrapped` for pair loops that do not vectorise: branches, which predict
+    well there and cost less than the floor (the same bits; a tie keeps +L/2)."""
+    if dy > half:
+        dy -= box_length
+        dx -= shift
+    elif dy < -half:
+        dy += box_length
+        dx += shift
+    while dx > half:
+        dx -= box_length
+    while dx < -half:
+        dx += box_length
+    return dx, dy
+
+
 # --- wrapping and unwrapping -----------------------------------------------------------
 
 
@@ -169,13 +188,14 @@ def wrap_unwrapped(u, box_length: float, shift: float) -> tuple[np.ndarray, np.n
     L = box_length
     ny = np.floor(u[:, 1] / L)
     y = u[:, 1] - ny * L
-    xt = u[:, 0] - ny * shift
-    nx = np.floor(xt / L)
-    x = xt - nx * L
-    # rounding can leave a coordinate at exactly L: move it to the next image
+    # rounding can leave a coordinate at exactly L: move it to the next image (before x,
+    # which depends on the row)
     over_y = y >= L
     y[over_y] -= L
     ny[over_y] += 1
+    xt = u[:, 0] - ny * shift
+    nx = np.floor(xt / L)
+    x = xt - nx * L
     over_x = x >= L
     x[over_x] -= L
     nx[over_x] += 1

@@ -62,7 +62,6 @@ def system_forces_jit(positions, radii, box_length, shift, row_start, partners, 
     """
     n = positions.shape[0]
     half = 0.5 * box_length
-    inverse = 1.0 / box_length
     for i in range(n):
         forces[i, 0] = 0.0
         forces[i, 1] = 0.0
@@ -78,8 +77,8 @@ def system_forces_jit(positions, radii, box_length, shift, row_start, partners, 
         fyi = 0.0
         for p in range(row_start[i], row_start[i + 1]):
             j = partners[p]
-            dx, dy = box.minimum_image_wrapped(xi - positions[j, 0], yi - positions[j, 1], box_length, half,
-                                               inverse, shift)
+            dx, dy = box.minimum_image_wrapped_scalar(xi - positions[j, 0], yi - positions[j, 1], box_length, half,
+                                                      shift)
             sigma = ri + radii[j]
             d2 = dx * dx + dy * dy
             if d2 >= sigma * sigma:

@@ -60,3 +60,21 @@ def test_list_is_the_same_for_strain_and_strain_plus_one():
     a = neighbors.build(positions, radii, box_length, box.offset(0.37, box_length))
     b = neighbors.build(positions, radii, box_length, box.offset(1.37, box_length))
     assert pair_set(*a) == pair_set(*b)
+
+
+@st.composite
+def cell_assignments(draw):
+    """(cell of every particle, number of cells): empty cells, crowded cells, one cell."""
+    n_cells = draw(st.integers(1, 40))
+    cells = draw(st.lists(st.integers(0, n_cells - 1), min_size=0, max_size=200))
+    return np.array(cells, dtype=draw(st.sampled_from([np.int32, np.int64]))), n_cells
+
+
+@given(cell_assignments(), st.integers(0, 8))
+def test_counting_sort_is_a_stable_sort_by_cell(assignment, padding):
+    cell_of, n_cells = assignment
+    order = np.full(cell_of.size + padding, 7, dtype=np.uint32)
+    start = neighbors.counting_sort(cell_of, n_cells, order)
+    assert np.array_equal(order[:cell_of.size], np.argsort(cell_of, kind="stable"))
+    assert np.all(order[cell_of.size:] == 7)  # the padding is left alone
+    assert np.array_equal(start, np.concatenate([[0], np.cumsum(np.bincount(cell_of, minlength=n_cells))]))
