@@ -1,8 +1,13 @@
-"""Machine-readable file schemas (``data_schema/*.json``) and the validator that enforces them.
+"""Machine-readable file schemas (``data_schema/*.json``): the one place where a variable's
+dims, ``units`` and ``long_name`` are written, the builder that takes them from there and
+the validator that enforces them.
 
-xarray never interprets attributes, so this module does: `validate(ds, "trajectory")`
-checks dimensions, variables (dims, dtype kind, required attrs) and global attributes,
-and raises `InputError` naming the first problem.
+`build(name, data, coords, attrs)` makes a Dataset of schema ``name`` from plain arrays
+(names in, labels from the schema); `variable_rules(name)` gives the rules to writers that
+do not go through xarray (the NetCDF writer of `polyshear.trajectory`). xarray never
+interprets attributes, so `validate(ds, "trajectory")` checks dimensions, variables (dims,
+dtype kind, required attrs) and global attributes, and raises `InputError` naming the
+first problem.
 """
 
 from __future__ import annotations
@@ -34,6 +39,37 @@ def schema_tag(name: str) -> str:
     """The value of the ``schema`` global attribute, e.g. ``polyshear-trajectory/1``."""
     s = load(name)
     return f"{s['name']}/{s['version']}"
+
+
+def variable_rules(name: str) -> dict:
+    """Every variable of schema ``name`` (required, then optional) → its rule (dims, dtype, attrs)."""
+    s = load(name)
+    return {**s.get("variables", {}), **s.get("optional_variables", {})}
+
+
+def build(name: str, data: dict, coords: dict | None = None, attrs: dict | None = None,
+          extra_attrs: dict | None = None):
+    """A Dataset of schema ``name``: each ``data``/``coords`` entry (variable name → array)
+    gets its dims and attributes from the schema, plus ``extra_attrs[var]`` if given.
+
+    Raises `InputError` for a name the schema does not know (so a new variable is
+    described in the schema first); `validate` checks the rest.
+    """
+    import xarray as xr
+
+    rules = variable_rules(name)
+    extra_attrs = extra_attrs or {}
+
+    def labelled(values: dict) -> dict:
+        out = {}
+        for var, value in values.items():
+            if var not in rules:
+                raise InputError(f"variable {var!r} is not in schema {load(name)['name']!r} (data_schema/{name}.json)")
+            out[var] = (tuple(rules[var]["dims"]), np.asarray(value), {**rules[var].get("attrs", {}),
+                                                                      **extra_attrs.get(var, {})})
+        return out
+
+    return xr.Dataset(labelled(data), coords=labelled(coords or {}), attrs=dict(attrs or {}))
 
 
 def validate(ds, name: str = "trajectory", source: str = "dataset") -> None:

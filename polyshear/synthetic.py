@@ -58,26 +58,17 @@ def from_unwrapped(u: np.ndarray, strain: np.ndarray, radius: np.ndarray, box_le
                           transient=float(strain[0]))
     attrs = global_attrs(spec, L)
     attrs.update(title=f"polyshear synthetic trajectory ({description})", synthetic=description)
-    one = {"units": "1"}
-    ds = xr.Dataset(
-        {
-            "strain": ("frame", strain, {**one, "long_name": "total shear strain gamma"}),
-            "time": ("frame", strain / strain_rate, {**one, "long_name": "time in units of tau = b<R>/k"}),
-            "step": ("frame", np.round(strain / (strain_rate * spec.dt_used)).astype(np.int64),
-                     {**one, "long_name": "integration step count since shear start"}),
-            "le_offset": ("frame", shifts, {**one, "long_name": "reduced Lees-Edwards offset s = L (gamma mod 1), in units of <R>"}),
-            "radius": ("particle", np.asarray(radius, dtype=float), {**one, "long_name": "disk radius in units of the mean radius <R>"}),
-            "position": (("frame", "particle", "spatial"), pos, {**one, "long_name": "position wrapped into [0, L)^2, in units of <R>"}),
-            "image": (("frame", "particle", "spatial"), img, {**one, "long_name": "image counts (n_x, n_y): unwrapped = (x + n_x L + n_y le_offset, y + n_y L)"}),
-            "potential_energy": ("frame", np.full(n_frames, np.nan), {**one, "long_name": "elastic energy per particle, in units of k<R> (not computed: synthetic)"}),
-            "shear_stress": ("frame", np.full(n_frames, np.nan), {**one, "long_name": "contact shear stress -sigma_xy, in units of k/<R> (not computed: synthetic)"}),
-        },
-        coords={
-            "frame": ("frame", np.arange(n_frames, dtype=np.int64), {"long_name": "frame index"}),
-            "particle": ("particle", np.arange(n, dtype=np.int64), {"long_name": "particle index"}),
-            "spatial": ("spatial", np.array(["x", "y"]), {"long_name": "Cartesian component"}),
-        },
+    nothing = np.full(n_frames, np.nan)
+    ds = schema.build(
+        "trajectory",
+        dict(strain=strain, time=strain / strain_rate,
+             step=np.round(strain / (strain_rate * spec.dt_used)).astype(np.int64),
+             le_offset=shifts, radius=np.asarray(radius, dtype=float), position=pos, image=img,
+             potential_energy=nothing, shear_stress=nothing),
+        coords=dict(frame=np.arange(n_frames, dtype=np.int64), particle=np.arange(n, dtype=np.int64),
+                    spatial=np.array(["x", "y"])),
         attrs=attrs,
+        extra_attrs={name: {"comment": "not computed: synthetic"} for name in ("potential_energy", "shear_stress")},
     )
     schema.validate(ds, "trajectory", source="synthetic trajectory")
     return ds

@@ -125,7 +125,7 @@ def write_trajectory(path, spec: SimulationSpec, box_length: float, radii, frame
     path = Path(path)
     radii = np.asarray(radii, dtype=np.float64)
     n = radii.shape[0]
-    rules = {**schema.load("trajectory")["variables"], **schema.load("trajectory")["optional_variables"]}
+    rules = schema.variable_rules("trajectory")
     per_chunk = frames_per_chunk(n, n_frames)
     with netCDF4.Dataset(path, "w", format="NETCDF4") as nc:
         nc.setncatts(global_attrs(spec, box_length))

@@ -11,7 +11,8 @@ Every error bar is a block jackknife over the strain blocks (leave one block out
 σ² = (B−1)/B Σ (θ_b − θ̄)²), which keeps the time correlations between windows.
 
 The layout of the result is ``data_schema/results.json`` (described in
-``data_schema/README.md``); `results_dataset` builds it from the block sums.
+``data_schema/README.md``); `results_dataset` computes the numbers from the block sums and
+`polyshear.results` lays them out by the schema.
 """
 
 from __future__ import annotations
@@ -22,8 +23,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 import xarray as xr
 
-from polyshear import box, schema, sizes
-from polyshear.version import __version__
+from polyshear import box, results, schema, sizes
 from polyshear.analysis import d2min as d2min_mod
 from polyshear.analysis import fields, fits, nonaffine
 from polyshear.errors import InputError
@@ -257,8 +257,7 @@ def results_dataset(acc: dict, options: AnalysisOptions, attrs: dict, source: st
     n_named, n_bins = len(ranges), edges.size - 1
     blocks = {k: v for k, v in s.items()}
     total = {k: v.sum(axis=0) for k, v in s.items()}
-    r_edges, t_edges, xy_edges = grid.r_edges, grid.theta_edges, grid.xy_edges
-    r_c = 0.5 * (r_edges[1:] + r_edges[:-1])
+    r_c = 0.5 * (grid.r_edges[1:] + grid.r_edges[:-1])
 
     # radius bins: disks per bin, their mean radius
     bin_of = np.searchsorted(edges, radius, side="right") - 1
@@ -310,102 +309,32 @@ def results_dataset(acc: dict, options: AnalysisOptions, attrs: dict, source: st
     mid_rms = math.sqrt(ms[1] / ms[0]) if ms[0] else np.nan
     na_rms = math.sqrt(ms[2] / ms[0]) if ms[0] else np.nan
 
-    one = {"units": "1"}
-    polar_dims = ("r", "theta")
-    named = "reference"
-    rb = "radius_bin"
-
-    def v(dims, data, long_name, **extra):
-        return (dims, np.asarray(data), {**one, "long_name": long_name, **extra})
-
-    data = {
-        "disk_count": v((rb,), disk_count, "number of disks in the radius bin"),
-        "radius_mean": v((rb,), radius_mean, "mean radius of the disks in the bin, in units of <R>"),
-        "msd": v((rb,), msd, "mean squared nonaffine displacement <dr_NA^2> over a window, in units of <R>^2"),
-        "msd_error": v((rb,), msd_err, "block-jackknife standard error of msd"),
-        "msd_count": v((rb,), total["msd"][:, 0].astype(np.int64), "number of (disk, window) samples in msd"),
-        "d2min": v((rb,), d2, "mean D2min per neighbour, in units of <R>^2"),
-        "d2min_error": v((rb,), d2_err, "block-jackknife standard error of d2min"),
-        "d2min_count": v((rb,), total["d2min"][:, 0].astype(np.int64), "number of (disk, window) samples with a finite D2min"),
-        "size_radial_flow": v((rb, *polar_dims), field_mean[n_named:], "mean radial nonaffine displacement of disks around references in the radius bin, in units of <R>"),
-        "size_radial_flow_error": v((rb, *polar_dims), field_err[n_named:], "block-jackknife standard error of size_radial_flow"),
-        "size_radial_flow_count": v((rb, *polar_dims), total["polar"][n_named:, ..., 0].astype(np.int64), "number of (reference, disk, window) pairs in the bin"),
-        "size_a2": v((rb, "r"), a2[n_named:], "A2 of the fit A2 cos(2 theta_p) to size_radial_flow at each r, in units of <R>"),
-        "size_a2_error": v((rb, "r"), a2_se[n_named:], "least-squares standard error of size_a2 (from the residuals over theta)"),
-        "size_a2_jackknife_error": v((rb, "r"), a2_jk[n_named:], "block-jackknife standard error of size_a2"),
-        "a2_far": v((rb,), bin_far, "far-field <A2>_r over R_i + far_offset <= r <= far_max, in units of <R>"),
-        "a2_far_error": v((rb,), bin_far_err, "block-jackknife standard error of a2_far"),
-        "a2_far_bins": v((rb,), far_bins[n_named:], "number of r bins averaged in a2_far"),
-        "reference_disk_count": v((named,), np.array([np.sum((radius >= lo) & (radius <= hi)) for lo, hi in ranges], dtype=np.int64), "number of reference disks in the range"),
-        "reference_radius_mean": v((named,), range_mean, "mean radius of the reference disks, in units of <R>"),
-        "flow_x": v((named, "x", "y"), xy_mean[..., 0], "mean nonaffine displacement (x component) of disks at (x, y) from a reference, in units of <R>"),
-        "flow_y": v((named, "x", "y"), xy_mean[..., 1], "mean nonaffine displacement (y component) of disks at (x, y) from a reference, in units of <R>"),
-        "flow_x_error": v((named, "x", "y"), xy_err[..., 0], "block-jackknife standard error of flow_x"),
-        "flow_y_error": v((named, "x", "y"), xy_err[..., 1], "block-jackknife standard error of flow_y"),
-        "flow_count": v((named, "x", "y"), total["xy"][..., 0].astype(np.int64), "number of (reference, disk, window) pairs in the (x, y) bin"),
-        "radial_flow": v((named, *polar_dims), field_mean[:n_named], "mean radial nonaffine displacement of disks around references in the range, in units of <R>"),
-        "radial_flow_error": v((named, *polar_dims), field_err[:n_named], "block-jackknife standard error of radial_flow"),
-        "radial_flow_count": v((named, *polar_dims), total["polar"][:n_named, ..., 0].astype(np.int64), "number of (reference, disk, window) pairs in the (r, theta) bin"),
-        "a2": v((named, "r"), a2[:n_named], "A2 of the fit A2 cos(2 theta_p) to radial_flow at each r, in units of <R>"),
-        "a2_error": v((named, "r"), a2_se[:n_named], "least-squares standard error of a2"),
-        "a2_jackknife_error": v((named, "r"), a2_jk[:n_named], "block-jackknife standard error of a2"),
-        "reference_a2_far": v((named,), a2_far[:n_named], "far-field <A2>_r of the reference range, in units of <R>"),
-        "reference_a2_far_error": v((named,), a2_far_err[:n_named], "block-jackknife standard error of reference_a2_far"),
-        "beta": v((), beta, "exponent of the power-law fit msd ~ R^beta over the radius bins"),
-        "beta_error": v((), beta_err, "standard error of beta (weighted least squares on log-log axes)"),
-        "msd_prefactor": v((), prefactor, "prefactor a of msd = a R^beta, in units of <R>^2"),
-        "rstar": v((), rstar, "zero crossing R* of the polynomial fit to a2_far(radius_mean), in units of <R>", reason=reason),
-        "rstar_error": v((), rstar_err, "block-jackknife standard error of rstar", note=error_note),
-        "rstar_fit_coefficients": v(("power",), coef, "coefficients of the fit to a2_far(R), highest power first"),
-        "fraction_above_rstar_sampled": v((), frac_s, "fraction of the disks with R > R*"),
-        "fraction_above_rstar_distribution": v((), frac_d, "P(R > R*) of the radius distribution"),
-        "delta_sampled": v((), sizes.polydispersity(radius), "polydispersity std(R)/<R> of the disks"),
-        "delta_analytic": v((), sizes.moments(attrs.get("distribution", "exponential"), float(attrs.get("alpha", 10.0)))["delta"], "polydispersity of the radius distribution"),
-        "mid_y_shift_rms": v((), mid_rms, "rms of the x difference between the window-mid and window-start affine terms, Delta gamma Delta y / 2, in units of <R>"),
-        "nonaffine_rms": v((), na_rms, "rms magnitude of the nonaffine displacement over all disks and windows, in units of <R>"),
-        "block_windows": v(("block",), acc["block_windows"].astype(np.int64), "number of windows in each jackknife block"),
-    }
-
-    def bounds(name, e, long_name):
-        return {name: (name, 0.5 * (e[1:] + e[:-1]), {**one, "long_name": long_name}),
-                f"{name}_lower": (name, e[:-1], one), f"{name}_upper": (name, e[1:], one)}
-
-    coords = {}
-    coords.update(bounds("radius_bin", edges, "radius bin centre (arithmetic), in units of <R>"))
-    coords.update(bounds("r", r_edges, "distance from the reference disk centre, in units of <R>"))
-    coords.update(bounds("theta", t_edges, "angle from the flow direction x, counter-clockwise, radians (paper's theta_p = theta - pi/4)"))
-    coords.update(bounds("x", xy_edges, "x offset from the reference disk (flow direction), in units of <R>"))
-    coords.update(bounds("y", xy_edges, "y offset from the reference disk (gradient direction), in units of <R>"))
-    coords["theta"][2]["units"] = "radian"
-    coords["theta_lower"] = ("theta", t_edges[:-1], {"units": "radian"})
-    coords["theta_upper"] = ("theta", t_edges[1:], {"units": "radian"})
-    labels = [f"{lo:g}-{hi:g}" for lo, hi in ranges]
-    coords["reference"] = ("reference", np.array(labels, dtype=str), {"long_name": "reference radius range R_lo-R_hi"})
-    coords["reference_lower"] = ("reference", np.array([r[0] for r in ranges], dtype=float), one)
-    coords["reference_upper"] = ("reference", np.array([r[1] for r in ranges], dtype=float), one)
-    coords["power"] = ("power", np.arange(options.rstar_degree, -1, -1), {"long_name": "power of R in the fit"})
-    coords["block"] = ("block", np.arange(acc["block_windows"].size), {"long_name": "jackknife block of consecutive windows"})
-
-    opts = asdict(options)
-    grid_opts = opts.pop("grid")
-    out_attrs = dict(
-        schema=schema.schema_tag("results"), polyshear_version=__version__, source=str(source),
-        title="polyshear analysis results", length_unit="mean disk radius <R>",
-        sign_convention="A2 < 0: outward along the compressive directions (upper-left/lower-right for u = rate*y*x), inward along the extensional ones",
-        affine_term="window-start unwrapped y (paper eq. 1)" if options.affine_y == "start" else "window-mid unwrapped y",
-        n_windows=int(acc["n_windows"]), n_blocks=int(acc["block_windows"].size),
-        window=float(options.window), stride=int(options.stride or round(options.window / float(attrs["record_every"]))),
-        affine_y=options.affine_y, relative=int(bool(options.relative)),
-        far_offset=float(options.far_offset), far_max=float(options.far_max),
-        d2min_factor=float(options.d2min_factor), rstar_degree=int(options.rstar_degree),
-        chunk_windows=int(options.chunk_windows),
-        r_max=float(grid_opts["r_max"]), n_r=int(grid_opts["n_r"]), n_theta=int(grid_opts["n_theta"]),
-        xy_extent=float(grid_opts["xy_extent"]), n_xy=int(grid_opts["n_xy"]),
+    range_disks = [np.sum((radius >= lo) & (radius <= hi)) for lo, hi in ranges]
+    moments = sizes.moments(attrs.get("distribution", "exponential"), float(attrs.get("alpha", 10.0)))
+    values = dict(
+        disk_count=disk_count, radius_mean=radius_mean,
+        msd=msd, msd_error=msd_err, msd_count=total["msd"][:, 0].astype(np.int64),
+        d2min=d2, d2min_error=d2_err, d2min_count=total["d2min"][:, 0].astype(np.int64),
+        size_radial_flow=field_mean[n_named:], size_radial_flow_error=field_err[n_named:],
+        size_radial_flow_count=total["polar"][n_named:, ..., 0].astype(np.int64),
+        size_a2=a2[n_named:], size_a2_error=a2_se[n_named:], size_a2_jackknife_error=a2_jk[n_named:],
+        a2_far=bin_far, a2_far_error=bin_far_err, a2_far_bins=far_bins[n_named:],
+        reference_disk_count=np.array(range_disks, dtype=np.int64), reference_radius_mean=range_mean,
+        flow_x=xy_mean[..., 0], flow_y=xy_mean[..., 1], flow_x_error=xy_err[..., 0], flow_y_error=xy_err[..., 1],
+        flow_count=total["xy"][..., 0].astype(np.int64),
+        radial_flow=field_mean[:n_named], radial_flow_error=field_err[:n_named],
+        radial_flow_count=total["polar"][:n_named, ..., 0].astype(np.int64),
+        a2=a2[:n_named], a2_error=a2_se[:n_named], a2_jackknife_error=a2_jk[:n_named],
+        reference_a2_far=a2_far[:n_named], reference_a2_far_error=a2_far_err[:n_named],
+        beta=beta, beta_error=beta_err, msd_prefactor=prefactor,
+        rstar=rstar, rstar_error=rstar_err, rstar_fit_coefficients=coef,
+        fraction_above_rstar_sampled=frac_s, fraction_above_rstar_distribution=frac_d,
+        delta_sampled=sizes.polydispersity(radius), delta_analytic=moments["delta"],
+        mid_y_shift_rms=mid_rms, nonaffine_rms=na_rms,
+        block_windows=acc["block_windows"].astype(np.int64),
     )
-    for key, val in attrs.items():
-        out_attrs[f"trajectory_{key}"] = val
-    ds = xr.Dataset(data, coords=coords, attrs=out_attrs)
-    return ds
+    return results.results_dataset(values, edges, ranges, options, acc["n_windows"], attrs, source,
+                                   extra_attrs=dict(rstar=dict(reason=reason), rstar_error=dict(note=error_note)))
 
 
 def analyze(ds: xr.Dataset, options: AnalysisOptions | None = None, progress: bool = False,
