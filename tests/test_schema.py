@@ -93,3 +93,32 @@ def test_the_readme_explains_every_variable_and_attribute():
     names = {*S["dimensions"], *S["variables"], *S["optional_variables"], *S["attributes"],
              *trajectory.derived_attrs(SPEC)}
     assert names - documented == set()
+
+
+@pytest.mark.parametrize("name", ["trajectory", "results"])
+def test_build_takes_dims_and_attributes_from_the_schema(name):
+    rules = schema.variable_rules(name)
+    sizes = dict.fromkeys(schema.load(name)["dimensions"], 2)
+    sizes["spatial"] = 2
+    picked = [v for v in rules if rules[v]["dims"] and rules[v]["dtype"] == "float"][:3]
+    ds = schema.build(name, {v: np.zeros([sizes[d] for d in rules[v]["dims"]]) for v in picked},
+                      attrs={"a": 1}, extra_attrs={picked[0]: {"comment": "extra"}})
+    for v in picked:
+        assert list(ds[v].dims) == rules[v]["dims"]
+        assert {k: ds[v].attrs[k] for k in rules[v]["attrs"]} == rules[v]["attrs"]
+    assert ds[picked[0]].attrs["comment"] == "extra" and ds.attrs == {"a": 1}
+
+
+def test_build_refuses_a_variable_the_schema_does_not_describe():
+    with pytest.raises(InputError, match="not in schema"):
+        schema.build("results", {"msd_typo": np.zeros(2)})
+
+
+def test_results_and_synthetic_datasets_do_not_retype_the_schema():
+    """Their long names and units come from data_schema/ only (a retyped one would drift)."""
+    from pathlib import Path
+
+    root = Path(schema.__file__).parent
+    for path in ("results.py", "synthetic.py", "analysis/pipeline.py"):
+        text = (root / path).read_text()
+        assert not re.search(r"[\"']long_name[\"']|long_name=|[\"']units[\"']", text), path
