@@ -134,7 +134,7 @@ def write_trajectory(path, spec: SimulationSpec, box_length: float, radii, frame
     path = Path(path)
     radii = np.asarray(radii, dtype=np.float64)
     n = radii.shape[0]
-    rules = {**schema.load("trajectory")["variables"], **schema.load("trajectory")["optional_variables"]}
+    rules = schema.variable_rules("trajectory")
     per_chunk = frames_per_chunk(n, n_frames)
     with netCDF4.Dataset(path, "w", format="NETCDF4") as nc:
         nc.setncatts(global_attrs(spec, box_length))
@@ -192,7 +192,7 @@ def derived_columns(spec: SimulationSpec, box_length: float, step: np.ndarray) -
     step = np.asarray(step, dtype=np.int64)
     strain = step * spec.strain_per_step
     return dict(step=step, strain=strain, time=step * spec.dt_used,
-                le_offset=np.array([box.offset(g, box_length) for g in strain], dtype=np.float64))
+                le_offset=box.offset_array(strain, box_length))
 
 
 # --- crash-safe files ---------------------------------------------------------------
