@@ -5,8 +5,8 @@
 Tables (medians of repeated timed chunks, after a warm-up that includes compilation):
 1. µs per step and ns per particle-step, N = 1000 ... 40 000, α = 10, φ = 0.93, both
    dissipation models (durian law), the contact model under each preconditioner
-   ("contact GS" symmetric Gauss–Seidel, the default, polyshear.gauss_seidel; "contact 2L"
-   two-level, polyshear.coarse; "contact J" Jacobi) at the default tolerance, and
+   ("contact GS" symmetric Gauss–Seidel, the default; "contact 2L" two-level; "contact J"
+   Jacobi; all in polyshear.solve) at the default tolerance, and
    Gauss–Seidel at 1e-4 ("GS 1e-4", the default before 0.3); per-particle cost relative
    to N = 2500 and the contact / mean-field ratio.
 2. polyshear mean-field + harmonic against LAMMPS on the same relaxed N = 2500 packing
@@ -362,7 +362,8 @@ def warm_start_table(cases=((2500, 0.1, 200), (2500, 0.4, 200), (10_000, 0.4, 10
     import scipy.sparse
     import scipy.sparse.linalg
 
-    from polyshear import gauss_seidel
+    from polyshear import solve
+    from polyshear.solve import gauss_seidel
 
     print("\n## 4d. contact solve: CG iterations on steps with and without a change of the contact set,"
           " by warm start (from strain 0.3, tolerance 1e-4, Gauss–Seidel)")
@@ -382,7 +383,7 @@ def warm_start_table(cases=((2500, 0.1, 200), (2500, 0.4, 200), (10_000, 0.4, 10
         past = [[state.velocities.copy()] for _ in variants]
         its = [[] for _ in variants]
         changed, own, previous = [], [], None
-        vectors, counts = np.zeros((5, n, 2)), np.zeros(n + 1, np.int64)
+        space, counts = solve.workspace("gauss-seidel", n, box_length), np.zeros(n + 1, np.int64)
         for _ in range(steps):
             diag, rhs, contacts = integ.contact_system(state)
             ci, cj = contacts[:, 0].astype(np.uint32), contacts[:, 1].astype(np.uint32)
@@ -407,8 +408,8 @@ def warm_start_table(cases=((2500, 0.1, 200), (2500, 0.4, 200), (10_000, 0.4, 10
                         w[:, c] += d @ np.linalg.lstsq(gram, d.T @ r[:, c], rcond=None)[0]
                 if exact and changed[-1]:  # the response to -(A_n - A_{n-1}) w, solved directly
                     w += scipy.sparse.linalg.splu(a.tocsc()).solve(np.ascontiguousarray(-(change @ w)))
-                its[k].append(gauss_seidel.solve_gauss_seidel(ci, cj, by_j_i, by_j_j, diag, np.empty(n), rhs, w,
-                                                              vectors, spec.solver_tolerance, 1000))
+                its[k].append(gauss_seidel.solve_gauss_seidel(ci, cj, by_j_i, by_j_j, diag, rhs, w, space,
+                                                              spec.solver_tolerance, 1000))
                 h.append(w)
                 del h[:-5]
             integ.advance(state, 1)

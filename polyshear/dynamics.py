@@ -13,7 +13,7 @@ time τ = b<R>/k). Explicit (forward Euler) steps of ``spec.dt_used``:
   z_i the number of contacts of i and Δy_ji = y_j - y_i the minimum-image separation,
   which carries the velocity jump γ̇L of images across the y boundary. It is solved by
   conjugate gradients under the ``spec.preconditioner``: symmetric Gauss–Seidel (the
-  default, `polyshear.gauss_seidel`), two-level (`polyshear.coarse`) or Jacobi,
+  default), two-level or Jacobi (all in `polyshear.solve`),
   warm-started from the previous step's w (``State.velocities``), to relative residual
   ``spec.solver_tolerance`` (‖r‖ <= tol·‖rhs‖). Only touching pairs enter, in list order;
   the system is assembled in the same pass over the list as the forces.
@@ -90,7 +90,7 @@ Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
   relaxed at 0.9 / 0.95: 10.0 / 11.4), too little to pay for the pass.
 - iterations grow with N (Jacobi cannot reach long-wavelength modes: 8 at N = 2500,
   11-13 at 10 000, 15-20 at 40 000). ``preconditioner="two-level"`` (a `SimulationSpec` field)
-  adds a coarse correction over square blocks of side 8 <R> (`polyshear.coarse`; A_c =
+  adds a coarse correction over square blocks of side 8 <R> (`polyshear.solve.two_level`; A_c =
   Pᵀ A P rebuilt every step, one symmetric Gauss–Seidel sweep pair as coarse solve):
   5.3-5.8 / 7.0 / 8.3-9.9 iterations at N = 2500 / 10 000 / 40 000, but each costs more
   (building A_c ~3 fine CG iterations, a coarse correction ~1 contact pass). At dt = 0.1
@@ -139,15 +139,17 @@ float64 (w of the last step).
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from dataclasses import dataclass
 
 import numba
 import numpy as np
 
-from polyshear import box, coarse, gauss_seidel, neighbors
+from polyshear import box, neighbors, solve
 from polyshear import forces as forces_module
 from polyshear.errors import InputError
 from polyshear.forces import law_code, pair_forces
+from polyshear.solve.dispatch import DEEP_OVERLAP, NOT_CONVERGED
 from polyshear.spec import SimulationSpec
 
 MAX_STEP_DISPLACEMENT = 0.25  # <R> per step: far beyond quasi-static motion (~γ̇ dt <R>)
@@ -157,9 +159,13 @@ MAX_SOLVER_ITERATIONS = 20000
 _REASONS = {
     1: "non-finite velocities",
     2: "a disk moved more than {:g} <R> in one step".format(MAX_STEP_DISPLACEMENT),
-    3: "overlaps above {:g} of the contact distance".format(MAX_OVERLAP),
-    4: "the contact velocity solve did not converge",
+    DEEP_OVERLAP: "overlaps above {:g} of the contact distance".format(MAX_OVERLAP),
+    NOT_CONVERGED: "the contact velocity solve did not converge",
 }
+
+# what the step loop needs besides the solve's `solve.Model`: the radius rank order of the
+# neighbour list, its skin, the largest radius, the strain and time per step, the model
+Stepping = namedtuple("Stepping", "rank skin r_max strain_per_step dt contact_model")
 
 
 class UnstableError(InputError):
@@ -197,9 +203,8 @@ class Integrator:
     """Advances a `State` of these disks (radii (N,), box side L) under ``spec``'s shear."""
 
     def __init__(self, spec: SimulationSpec, radii: np.ndarray, box_length: float, *, skin: float = neighbors.DEFAULT_SKIN):
-        """The contact solve's preconditioner is ``spec.preconditioner``: "gauss-seidel"
-        (`polyshear.gauss_seidel`), "two-level" (`polyshear.coarse`) or "jacobi" (see the
-        module doc for what each costs)."""
+        """The contact solve's preconditioner is ``spec.preconditioner``: "gauss-seidel",
+        "two-level" or "jacobi" (`polyshear.solve`; what each costs: docs/performance.md)."""
         radii = np.ascontiguousarray(radii, dtype=np.float64)
         if radii.ndim != 1 or len(radii) != spec.n:
             raise InputError(f"radii must have shape ({spec.n},) (got {radii.shape})")
@@ -215,12 +220,11 @@ class Integrator:
         self.skin = float(skin)
         self.law = law_code(spec.contact_law)
         self.contact_model = spec.dissipation == "contact"
-        self._rank = neighbors.size_rank(radii)
-        self._sweeps = coarse.SWEEPS if spec.preconditioner == "two-level" else 0
-        self._coarse = coarse.workspace(len(radii) if self._sweeps else 0, box_length)
-        self._gauss_seidel = _gauss_seidel_workspace(len(radii) if spec.preconditioner == "gauss-seidel" else 0)
-        self._work = np.zeros((6, len(radii), 2))  # w, rhs, CG vectors: no per-step allocation
-        self._zdiag = np.zeros((2, len(radii)))  # b0 + z_i and its inverse
+        self._model = solve.Model(radii, box_length, self.law, float(spec.background_drag), float(spec.strain_rate))
+        self._stepping = Stepping(neighbors.size_rank(radii), self.skin, float(radii.max()),
+                                  float(spec.strain_per_step), float(spec.dt_used), self.contact_model)
+        self._space = solve.workspace(spec.preconditioner, len(radii), box_length)  # no per-step allocation
+        self._spare = np.zeros((len(radii), 2))  # the step loop's second velocity buffer
         self.solver_iterations = 0  # total CG iterations of the last advance call (contact model)
         # solver choices, switchable only to measure what each buys (benchmarks/bench_simulate.py)
         self.warm_start = True
@@ -238,12 +242,8 @@ class Integrator:
             return
         spec = self.spec
         status, done, iterations, rebuilds = _advance_kernel(
-            state.positions, state.images, state.velocities, int(state.step), n_steps,
-            self.radii, self._rank, self.box_length, spec.strain_per_step, spec.dt_used, spec.strain_rate,
-            self.law, self.skin, float(self.radii.max()), self.contact_model, spec.background_drag,
-            spec.solver_tolerance, MAX_SOLVER_ITERATIONS, self._work, self._zdiag, self.warm_start, self.jacobi,
-            self._coarse, self._sweeps, self._gauss_seidel,
-        )
+            state.positions, state.images, state.velocities, int(state.step), n_steps, self._model, self._stepping,
+            self._settings(), self._space, self._spare)
         state.step = int(state.step) + int(done)
         self.solver_iterations = int(iterations)
         self.rebuilds = int(rebuilds)
@@ -271,16 +271,12 @@ class Integrator:
         the contact solve warm-started from ``state.velocities``; mean-field w = F/b, 0 iterations."""
         self._check(state)
         s = box.offset(strain(self.spec, state), self.box_length)
-        spec = self.spec
-        work = np.zeros_like(self._work)
-        status, it = _velocities_once(state.positions, self.radii, self._rank, self.box_length, s, self.skin,
-                                      self.law, self.contact_model, spec.background_drag, spec.strain_rate,
-                                      spec.solver_tolerance, MAX_SOLVER_ITERATIONS, state.velocities, work,
-                                      np.zeros((2, len(self.radii))), self._coarse, self._sweeps,
-                                      self._gauss_seidel)
+        w = np.zeros_like(state.positions)
+        status, it = _velocities_once(state.positions, state.velocities, s, self._model, self._stepping,
+                                      self._settings(), self._space, w)
         if status:
-            raise UnstableError(f"{_REASONS[status]} at this state with {_dt_text(spec)}")
-        return work[0].copy(), int(it)
+            raise UnstableError(f"{_REASONS[status]} at this state with {_dt_text(self.spec)}")
+        return w, int(it)
 
     def contact_system(self, state: State) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The contact solve's system at this state, as the step assembles it: diagonal
@@ -288,26 +284,30 @@ class Integrator:
         list order (m, 2) int64, the matrix being diag - adjacency (module doc)."""
         self._check(state)
         s = box.offset(strain(self.spec, state), self.box_length)
-        row_start, partners = neighbors.build_kernel(state.positions, self.radii, self._rank, self.box_length, s,
-                                                     self.skin)
+        row_start, partners = neighbors.build_kernel(state.positions, self.radii, self._stepping.rank,
+                                                     self.box_length, s, self.skin)
         first = neighbors.row_of_pairs(row_start)
         n = len(self.radii)
         diag, rhs = np.empty(n), np.empty((n, 2))
         contact_i, contact_j = np.empty(len(partners), np.uint32), np.empty(len(partners), np.uint32)
         xy = np.ascontiguousarray(state.positions.T)
-        _, m = contact_system(xy[0], xy[1], self.radii, self.box_length, s, first, partners, self.law,
-                              np.empty((5, forces_module.BLOCK)), self.spec.background_drag, self.spec.strain_rate,
-                              diag, rhs, contact_i, contact_j)
+        _, m = solve.contact_system(xy[0], xy[1], first, partners, self._model, s, np.empty((5, forces_module.BLOCK)),
+                                    diag, rhs, contact_i, contact_j)
         return diag, rhs, np.stack([contact_i[:m], contact_j[:m]], axis=1).astype(np.int64)
 
     def _observe(self, state: State):
         self._check(state)
         s = box.offset(strain(self.spec, state), self.box_length)
-        pairs = neighbors.build_kernel(state.positions, self.radii, self._rank, self.box_length, s, self.skin)
+        pairs = neighbors.build_kernel(state.positions, self.radii, self._stepping.rank, self.box_length, s,
+                                       self.skin)
         forces = np.empty_like(state.positions)
         _, energy, virial_xy, _ = pair_forces(state.positions, self.radii, self.box_length, s, pairs[0], pairs[1],
                                               self.law, forces)
         return forces, energy / len(self.radii), -virial_xy / self.box_length**2
+
+    def _settings(self) -> solve.Settings:
+        return solve.settings(self.spec.preconditioner, self.spec.solver_tolerance, MAX_SOLVER_ITERATIONS,
+                              warm_start=self.warm_start, jacobi=self.jacobi)
 
     def _check(self, state: State) -> None:
         n = len(self.radii)
@@ -328,286 +328,53 @@ def _offset(gamma, box_length):
     return s if s < box_length else 0.0
 
 
-def _gauss_seidel_workspace(n: int):
-    """Scratch of the Gauss–Seidel solve for n disks (n = 0: not used): row counts (n + 1,)
-    and the solver's vectors (5, n, 2)."""
-    return np.zeros(n + 1, dtype=np.int64), np.zeros((5, n, 2))
-
-
 @numba.njit(cache=True)
-def _pair_buffers(count):
-    """Per-pair scratch for ``count`` pairs (allocated only when a list is built): the
-    contacts (i, j) of the contact model, and the same contacts grouped by j
-    (`polyshear.gauss_seidel.transpose`), uint32."""
-    m = max(count, 1)
-    return (np.empty(m, dtype=np.uint32), np.empty(m, dtype=np.uint32), np.empty(m, dtype=np.uint32),
-            np.empty(m, dtype=np.uint32))
-
-
-@numba.njit(cache=True, error_model="numpy")
-def contact_system(x, y, radii, box_length, shift, first, partners, law, scratch, b0, rate, diag, rhs,
-                   contact_i, contact_j):
-    """The solve's system in one pass over the listed pairs (b = 1): diagonal b0 + z_i
-    (N,), right-hand side F_i + γ̇ Σ_j Δy_ji x̂ (N, 2) and the touching pairs in list order
-    into contact_i/j. Returns (pairs overlapping by more than half σ, number of contacts).
-
-    Positions as in `forces.list_forces`. Per pair, the force and the shear term enter
-    the right-hand side together, F_ij - γ̇ (y_i - y_j) x̂ on i and its opposite on j; a
-    pair that does not touch adds exact zeros and is not kept, so the system does not
-    depend on when the list was built. (Assembled apart, from a per-pair record the force
-    pass wrote, the step cost 13 µs more at N = 2500: interleaved, two-level, dt 0.1 and 0.4.)
-    """
-    n = diag.shape[0]
-    total = rhs.reshape(2 * n).view(np.complex128)
-    for i in range(n):
-        diag[i] = b0
-        total[i] = 0.0
-    dx, dy, sigma, fx, fy = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]
-    block = scratch.shape[1]
-    count = partners.shape[0]
-    deep = 0
-    m = 0
-    for p0 in range(0, count, block):
-        size = min(block, count - p0)
-        forces_module.gather_block(x, y, radii, first, partners, p0, size, dx, dy, sigma)
-        deep += forces_module.block_terms(dx, dy, sigma, size, box_length, shift, law, fx, fy)
-        for q in range(size):
-            i = first[p0 + q]
-            j = partners[p0 + q]
-            touch = sigma[q]
-            f = complex(fx[q] - rate * dy[q] * touch, fy[q])
-            total[i] += f
-            total[j] -= f
-            diag[i] += touch
-            diag[j] += touch
-            contact_i[m] = i  # written always, kept only if touching: no branch
-            contact_j[m] = j
-            m += touch > 0.0
-    return deep, m
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _subtract_adjacency(contact_i, contact_j, v, out):
-    """out -= (contact adjacency) v, contacts in order.
-
-    Rows (x, y) as complex numbers: one 16-byte access each, the same bits, 1.21x faster
-    at N = 2500. (Measured slower: out_i kept in registers along a row, as the row-change
-    branch mispredicts, 2.1 vs 1.9 ms for 20 iterations at N = 10 000; a branch-free
-    restart of that row sum, 23 vs 11 µs at N = 2500; the contacts of each disk in rows of
-    6 slots (ELLPACK), 12 µs plus 25 µs per step to lay them out.)
-    """
-    vc = v.reshape(v.size).view(np.complex128)
-    outc = out.reshape(out.size).view(np.complex128)
-    for c in range(contact_i.shape[0]):
-        i = contact_i[c]
-        j = contact_j[c]
-        outc[i] -= vc[j]
-        outc[j] -= vc[i]
-
-
-@numba.njit(cache=True, error_model="numpy")
-def solve_nonaffine(contact_i, contact_j, diag, rhs, w, residual, direction, product, inverse, tol, max_iter, jacobi):
-    """Jacobi-preconditioned CG for (b0 + z_i) w_i - Σ_j w_j = rhs_i (b = 1), from w in place.
-
-    Stops at ‖r‖ <= tol·‖rhs‖. Returns the iteration count, or -1 if it did not converge.
-    ``jacobi=False`` (plain CG) is only there to measure what the preconditioner buys;
-    ``inverse`` (N,) is scratch for the preconditioner. An iteration is four passes: the
-    contacts (A p = diag p - adjacency p), p·Ap, the w / r update with the norms, and the
-    new direction together with the diagonal part of the next A p.
-    """
-    n = w.shape[0]
-    norm_rhs2 = 0.0
-    for i in range(n):
-        norm_rhs2 += rhs[i, 0] * rhs[i, 0] + rhs[i, 1] * rhs[i, 1]
-        inverse[i] = 1.0 / diag[i] if jacobi else 1.0
-        product[i, 0] = diag[i] * w[i, 0]
-        product[i, 1] = diag[i] * w[i, 1]
-    if norm_rhs2 == 0.0:
-        w[:, :] = 0.0
-        return 0
-    goal2 = tol * tol * norm_rhs2
-    _subtract_adjacency(contact_i, contact_j, w, product)
-    r2 = 0.0
-    rz = 0.0
-    for i in range(n):
-        for a in range(2):
-            r = rhs[i, a] - product[i, a]
-            residual[i, a] = r
-            direction[i, a] = r * inverse[i]
-            product[i, a] = diag[i] * direction[i, a]
-            r2 += r * r
-            rz += r * r * inverse[i]
-    if r2 <= goal2:
-        return 0
-    for it in range(1, max_iter + 1):
-        _subtract_adjacency(contact_i, contact_j, direction, product)
-        pap = 0.0
-        for i in range(n):
-            pap += direction[i, 0] * product[i, 0] + direction[i, 1] * product[i, 1]
-        step = rz / pap
-        r2 = 0.0
-        rz_new = 0.0
-        for i in range(n):
-            for a in range(2):
-                w[i, a] += step * direction[i, a]
-                r = residual[i, a] - step * product[i, a]
-                residual[i, a] = r
-                r2 += r * r
-                rz_new += r * r * inverse[i]
-        if r2 <= goal2:
-            return it
-        if not math.isfinite(r2):
-            return -1
-        beta = rz_new / rz
-        rz = rz_new
-        for i in range(n):
-            for a in range(2):
-                d = residual[i, a] * inverse[i] + beta * direction[i, a]
-                direction[i, a] = d
-                product[i, a] = diag[i] * d
-    return -1
-
-
-@numba.njit(cache=True, error_model="numpy")
-def solve_two_level(contact_i, contact_j, diag, rhs, w, residual, direction, product, preconditioned, inverse,
-                    space, sweeps, tol, max_iter):
-    """CG for the same system as `solve_nonaffine` under the two-level preconditioner of
-    `polyshear.coarse` (its ``space`` already built for these contacts); same stopping rule
-    and return value. ``preconditioned`` (N, 2) is scratch for M⁻¹ r. The restriction Pᵀ r
-    is summed in the residual update pass."""
-    n = w.shape[0]
-    aggregate = space[0]
-    rc = space[8][0]
-    xc = space[8][1]
-    norm_rhs2 = 0.0
-    for i in range(n):
-        norm_rhs2 += rhs[i, 0] * rhs[i, 0] + rhs[i, 1] * rhs[i, 1]
-        inverse[i] = 1.0 / diag[i]
-        product[i, 0] = diag[i] * w[i, 0]
-        product[i, 1] = diag[i] * w[i, 1]
-    if norm_rhs2 == 0.0:
-        w[:, :] = 0.0
-        return 0
-    goal2 = tol * tol * norm_rhs2
-    _subtract_adjacency(contact_i, contact_j, w, product)
-    r2 = 0.0
-    for i in range(n):
-        for a in range(2):
-            r = rhs[i, a] - product[i, a]
-            residual[i, a] = r
-            r2 += r * r
-    if r2 <= goal2:
-        return 0
-    rz = coarse.precondition(residual, inverse, space, sweeps, preconditioned)
-    for i in range(n):
-        for a in range(2):
-            direction[i, a] = preconditioned[i, a]
-            product[i, a] = diag[i] * preconditioned[i, a]
-    for it in range(1, max_iter + 1):
-        _subtract_adjacency(contact_i, contact_j, direction, product)
-        pap = 0.0
-        for i in range(n):
-            pap += direction[i, 0] * product[i, 0] + direction[i, 1] * product[i, 1]
-        step = rz / pap
-        r2 = 0.0
-        for i in range(n):
-            g = aggregate[i]
-            for a in range(2):
-                w[i, a] += step * direction[i, a]
-                r = residual[i, a] - step * product[i, a]
-                residual[i, a] = r
-                rc[g, a] += r
-                r2 += r * r
-        if r2 <= goal2 or not math.isfinite(r2):
-            coarse.coarse_solve(space, 0)  # leave r_c zeroed
-            return it if r2 <= goal2 else -1
-        coarse.coarse_solve(space, sweeps)
-        rz_new = coarse.prolong(residual, inverse, aggregate, xc, preconditioned)
-        beta = rz_new / rz
-        rz = rz_new
-        for i in range(n):
-            for a in range(2):
-                d = preconditioned[i, a] + beta * direction[i, a]
-                direction[i, a] = d
-                product[i, a] = diag[i] * d
-    return -1
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _contact_velocities(xy, radii, box_length, shift, law, b0, rate, tol, max_iter,
-                        first, partners, buffers, scratch, work, w, warm, diag,
-                        check_deep, warm_start, jacobi, space, sweeps, gs_space):
-    """Nonaffine velocities of the contact model at this configuration into ``w`` (N, 2)
-    (the right-hand side goes to work[1]). The mean-field w = F/b is `forces.list_forces`
-    itself.
-
-    ``xy`` (2, N) holds the positions as x and y rows.
-    ``warm`` is the warm start of the solve. Returns (status, iterations).
-    """
-    rhs = work[1]
-    deep, m = contact_system(xy[0], xy[1], radii, box_length, shift, first, partners, law, scratch, b0, rate, diag[0],
-                             rhs, buffers[0], buffers[1])
-    if check_deep and deep > 0:
-        return 3, 0
-    contact_i = buffers[0][:m]
-    contact_j = buffers[1][:m]
-    for i in range(w.shape[0]):
-        w[i, 0] = warm[i, 0] if warm_start else 0.0
-        w[i, 1] = warm[i, 1] if warm_start else 0.0
-    if gs_space[1].shape[1] > 0:
-        by_j_i = buffers[2][:m]
-        by_j_j = buffers[3][:m]
-        gauss_seidel.transpose(contact_i, contact_j, w.shape[0], gs_space[0], by_j_i, by_j_j)
-        it = gauss_seidel.solve_gauss_seidel(contact_i, contact_j, by_j_i, by_j_j, diag[0], diag[1], rhs, w,
-                                             gs_space[1], tol, max_iter)
-    elif sweeps > 0 and coarse.build_coarse(xy, box_length, shift, contact_i, contact_j, diag[0], space):
-        it = solve_two_level(contact_i, contact_j, diag[0], rhs, w, work[2], work[3], work[4], work[5], diag[1],
-                             space, sweeps, tol, max_iter)
-    else:
-        it = solve_nonaffine(contact_i, contact_j, diag[0], rhs, w, work[2], work[3], work[4], diag[1], tol,
-                             max_iter, jacobi)
-    if it < 0:
-        return 4, 0
-    return 0, it
-
-
-@numba.njit(cache=True)
-def _velocities_once(positions, radii, rank, box_length, shift, skin, law, contact_model, b0, rate, tol,
-                     max_iter, velocities, work, diag, space, sweeps, gs_space):
-    row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length, shift, skin)
+def _velocities_once(positions, warm, shift, model, stepping, settings, space, w):
+    """w (N, 2) of one step from these positions (a fresh pair list); returns (status, iterations)."""
+    row_start, partners = neighbors.build_kernel(positions, model.radii, stepping.rank, model.box_length, shift,
+                                                 stepping.skin)
     first = neighbors.row_of_pairs(row_start)
-    buffers = _pair_buffers(partners.shape[0])
+    buffers = solve.pair_buffers(partners.shape[0])
     xy = np.empty((2, positions.shape[0]))
     xy[0] = positions[:, 0]
     xy[1] = positions[:, 1]
     scratch = np.empty((5, forces_module.BLOCK))
-    if not contact_model:  # b = 1: w = F
-        forces_module.list_forces(xy[0], xy[1], radii, box_length, shift, first, partners, law, work[0], scratch)
+    if not stepping.contact_model:  # b = 1: w = F
+        forces_module.list_forces(xy[0], xy[1], model.radii, model.box_length, shift, first, partners, model.law, w,
+                                  scratch)
         return 0, 0
-    return _contact_velocities(xy, radii, box_length, shift, law, b0, rate, tol, max_iter, first, partners, buffers,
-                               scratch, work, work[0], velocities, diag, False, True, True, space, sweeps, gs_space)
+    return solve.contact_velocities(xy, shift, first, partners, model, buffers, scratch, w, warm, False, settings,
+                                    space)
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, box_length, strain_per_step, dt,
-                    rate, law, skin, r_max, contact_model, b0, tol, max_iter, work, diag, warm_start, jacobi,
-                    space, sweeps, gs_space):
+def _advance_kernel(positions, images, velocities, step0, n_steps, model, stepping, settings, space, spare):
     """The whole step loop. Returns (status, steps done, CG iterations, list builds).
 
+    ``model`` a `solve.Model`, ``stepping`` a `Stepping`, ``settings`` and ``space`` the
+    solve's (`polyshear.solve.workspace`), ``spare`` (N, 2) the second velocity buffer.
     Inside the loop the positions live in ``xy`` (x and y rows, what the force gathers
     read); ``positions`` is written back once, at the end or before a failure return.
     """
+    radii = model.radii
+    rank = stepping.rank
+    box_length = model.box_length
+    strain_per_step = stepping.strain_per_step
+    dt = stepping.dt
+    rate = model.rate
+    skin = stepping.skin
+    r_max = stepping.r_max
     n = positions.shape[0]
     max_step2 = MAX_STEP_DISPLACEMENT * MAX_STEP_DISPLACEMENT
     build_step = step0
     builds = 0
     iterations = 0
     # bound on the nonaffine displacement of any disk since the build: Σ_steps dt max_i |w_i|
-    # (no per-disk bookkeeping; measured: as few rebuilds as the exact per-disk maximum)
+    # (no per-disk bookkeeping: as few rebuilds as the exact per-disk maximum, docs/performance.md)
     max_drift = 0.0
     row_start, partners = neighbors.build_kernel(positions[:0], radii[:0], rank[:0], box_length, 0.0, skin)
     first = neighbors.row_of_pairs(row_start)
-    buffers = _pair_buffers(0)
+    buffers = solve.pair_buffers(0)
     scratch = np.empty((5, forces_module.BLOCK))
     xy = np.empty((2, n))
     xy[0] = positions[:, 0]
@@ -616,9 +383,8 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
     squares = np.empty(n)  # |w_i|² of the step, for the rebuild bound
     largest_bits = np.empty(1, dtype=np.int64)
     # double buffers, swapped after each good step (no copies): the positions, and the
-    # velocities (w of the last good step, the warm start) with work[0]
+    # velocities (w of the last good step, the warm start) with spare
     last = velocities
-    spare = work[0]
     status = 0
     done = n_steps
     for k in range(n_steps):
@@ -632,20 +398,19 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
                 _store_rows(xy, positions)
             row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length, shift, skin)
             first = neighbors.row_of_pairs(row_start)
-            if partners.shape[0] > buffers[0].shape[0]:
-                buffers = _pair_buffers(partners.shape[0] + partners.shape[0] // 8)
+            if partners.shape[0] > buffers.contact_i.shape[0]:
+                buffers = solve.pair_buffers(partners.shape[0] + partners.shape[0] // 8)
             build_step = step
             builds += 1
             max_drift = 0.0
-        if contact_model:
-            status, it = _contact_velocities(xy, radii, box_length, shift, law, b0, rate, tol, max_iter, first,
-                                             partners, buffers, scratch, work, spare, last, diag, True,
-                                             warm_start, jacobi, space, sweeps, gs_space)
+        if stepping.contact_model:
+            status, it = solve.contact_velocities(xy, shift, first, partners, model, buffers, scratch, spare, last,
+                                                  True, settings, space)
         else:  # b = 1: w = F
             it = 0
-            deep = forces_module.list_forces(xy[0], xy[1], radii, box_length, shift, first, partners, law, spare,
-                                             scratch)
-            status = 3 if deep > 0 else 0
+            deep = forces_module.list_forces(xy[0], xy[1], radii, box_length, shift, first, partners, model.law,
+                                             spare, scratch)
+            status = DEEP_OVERLAP if deep > 0 else 0
         if status:
             done = k
             break

@@ -177,7 +177,7 @@ def test_bad_state_and_steps_are_refused():
         Integrator(spec, np.ones(3), 30.0)
 
 
-TWO_LEVEL = dict(n=1200, alpha=3.0)  # a box of >= 8 blocks per side (coarse.MIN_GRID)
+TWO_LEVEL = dict(n=1200, alpha=3.0)  # a box of >= 8 blocks per side (two_level.MIN_GRID)
 
 
 def two_level_state(**changes):
@@ -188,7 +188,7 @@ def two_level_state(**changes):
 
 @pytest.mark.parametrize("fraction", [0.0, 0.71])
 def test_two_level_coarse_matrix_is_the_galerkin_product_of_the_contact_matrix(fraction):
-    from polyshear import coarse, forces, neighbors
+    from polyshear.solve import two_level as coarse
 
     spec, integ, state = two_level_state(dissipation="contact")
     state.step = round(fraction / spec.strain_per_step)
@@ -198,10 +198,11 @@ def test_two_level_coarse_matrix_is_the_galerkin_product_of_the_contact_matrix(f
     diag, _, contacts = integ.contact_system(state)
     n = len(diag)
     ci, cj = contacts[:, 0].astype(np.uint32), contacts[:, 1].astype(np.uint32)
-    space = coarse.workspace(n, L)
+    space = coarse.coarse_space(n, L)
     assert coarse.build_coarse(np.ascontiguousarray(state.positions.T), L, shift, ci, cj, diag, space)
     a, _, _ = reference.contact_system(state.positions, integ.radii, L, shift, spec.strain_rate, spec.background_drag)
-    aggregate, _, cdiag, slot_block, slot_weight, slot_count = space[:6]
+    aggregate, cdiag, slot_block, slot_weight, slot_count = (space.aggregate, space.inverse_diag,
+                                                             space.slot_block, space.slot_weight, space.slot_count)
     blocks = len(cdiag)
     p = np.zeros((n, blocks))
     p[np.arange(n), aggregate] = 1.0

@@ -4,7 +4,8 @@ import pytest
 from hypothesis import given
 
 import reference
-from polyshear import box, dynamics, gauss_seidel
+from polyshear import box, dynamics
+from polyshear.solve import gauss_seidel, workspace
 from polyshear.dynamics import Integrator, State
 from polyshear.spec import SimulationSpec
 
@@ -38,8 +39,8 @@ def solve(n, pairs, b0, rhs, warm, tol, max_iter=10_000):
     gauss_seidel.transpose(contact_i, contact_j, n, np.empty(n + 1, np.int64), by_j_i, by_j_j)
     diag = np.diag(dense(n, pairs, b0)).copy()
     w = warm.copy()
-    it = gauss_seidel.solve_gauss_seidel(contact_i, contact_j, by_j_i, by_j_j, diag, np.empty(n), rhs, w,
-                                         np.empty((5, n, 2)), tol, max_iter)
+    it = gauss_seidel.solve_gauss_seidel(contact_i, contact_j, by_j_i, by_j_j, diag, rhs, w,
+                                         workspace("gauss-seidel", n, 10.0), tol, max_iter)
     return w, it
 
 

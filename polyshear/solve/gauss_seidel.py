@@ -1,6 +1,6 @@
 """Conjugate gradients under the symmetric Gauss–Seidel preconditioner, for the contact solve.
 
-The system is A w = rhs with A = D - adjacency (`polyshear.dynamics`: D = diag(b0 + z_i),
+The system is A w = rhs with A = D - adjacency (`polyshear.solve.assembly`: D = diag(b0 + z_i),
 one -1 per contact and side, b = 1), for both columns (x, y) of w at once. Split A = D + L
 + U into its diagonal and strictly lower and upper parts in disk-index order, C = D + L
 (so Cᵀ = D + U). The preconditioner is symmetric Gauss–Seidel (SSOR at ω = 1),
@@ -18,16 +18,18 @@ Stat. Comput. 2, 1), because then an iteration needs no product with A:
 two triangular solves over the contacts and passes over the disks. The stopping rule is
 the other preconditioners' (‖r‖ <= tol·‖rhs‖, r = rhs - A w), with r = C r̂ one more pass
 over the contacts: ‖r‖² is predicted as κ ρ (ρ = r̂ᵀ D r̂, κ their ratio at the last
-check) and r is formed only once the prediction meets the goal. (Checking at every
-iteration gave the same iteration counts; carrying r along, r -= α (p̂ + L t), cost
-~6 µs an iteration at N = 2500.)
+check) and r is formed only once the prediction meets the goal (cheaper than carrying r
+along: docs/performance.md, "Preconditioners").
 
 Both triangular solves are flat loops over the contacts that scatter (x_j += ... x_i):
 the forward one over the contacts in list order (i ascending), the backward one over a
 transposed copy (grouped by j by `transpose`, walked from the end), each row's value
 recomputed from its finished sum where it is used. A loop over rows that gathers instead
 keeps each row's sum in memory between contacts (a store-to-load chain) or mispredicts
-its short variable trip counts: 20 µs against 8 µs per pass at N = 2500.
+its short variable trip counts (measured slower: docs/performance.md, "Preconditioners").
+
+``GaussSeidelSpace``: row counts (N + 1,) int64 for `transpose` and the solver's
+vectors (5, N, 2).
 
 Vectors are (N, 2) float64 handled as complex128 (x + iy): one 16-byte access per disk,
 componentwise the same arithmetic.
@@ -36,9 +38,17 @@ componentwise the same arithmetic.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numba
 import numpy as np
+
+GaussSeidelSpace = namedtuple("GaussSeidelSpace", "counts vectors")
+
+
+def gauss_seidel_space(n: int) -> GaussSeidelSpace:
+    """Scratch of the Gauss–Seidel solve for n disks (n = 0: not used)."""
+    return GaussSeidelSpace(np.zeros(n + 1, dtype=np.int64), np.zeros((5, n, 2)))
 
 
 @numba.njit(cache=True)
@@ -60,14 +70,16 @@ def transpose(contact_i, contact_j, n, counts, by_j_i, by_j_j):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def solve_gauss_seidel(contact_i, contact_j, by_j_i, by_j_j, diag, inverse, rhs, w, vectors, tol, max_iter):
+def solve_gauss_seidel(contact_i, contact_j, by_j_i, by_j_j, diag, rhs, w, space, tol, max_iter):
     """PCG under symmetric Gauss–Seidel for D w - adjacency w = rhs, from w in place.
 
     ``by_j_i``, ``by_j_j`` are the contacts as `transpose` groups them. Stops at
     ‖r‖ <= tol·‖rhs‖ (r = C r̂ from the recursively updated r̂); returns the iteration
-    count, or -1 if it did not converge. ``inverse`` (N,) receives 1 / diag; ``vectors``
-    (5, N, 2) is scratch.
+    count, or -1 if it did not converge. ``space`` is a `polyshear.solve.workspace.Workspace`:
+    ``space.inverse`` (N,) receives 1 / diag, ``space.gauss_seidel.vectors`` is scratch.
     """
+    inverse = space.inverse
+    vectors = space.gauss_seidel.vectors
     n = w.shape[0]
     m = contact_i.shape[0]
     x = w.reshape(2 * n).view(np.complex128)

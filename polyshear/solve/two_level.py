@@ -1,9 +1,9 @@
-"""Two-level preconditioner for the contact solve: Jacobi plus a coarse correction.
+"""Conjugate gradients under the two-level preconditioner: Jacobi plus a coarse correction.
 
-The fine system is A w = rhs with A = diag(b0 + z_i) - adjacency (polyshear.dynamics).
-Aggregates are the square blocks of a g x g grid over the box (side ~``BLOCK_SIDE`` <R>),
-disk i belonging to the block holding its wrapped position, so the aggregates depend only
-on the state. With P the (N, g²) 0/1 aggregate matrix the preconditioner is additive,
+The fine system is A w = rhs, A = D - adjacency (`polyshear.solve.assembly`). Aggregates
+are the square blocks of a g x g grid over the box (side ~``BLOCK_SIDE`` <R>), disk i
+belonging to the block holding its wrapped position, so the aggregates depend only on the
+state. With P the (N, g²) 0/1 aggregate matrix the preconditioner is additive,
 
     M⁻¹ r = D⁻¹ r + P S Pᵀ r ,   A_c = Pᵀ A P (g², g²),
 
@@ -11,27 +11,34 @@ S a fixed number (``SWEEPS``) of symmetric Gauss–Seidel sweep pairs on A_c fro
 fixed linear SPD operator, so plain PCG stays valid and the bits depend only on the state.
 A_c is rebuilt at every solve (one pass over the disks, one over the contacts). Its rows
 are kept in ``SLOTS`` neighbour slots; if a row does not fit, two blocks share an offset
-key range, or g < MIN_GRID, the solve uses Jacobi for that step (decided by the state alone).
+key range, or g < MIN_GRID, the solve uses Jacobi for that step (decided by the state
+alone). Its cost and iterations: docs/performance.md, "Preconditioners".
 
-Arrays (``workspace``, G = g²): aggregate (N,) int64, block coordinates (2, N) int64,
-inverse coarse diagonal (G,), slot neighbours (G, SLOTS) int64 and weights (G, SLOTS),
-slot counts (G,) int64, per-key link counts (G, KEYS) int32 and the bit mask of keys in
-use (G,) int64 (both zero between builds),
-coarse vectors r_c, x_c (2, G, 2) (r_c zero between solves).
+``CoarseSpace`` (G = g²): aggregate (N,) int64, block coordinates (2, N) int64, inverse
+coarse diagonal (G,), slot neighbours (G, SLOTS) int64 and weights (G, SLOTS), slot
+counts (G,) int64, per-key link counts (G, KEYS) int32 and the bit mask of keys in use
+(G,) int64 (both zero between builds), coarse vectors r_c and x_c (G, 2) (r_c zero
+between solves).
 """
 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numba
 import numpy as np
 
-BLOCK_SIDE = 8.0  # <R>: ~17 disks per block at phi = 0.93 (benchmarks table 4c: 6 CG iterations for every N)
+from polyshear.solve.adjacency import subtract_adjacency
+
+BLOCK_SIDE = 8.0  # <R>: ~17 disks per block at φ = 0.93 (docs/performance.md, "Preconditioners")
 SLOTS = 25  # a block's neighbours: offsets (Δbx, Δby) in [-2, 2]², more only past the y boundary
 KEYS = 35  # offset keys (Δbx + 3) * 5 + (Δby + 2), Δbx in [-3, 3], Δby in [-2, 2]
 MIN_GRID = 8  # blocks per side below which two offsets could name one block: Jacobi instead
-SWEEPS = 1  # symmetric Gauss–Seidel sweep pairs of the coarse solve (2: 6.3 instead of 6.5 CG iterations at N = 10 000, dearer)
+SWEEPS = 1  # symmetric Gauss–Seidel sweep pairs of the coarse solve (2 saves too few iterations to pay)
+
+CoarseSpace = namedtuple("CoarseSpace",
+                         "aggregate block_xy inverse_diag slot_block slot_weight slot_count links used rc xc")
 
 
 def grid_side(box_length: float, side: float = BLOCK_SIDE) -> int:
@@ -39,13 +46,13 @@ def grid_side(box_length: float, side: float = BLOCK_SIDE) -> int:
     return max(1, int(box_length / side))
 
 
-def workspace(n: int, box_length: float):
+def coarse_space(n: int, box_length: float) -> CoarseSpace:
     """Scratch arrays of the two-level preconditioner for n disks in a box of side L."""
-    g = grid_side(box_length)
-    blocks = g * g
-    return (np.zeros(n, dtype=np.int64), np.zeros((2, n), dtype=np.int64), np.zeros(blocks),
-            np.zeros((blocks, SLOTS), dtype=np.int64), np.zeros((blocks, SLOTS)), np.zeros(blocks, dtype=np.int64),
-            np.zeros((blocks, KEYS), dtype=np.int32), np.zeros(blocks, dtype=np.int64), np.zeros((2, blocks, 2)))
+    blocks = grid_side(box_length) ** 2
+    return CoarseSpace(np.zeros(n, dtype=np.int64), np.zeros((2, n), dtype=np.int64), np.zeros(blocks),
+                       np.zeros((blocks, SLOTS), dtype=np.int64), np.zeros((blocks, SLOTS)),
+                       np.zeros(blocks, dtype=np.int64), np.zeros((blocks, KEYS), dtype=np.int32),
+                       np.zeros(blocks, dtype=np.int64), np.zeros((blocks, 2)), np.zeros((blocks, 2)))
 
 
 @numba.njit(cache=True, inline="always")
@@ -61,8 +68,8 @@ def _centred(d, g, half):
 @numba.njit(cache=True, error_model="numpy")
 def build_coarse(xy, box_length, shift, contact_i, contact_j, diag, space):
     """Aggregates of the disks (positions as x, y rows ``xy``, Lees–Edwards offset ``shift``)
-    and A_c = Pᵀ A P into ``space``. Returns False (use Jacobi) if g < MIN_GRID or a row
-    does not fit its slots.
+    and A_c = Pᵀ A P into the `CoarseSpace` ``space``. Returns False (use Jacobi) if
+    g < MIN_GRID or a row does not fit its slots.
 
     A neighbouring block is found without searching: its offset (Δbx, Δby) from the
     block, Δby in [-2, 2] (contacts are shorter than 2 blocks) and Δbx in [-3, 3] once
@@ -71,7 +78,14 @@ def build_coarse(xy, box_length, shift, contact_i, contact_j, diag, space):
     means Jacobi for this step. The weights are integer counts (exact in any
     order) and the slots are filled in key order, so A_c depends only on the state.
     """
-    aggregate, block_xy, cdiag, slot_block, slot_weight, slot_count, links, used, _ = space
+    aggregate = space.aggregate
+    block_xy = space.block_xy
+    cdiag = space.inverse_diag
+    slot_block = space.slot_block
+    slot_weight = space.slot_weight
+    slot_count = space.slot_count
+    links = space.links
+    used = space.used
     blocks = cdiag.shape[0]
     g = int(math.sqrt(blocks) + 0.5)
     if g < MIN_GRID:
@@ -95,7 +109,7 @@ def build_coarse(xy, box_length, shift, contact_i, contact_j, diag, space):
         j = contact_j[c]
         a = aggregate[i]
         b = aggregate[j]
-        if a == b:  # (measured: faster than sending these through the key table as offset (0, 0))
+        if a == b:  # (faster than sending these through the key table as offset (0, 0))
             cdiag[a] -= 2.0
             continue
         dby = _centred(block_xy[1, j] - block_xy[1, i], g, half)
@@ -151,20 +165,20 @@ def _coarse_sweep(cdiag, slot_block, slot_weight, slot_count, rc, xc, a):
 
 @numba.njit(cache=True, error_model="numpy")
 def coarse_solve(space, sweeps):
-    """x_c = S r_c on the coarse vectors of ``space`` (cvec[0] = r_c = Pᵀ r, filled by the
-    caller; cvec[1] = x_c); r_c is zeroed for the next restriction."""
-    _, _, cdiag, slot_block, slot_weight, slot_count, _, _, cvec = space
-    rc = cvec[0]
-    xc = cvec[1]
+    """x_c = S r_c on the coarse vectors of the `CoarseSpace` ``space`` (r_c = Pᵀ r, filled
+    by the caller); r_c is zeroed for the next restriction."""
+    cdiag = space.inverse_diag
+    rc = space.rc
+    xc = space.xc
     blocks = cdiag.shape[0]
     for a in range(blocks):
         xc[a, 0] = 0.0
         xc[a, 1] = 0.0
     for _ in range(sweeps):
         for a in range(blocks):
-            _coarse_sweep(cdiag, slot_block, slot_weight, slot_count, rc, xc, a)
+            _coarse_sweep(cdiag, space.slot_block, space.slot_weight, space.slot_count, rc, xc, a)
         for a in range(blocks - 1, -1, -1):
-            _coarse_sweep(cdiag, slot_block, slot_weight, slot_count, rc, xc, a)
+            _coarse_sweep(cdiag, space.slot_block, space.slot_weight, space.slot_count, rc, xc, a)
     for a in range(blocks):
         rc[a, 0] = 0.0
         rc[a, 1] = 0.0
@@ -173,15 +187,14 @@ def coarse_solve(space, sweeps):
 @numba.njit(cache=True, error_model="numpy")
 def precondition(r, inverse, space, sweeps, z):
     """z = D⁻¹ r + P S Pᵀ r (module doc); ``inverse`` (N,) = 1 / diag. Returns r·z."""
-    aggregate = space[0]
-    rc = space[8][0]
-    xc = space[8][1]
+    aggregate = space.aggregate
+    rc = space.rc
     for i in range(r.shape[0]):
         a = aggregate[i]
         rc[a, 0] += r[i, 0]
         rc[a, 1] += r[i, 1]
     coarse_solve(space, sweeps)
-    return prolong(r, inverse, aggregate, xc, z)
+    return prolong(r, inverse, aggregate, space.xc, z)
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -196,3 +209,73 @@ def prolong(r, inverse, aggregate, xc, z):
         z[i, 1] = z1
         rz += r[i, 0] * z0 + r[i, 1] * z1
     return rz
+
+
+@numba.njit(cache=True, error_model="numpy")
+def solve_two_level(contact_i, contact_j, diag, rhs, w, space, sweeps, tol, max_iter):
+    """CG for the same system as `polyshear.solve.jacobi.solve_jacobi` under the two-level
+    preconditioner, ``space.coarse`` already built for these contacts (`build_coarse`);
+    same stopping rule and return value. ``space`` is a `polyshear.solve.workspace.Workspace`.
+    The restriction Pᵀ r is summed in the residual update pass."""
+    residual = space.residual
+    direction = space.direction
+    product = space.product
+    preconditioned = space.preconditioned
+    inverse = space.inverse
+    coarse = space.coarse
+    aggregate = coarse.aggregate
+    rc = coarse.rc
+    xc = coarse.xc
+    n = w.shape[0]
+    norm_rhs2 = 0.0
+    for i in range(n):
+        norm_rhs2 += rhs[i, 0] * rhs[i, 0] + rhs[i, 1] * rhs[i, 1]
+        inverse[i] = 1.0 / diag[i]
+        product[i, 0] = diag[i] * w[i, 0]
+        product[i, 1] = diag[i] * w[i, 1]
+    if norm_rhs2 == 0.0:
+        w[:, :] = 0.0
+        return 0
+    goal2 = tol * tol * norm_rhs2
+    subtract_adjacency(contact_i, contact_j, w, product)
+    r2 = 0.0
+    for i in range(n):
+        for a in range(2):
+            r = rhs[i, a] - product[i, a]
+            residual[i, a] = r
+            r2 += r * r
+    if r2 <= goal2:
+        return 0
+    rz = precondition(residual, inverse, coarse, sweeps, preconditioned)
+    for i in range(n):
+        for a in range(2):
+            direction[i, a] = preconditioned[i, a]
+            product[i, a] = diag[i] * preconditioned[i, a]
+    for it in range(1, max_iter + 1):
+        subtract_adjacency(contact_i, contact_j, direction, product)
+        pap = 0.0
+        for i in range(n):
+            pap += direction[i, 0] * product[i, 0] + direction[i, 1] * product[i, 1]
+        step = rz / pap
+        r2 = 0.0
+        for i in range(n):
+            g = aggregate[i]
+            for a in range(2):
+                w[i, a] += step * direction[i, a]
+                r = residual[i, a] - step * product[i, a]
+                residual[i, a] = r
+                rc[g, a] += r
+                r2 += r * r
+        if r2 <= goal2 or not math.isfinite(r2):
+            coarse_solve(coarse, 0)  # leave r_c zeroed
+            return it if r2 <= goal2 else -1
+        coarse_solve(coarse, sweeps)
+        rz_new = prolong(residual, inverse, aggregate, xc, preconditioned)
+        beta = rz_new / rz
+        rz = rz_new
+        for i in range(n):
+            for a in range(2):
+                d = preconditioned[i, a] + beta * direction[i, a]
+                direction[i, a] = d
+                product[i, a] = diag[i] * d
+    return -1
