@@ -137,9 +137,9 @@ def scaling_table(sizes, models=("mean-field", "contact GS", TIGHT_ROW, "contact
     return rows
 
 
-def measure_one(n: int, model: str, law: str) -> dict:
+def measure_one(n: int, model: str, law: str, preconditioner: str = "gauss-seidel") -> dict:
     """One scaling-table measurement (for a subprocess running another revision's package)."""
-    spec = SimulationSpec(n=n, dissipation=model, contact_law=law)
+    spec = SimulationSpec(n=n, dissipation=model, contact_law=law, preconditioner=preconditioner)
     if law == "harmonic":  # table 2's system: LAMMPS's dt (the stiffer law is unstable at the default)
         spec = spec.replace(dt=0.1)
     radii, positions, box_length = cached_packing(spec.replace(dissipation="mean-field"))
@@ -161,36 +161,47 @@ def export_revision(rev: str) -> Path:
     return target
 
 
-def run_measure(n: int, model: str, law: str, package_root: Path | None) -> dict:
+def run_measure(n: int, model: str, law: str, package_root: Path | None, preconditioner: str = "gauss-seidel") -> dict:
     env = dict(os.environ)
     if package_root is not None:  # found before the installed (editable) package
         env["PYTHONPATH"] = str(package_root) + os.pathsep + env.get("PYTHONPATH", "")
-    out = subprocess.run([sys.executable, __file__, "--measure", str(n), model, law], env=env, check=True,
-                         capture_output=True, text=True).stdout
+    out = subprocess.run([sys.executable, __file__, "--measure", str(n), model, law, preconditioner], env=env,
+                         check=True, capture_output=True, text=True).stdout
     return json.loads(out.strip().splitlines()[-1])
 
 
-def before_after_table(rev: str, rounds: int = 3):
+def before_after_table(rev: str, rounds: int = 3, sizes=(2500, 10_000), all_preconditioners: bool = False):
+    """Each configuration timed in a fresh process per revision, before and after alternating
+    within every round; the speed-up is the median of the rounds' before / after ratios."""
     root = export_revision(rev)
     print(f"\n## 0. before ({rev}) / after (working tree), alpha = 10, phi = 0.93, {DEFAULTS};"
-          f" (harmonic: dt = 0.1); medians of {rounds} interleaved rounds, each a fresh process")
-    configs = [(2500, "mean-field", "harmonic"), (2500, "mean-field", "durian"), (2500, "contact", "durian"),
-               (10_000, "mean-field", "durian"), (10_000, "contact", "durian")]
+          f" (harmonic: dt = 0.1); {rounds} interleaved rounds, each a fresh process")
+    configs = [(2500, "mean-field", "harmonic", "gauss-seidel")] if 2500 in sizes else []
+    for n in sizes:
+        configs.append((n, "mean-field", "durian", "gauss-seidel"))
+        for p in (("gauss-seidel", "two-level", "jacobi") if all_preconditioners else ("gauss-seidel",)):
+            configs.append((n, "contact", "durian", p))
     results = {c: {"before": [], "after": []} for c in configs}
-    for _ in range(rounds):
+    for k in range(rounds):
         for config in configs:
-            results[config]["before"].append(run_measure(*config, root))
-            results[config]["after"].append(run_measure(*config, None))
-    print(f"{'N':>7} {'model':>11} {'law':>9} {'before us/step':>15} {'after us/step':>14} {'speed-up':>9}"
-          f" {'CG it before':>13} {'CG it after':>12}")
-    for n, model, law in configs:
-        b = results[n, model, law]["before"]
-        a = results[n, model, law]["after"]
-        bc = float(np.median([r["cpu"] for r in b]))
-        ac = float(np.median([r["cpu"] for r in a]))
+            order = ("before", "after") if k % 2 == 0 else ("after", "before")
+            for side in order:
+                n, model, law, p = config
+                results[config][side].append(run_measure(n, model, law, root if side == "before" else None, p))
+    print(f"{'N':>7} {'model':>11} {'law':>9} {'precond.':>13} {'before us/step':>15} {'after us/step':>14}"
+          f" {'before/after':>13} {'(range)':>13} {'CG it before':>13} {'CG it after':>12}")
+    ratios = {}
+    for config in configs:
+        n, model, law, p = config
+        b = results[config]["before"]
+        a = results[config]["after"]
+        per_round = np.array([x["cpu"] / y["cpu"] for x, y in zip(b, a)])
+        ratios[config] = float(np.median(per_round))
         bi = float(np.median([r["iterations"] for r in b]))
         ai = float(np.median([r["iterations"] for r in a]))
-        print(f"{n:>7} {model:>11} {law:>9} {bc * 1e6:>15.1f} {ac * 1e6:>14.1f} {bc / ac:>8.2f}x {bi:>13.1f} {ai:>12.1f}")
+        print(f"{n:>7} {model:>11} {law:>9} {p if model == 'contact' else '-':>13}"
+              f" {np.median([r['cpu'] for r in b]) * 1e6:>15.1f} {np.median([r['cpu'] for r in a]) * 1e6:>14.1f}"
+              f" {ratios[config]:>12.3f}x {per_round.min():>6.3f}-{per_round.max():.3f} {bi:>13.1f} {ai:>12.1f}")
     return root
 
 
@@ -491,21 +502,26 @@ def main() -> None:
     parser.add_argument("--no-lammps", action="store_true")
     parser.add_argument("--only", choices=["scaling", "lammps", "solver", "dt", "skin"], nargs="*")
     parser.add_argument("--baseline", metavar="REV", help="also time the package at this git revision (table 0)")
-    parser.add_argument("--measure", nargs=3, metavar=("N", "MODEL", "LAW"), help=argparse.SUPPRESS)
+    parser.add_argument("--baseline-sizes", type=int, nargs="+", default=[2500, 10_000], help="N of table 0")
+    parser.add_argument("--baseline-rounds", type=int, default=3, help="rounds of table 0")
+    parser.add_argument("--baseline-all", action="store_true", help="table 0 under every preconditioner")
+    parser.add_argument("--measure", nargs=4, metavar=("N", "MODEL", "LAW", "PRECONDITIONER"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.measure:  # a subprocess of table 0
-        print(json.dumps(measure_one(int(args.measure[0]), args.measure[1], args.measure[2])))
+        print(json.dumps(measure_one(int(args.measure[0]), *args.measure[1:])))
         return
-    only = set(args.only or ["scaling", "lammps", "solver", "dt", "skin"])
+    only = set(["scaling", "lammps", "solver", "dt", "skin"] if args.only is None else args.only)
     sizes = [1000, 2500] if args.quick else [1000, 2500, 10_000, 40_000]
     print(f"polyshear simulator benchmark, {time.strftime('%Y-%m-%d %H:%M')} UTC, {os.cpu_count()} cores (1 used)")
     baseline = None
     if args.baseline:
-        baseline = (args.baseline, before_after_table(args.baseline))
+        baseline = (args.baseline, before_after_table(args.baseline, args.baseline_rounds, args.baseline_sizes,
+                                                      args.baseline_all))
     rows = scaling_table(sizes) if "scaling" in only else {}
     if "lammps" in only and not args.no_lammps:
         lammps_table(steps=1000, baseline=baseline)
-    paper_run_table(rows)
+    if rows:
+        paper_run_table(rows)
     if "solver" in only:
         solver_table(2500)
         background_drag_table(2500)
