@@ -337,7 +337,7 @@ def two_level_table(sizes):
         a = sparse_system(diag, contacts)
 
         def pcg(precondition):
-            w = state.velocities.copy()
+            w = state.nonaffine_velocity.copy()
             r = rhs - a @ w
             z = precondition(r)
             p, rz, goal = z.copy(), float(np.sum(r * z)), spec.solver_tolerance * np.linalg.norm(rhs)
@@ -391,7 +391,7 @@ def warm_start_table(cases=((2500, 0.1, 200), (2500, 0.4, 200), (10_000, 0.4, 10
         integ = Integrator(spec, radii, box_length)
         state = State.at_rest(positions)
         integ.advance(state, round(0.3 / spec.strain_per_step))
-        past = [[state.velocities.copy()] for _ in variants]
+        past = [[state.nonaffine_velocity.copy()] for _ in variants]
         its = [[] for _ in variants]
         changed, own, previous = [], [], None
         space, counts = solve.workspace("gauss-seidel", n, box_length), np.zeros(n + 1, np.int64)
@@ -444,7 +444,7 @@ def nonaffine_displacement(start: State, end: State, spec: SimulationSpec, box_l
 
 def background_share(integ: Integrator, state: State, spec: SimulationSpec) -> float:
     """Fraction of the dissipated power b0 Σ w² + b Σ_contacts |Δv|² that the background drag takes."""
-    w = state.velocities
+    w = state.nonaffine_velocity
     L = integ.box_length
     shift = box.offset(strain(spec, state), L)
     row_start, partners = neighbors.build(state.positions, integ.radii, L, shift, skin=0.0)

@@ -14,7 +14,7 @@ time τ = b<R>/k). Explicit (forward Euler) steps of ``spec.dt_used``:
   which carries the velocity jump γ̇L of images across the y boundary. It is solved by
   conjugate gradients under the ``spec.preconditioner``: symmetric Gauss–Seidel (the
   default), two-level or Jacobi (all in `polyshear.solve`),
-  warm-started from the previous step's w (``State.velocities``), to relative residual
+  warm-started from the previous step's w (``State.nonaffine_velocity``), to relative residual
   ``spec.solver_tolerance`` (‖r‖ <= tol·‖rhs‖). Only touching pairs enter, in list order;
   the system is assembled in the same pass over the list as the forces.
 
@@ -176,15 +176,24 @@ class UnstableError(InputError):
 class State:
     positions: np.ndarray  # (N, 2) float64, wrapped into [0, L)^2
     images: np.ndarray  # (N, 2) int64 image counts (box.py)
-    velocities: np.ndarray  # (N, 2) float64 nonaffine velocity w = v - u(y) of the last step
+    nonaffine_velocity: np.ndarray  # (N, 2) float64 w = v - u(y) of the last step (the warm start)
     step: int  # steps since the start of shear; strain = step * spec.strain_per_step
 
+    @property
+    def velocities(self) -> np.ndarray:
+        """The old name of ``nonaffine_velocity`` (read and write), kept for existing callers."""
+        return self.nonaffine_velocity
+
+    @velocities.setter
+    def velocities(self, value: np.ndarray) -> None:
+        self.nonaffine_velocity = value
+
     def copy(self) -> "State":
-        return State(self.positions.copy(), self.images.copy(), self.velocities.copy(), int(self.step))
+        return State(self.positions.copy(), self.images.copy(), self.nonaffine_velocity.copy(), int(self.step))
 
     @classmethod
     def at_rest(cls, positions: np.ndarray, step: int = 0) -> "State":
-        """A state with zero image counts and velocities (e.g. a fresh packing)."""
+        """A state with zero image counts and nonaffine velocity (e.g. a fresh packing)."""
         positions = np.array(positions, dtype=np.float64)
         return cls(positions, np.zeros(positions.shape, dtype=np.int64), np.zeros_like(positions), int(step))
 
@@ -242,7 +251,8 @@ class Integrator:
             return
         spec = self.spec
         status, done, iterations, rebuilds = _advance_kernel(
-            state.positions, state.images, state.velocities, int(state.step), n_steps, self._model, self._stepping,
+            state.positions, state.images, state.nonaffine_velocity, int(state.step), n_steps, self._model,
+            self._stepping,
             self._settings(), self._space, self._spare)
         state.step = int(state.step) + int(done)
         self.solver_iterations = int(iterations)
@@ -268,11 +278,11 @@ class Integrator:
 
     def nonaffine_velocity(self, state: State) -> tuple[np.ndarray, int]:
         """(w (N, 2), CG iterations) of the step from this state, as `advance` computes it:
-        the contact solve warm-started from ``state.velocities``; mean-field w = F/b, 0 iterations."""
+        the contact solve warm-started from ``state.nonaffine_velocity``; mean-field w = F/b, 0 iterations."""
         self._check(state)
         s = box.offset(strain(self.spec, state), self.box_length)
         w = np.zeros_like(state.positions)
-        status, it = _velocities_once(state.positions, state.velocities, s, self._model, self._stepping,
+        status, it = _velocities_once(state.positions, state.nonaffine_velocity, s, self._model, self._stepping,
                                       self._settings(), self._space, w)
         if status:
             raise UnstableError(f"{_REASONS[status]} at this state with {_dt_text(self.spec)}")
@@ -311,7 +321,7 @@ class Integrator:
 
     def _check(self, state: State) -> None:
         n = len(self.radii)
-        for name, dtype in (("positions", np.float64), ("images", np.int64), ("velocities", np.float64)):
+        for name, dtype in (("positions", np.float64), ("images", np.int64), ("nonaffine_velocity", np.float64)):
             a = getattr(state, name)
             if not (isinstance(a, np.ndarray) and a.shape == (n, 2) and a.dtype == dtype and a.flags.c_contiguous):
                 raise InputError(f"state.{name} must be a C-contiguous ({n}, 2) {np.dtype(dtype).name} array")

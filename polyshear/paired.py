@@ -108,7 +108,7 @@ def paired_windows(ds: xr.Dataset, variants: dict, n_windows: int = 30,
                       np.ascontiguousarray(ds["image"][f].values, dtype=np.int64),
                       np.zeros((spec.n, 2)), int(ds["step"][f].values))
         if spec.dissipation == "contact":
-            start.velocities[:] = tight.nonaffine_velocity(start)[0]
+            start.nonaffine_velocity[:] = tight.nonaffine_velocity(start)[0]
         strain = start.step * spec.strain_per_step
         for lst, a in zip(starts, (start.positions, start.images, strain)):
             lst.append(a)

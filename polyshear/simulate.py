@@ -148,7 +148,7 @@ def run_simulation(spec: SimulationSpec, out, overwrite: bool = False, progress:
         else:
             first = int(checkpoint["next_sample"])
             state = State(positions=checkpoint["positions"], images=checkpoint["images"],
-                          velocities=checkpoint["velocities"], step=int(checkpoint["step"]))
+                          nonaffine_velocity=checkpoint["velocities"], step=int(checkpoint["step"]))
             _say(progress, f"resuming {out} at strain {state.step * spec.strain_per_step:.6g}")
         partial.discard_uncommitted(first)
         integrator = Integrator(spec, radii, box_length)
@@ -164,7 +164,7 @@ def run_simulation(spec: SimulationSpec, out, overwrite: bool = False, progress:
                 pending[index] = sample
                 if index == len(samples) - 1 or time.monotonic() - last_commit >= checkpoint_every:
                     partial.commit(pending, dict(positions=state.positions, images=state.images,
-                                                 velocities=state.velocities, step=np.int64(state.step)))
+                                                 velocities=state.nonaffine_velocity, step=np.int64(state.step)))
                     pending, last_commit = {}, time.monotonic()
                 # the last step's strain can round one ulp past the total
                 bar.update(min(state.step * spec.strain_per_step, spec.strain) - bar.n)

@@ -51,9 +51,9 @@ def test_mean_field_velocity_is_the_force():
     before = integ.forces(state)
     w, iterations = integ.nonaffine_velocity(state)
     integ.advance(state, 1)
-    np.testing.assert_array_equal(state.velocities, w)  # the step uses what nonaffine_velocity gives
+    np.testing.assert_array_equal(state.nonaffine_velocity, w)  # the step uses what nonaffine_velocity gives
     assert iterations == 0
-    np.testing.assert_allclose(state.velocities, before, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(state.nonaffine_velocity, before, rtol=1e-12, atol=1e-15)
 
 
 @pytest.mark.parametrize("dissipation", ["mean-field", "contact"])
@@ -70,7 +70,7 @@ def test_disks_without_contacts_follow_the_affine_flow_exactly(dissipation):
     moved = box.unwrap(state.positions, state.images, box_length, box.offset(g, box_length)) - positions
     np.testing.assert_allclose(moved[:, 0], g * positions[:, 1], atol=1e-9)
     np.testing.assert_allclose(moved[:, 1], 0.0, atol=1e-12)
-    assert np.all(state.velocities == 0.0)
+    assert np.all(state.nonaffine_velocity == 0.0)
 
 
 @pytest.mark.parametrize("dissipation", ["mean-field", "contact"])
@@ -96,7 +96,7 @@ def test_split_whole_and_restored_runs_give_the_same_bits(dissipation):
         assert other.step == whole.step == 400
         np.testing.assert_array_equal(other.positions, whole.positions)
         np.testing.assert_array_equal(other.images, whole.images)
-        np.testing.assert_array_equal(other.velocities, whole.velocities)
+        np.testing.assert_array_equal(other.nonaffine_velocity, whole.nonaffine_velocity)
 
 
 def test_same_spec_same_bits_from_packing_to_sheared_state():
@@ -109,7 +109,7 @@ def test_same_spec_same_bits_from_packing_to_sheared_state():
         Integrator(spec, radii, box_length).advance(state, 200)
         states.append(state)
     np.testing.assert_array_equal(states[0].positions, states[1].positions)
-    np.testing.assert_array_equal(states[0].velocities, states[1].velocities)
+    np.testing.assert_array_equal(states[0].nonaffine_velocity, states[1].nonaffine_velocity)
 
 
 @pytest.mark.parametrize("dissipation", ["mean-field", "contact"])
@@ -146,7 +146,7 @@ def test_a_step_past_the_stability_limit_raises_naming_dt(dissipation):
         integ.advance(state, 2000)
     assert isinstance(err.value, InputError)
     assert "\n" not in str(err.value)
-    assert np.all(np.isfinite(state.positions)) and np.all(np.isfinite(state.velocities))
+    assert np.all(np.isfinite(state.positions)) and np.all(np.isfinite(state.nonaffine_velocity))
     assert 0 <= state.step < 2000
 
 
@@ -257,7 +257,7 @@ def test_two_level_split_and_restored_runs_give_the_same_bits():
     Integrator(spec, radii, box_length).advance(restored, 130)
     for other in (split, restored):
         np.testing.assert_array_equal(other.positions, whole.positions)
-        np.testing.assert_array_equal(other.velocities, whole.velocities)
+        np.testing.assert_array_equal(other.nonaffine_velocity, whole.nonaffine_velocity)
 
 
 def test_unknown_preconditioner_is_refused():
@@ -283,3 +283,12 @@ def test_move_check_refuses_a_step_and_leaves_the_positions():
                                           10.0, 4.0, squares)
     assert got == 0 and outside and xy_next[1, 0] == -19.0
     np.testing.assert_array_equal(squares, [1.0, 0.0, 0.0])
+
+
+def test_velocities_is_a_read_write_alias_of_the_nonaffine_velocity():
+    _, _, state = small_state()
+    assert state.velocities is state.nonaffine_velocity
+    replacement = np.ones_like(state.nonaffine_velocity)
+    state.velocities = replacement
+    assert state.nonaffine_velocity is replacement
+    assert state.copy().velocities is not replacement and np.all(state.copy().velocities == 1.0)
