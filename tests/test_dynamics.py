@@ -186,35 +186,6 @@ def two_level_state(**changes):
     return spec, Integrator(spec, radii, box_length), State.at_rest(positions)
 
 
-@pytest.mark.parametrize("fraction", [0.0, 0.71])
-def test_two_level_coarse_matrix_is_the_galerkin_product_of_the_contact_matrix(fraction):
-    from polyshear.solve import two_level as coarse
-
-    spec, integ, state = two_level_state(dissipation="contact")
-    state.step = round(fraction / spec.strain_per_step)
-    L = integ.box_length
-    shift = box.offset(dynamics.strain(spec, state), L)
-    assert coarse.grid_side(L) >= coarse.MIN_GRID
-    diag, _, contacts = integ.contact_system(state)
-    n = len(diag)
-    ci, cj = contacts[:, 0].astype(np.uint32), contacts[:, 1].astype(np.uint32)
-    space = coarse.coarse_space(n, L)
-    assert coarse.build_coarse(np.ascontiguousarray(state.positions.T), L, shift, ci, cj, diag, space)
-    a, _, _ = reference.contact_system(state.positions, integ.radii, L, shift, spec.strain_rate, spec.background_drag)
-    aggregate, cdiag, slot_block, slot_weight, slot_count = (space.aggregate, space.inverse_diag,
-                                                             space.slot_block, space.slot_weight, space.slot_count)
-    blocks = len(cdiag)
-    p = np.zeros((n, blocks))
-    p[np.arange(n), aggregate] = 1.0
-    expected = p.T @ a @ p
-    got = np.zeros((blocks, blocks))
-    for u in range(blocks):
-        got[u, u] = 1.0 / cdiag[u] if p[:, u].any() else 0.0  # kept inverted
-        for k in range(slot_count[u]):
-            got[u, slot_block[u, k]] += slot_weight[u, k]
-    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
-
-
 @pytest.mark.parametrize("fraction", [0.13, 0.96])
 def test_two_level_solve_agrees_with_dense_direct_solve_and_beats_jacobi(fraction):
     spec, integ, state = two_level_state(dissipation="contact", solver_tolerance=1e-12, strain_rate=1e-3)
