@@ -13,109 +13,13 @@ time τ = b<R>/k). Explicit (forward Euler) steps of ``spec.dt_used``:
   z_i the number of contacts of i and Δy_ji = y_j - y_i the minimum-image separation,
   which carries the velocity jump γ̇L of images across the y boundary. It is solved by
   conjugate gradients under the ``spec.preconditioner``: symmetric Gauss–Seidel (the
-  default), two-level or Jacobi (all in `polyshear.solve`),
+  default), two-level or Jacobi (`polyshear.solve`, which also assembles it),
   warm-started from the previous step's w (``State.nonaffine_velocity``), to relative residual
   ``spec.solver_tolerance`` (‖r‖ <= tol·‖rhs‖). Only touching pairs enter, in list order;
   the system is assembled in the same pass over the list as the forces.
 
-Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
-- tolerance (default 1e-3 since 0.3, 1e-4 before; see `polyshear.spec`): at dt = 0.4,
-  2.9 Gauss–Seidel CG iterations per step at N = 2500 (1e-4: 8.9; 5e-4: 4.2; interleaved,
-  from a sheared state), and the contact step costs 4.2x a mean-field step (1e-4: 8.1x;
-  5e-4: 5.0x; at 1e-3 3.9-4.3x for N = 1000 to 40 000, and 4.4-4.8x in table 1, which
-  starts from rest). One frame's (Δγ = 0.005) nonaffine displacements differ from a
-  1e-10 solve by 2.3e-3 of their rms at 1e-3 (5e-4: 1.2e-3; 1e-4: 2.2e-4; 1e-6: 1.1e-5
-  at 2.4x the cost of 1e-4; benchmarks table 4).
-  `polyshear.paired` measures what that does to the outputs from the same recorded
-  states (60 windows of a paper-scale run, dt = 0.4, against 1e-10): 1e-3 changes
-  ⟨Δr²_NA⟩(R) by 8.5e-5 relative and ⟨A₂,far⟩(R) by 2.3e-6 at α = 10 (bidisperse: 2.5e-4
-  and 3e-8), each about its own paired noise and under 5 % of one full run's statistical
-  error (1.2e-2 and 5.9e-5; bidisperse 5.4e-3 and 9e-6); 1e-4 changes them by 5e-6 and
-  1.6e-7. The time step's own change at dt = 0.4 (against 0.05) is 5.3e-4 and 3.4e-7
-  (paired noise 3.4e-7). At smaller dt the warm start often passes the test untouched
-  (dt = 0.05: 0.8 iterations per step), yet the change is no larger: at dt = 0.05 / 0.1 /
-  0.2, 1e-3 changes the bidisperse ⟨Δr²_NA⟩(R) by 3.7 / 3.1 / 3.2e-4 and ⟨A₂,far⟩ by
-  at most 4e-8, and at α = 10 and dt = 0.05 by 5.3e-5 and 1.9e-6 (docs/paper.md).
-- at 1e-4 the warm start cuts iterations 24 -> 7.7 (Gauss–Seidel, table 4; under Jacobi
-  54 -> 8 at dt = 0.1), the Jacobi preconditioner 24 -> 17, Gauss–Seidel to 7.7. Where
-  the remaining iterations go at 1e-4 (table 4d): to the steps whose contact set changed, 70 % of
-  them at N = 2500 and dt = 0.4 (23 % at dt = 0.1, 99 % at N = 10 000). A contact that
-  forms or breaks switches a drag on or off, which puts a dipole into the residual whose response
-  reaches far: 9.9 iterations on those steps, 6.8 on the others. Better starts were
-  measured and left out, as none pays at the default dt and N >= 10 000:
-  - extrapolating, 2 w_{n-1} - w_{n-2}: the jump in w at a contact change does not repeat,
-    so a fixed step overshoots; two-level iterations went 10.0 -> 9.8 at dt = 0.4 (no
-    faster) and 5.7 -> 4.1 at dt = 0.1 (1.19x).
-  - the A-norm-best step along the last change, w_n + c (w_n - w_{n-1}) with c = dᵀr / dᵀAd
-    per column: 8.97 -> 8.03 iterations at N = 2500 (dt = 0.1: 4.27 -> 2.93), 10.37 -> 9.97 at
-    10 000. In the kernel (sums over disks and contacts, one more pass over the contacts,
-    and w_{n-1} kept in the state and checkpoint) the step was 1.049x / 1.146x as fast at
-    N = 2500, dt = 0.4 / 0.1, and 0.980x / 0.965x at N = 10 000 / 40 000, dt = 0.4
-    (interleaved, medians of ratios). One coefficient per 16 <R> block: 7.62 and 8.96
-    iterations, but a block Gram matrix to build and solve every step; the last three
-    changes: 7.47 and 9.65.
-  - a bound: adding the exact response to the step's new and lost contacts still leaves
-    5.0 iterations at N = 2500, dt = 0.4 (7.2 at 10 000). With ~108 µs before the first
-    iteration and ~27 µs per iteration (below) that is ~6x a mean-field step, so no start
-    brings the contact step to 5x at this tolerance and dt.
-  - A itself only changes when a contact forms or breaks (b = 1 for any overlap), by
-    ±(e_i - e_j)(e_i - e_j)ᵀ, so a sparse LDLᵀ factor could be kept exact by rank-1
-    updates and replace CG. Measured in Numba on SuperLU's minimum-degree ordering
-    (N = 2500: 31 000 entries in L; 10 000: 165 000): the two triangular solves take 118
-    and 695 µs, an update or downdate 9.6 and 42 µs (drift 6e-16 after 800). That is a
-    step of ~200 µs at N = 2500, ~5x mean-field, before ordering and factoring anew at
-    every list build (a geometric nested dissection doubled the fill) and with bits that
-    depend on where the factor was built; left out.
-- the preconditioner. Symmetric Gauss–Seidel (SSOR at ω = 1, disk-index order) is the
-  default since version 0.2. At 1e-3 (table 1, N = 1000 / 2500 / 10 000 / 40 000) it
-  takes 2.5 / 2.8 / 2.9 / 2.6 iterations, and the step is 1.30 / 1.37 / 1.73 / 1.45x as
-  fast as under two-level (4.2-4.8 iterations) and 1.01 / 1.17 / 1.24 / 1.01x as fast as
-  under Jacobi (5.1-6.1), and its frame error (2.3e-3) lies between two-level's (9.4e-4)
-  and Jacobi's (3.1e-3; table 4). At 1e-4, in interleaved runs at dt = 0.4 it took 7.1 / 8.9 / 10.4 /
-  9.4 CG iterations per step at N = 1000 / 2500 / 10 000 / 40 000, against 9.4 / 10.8 /
-  12.0 / 11.2 for two-level, and the step was 1.23 / 1.14 / 1.14 / 1.14x as fast (at
-  N = 2500 and dt = 0.1: 3.9 against 5.9 iterations, 1.27x). Each iteration is two
-  passes over the contacts and three over the disks, 27.5 µs at N = 2500 (the triangular
-  solves 9.4 and 8.0 µs), about what a two-level iteration costs, and it needs no coarse
-  matrix. Measured on states from two-level runs it looked better than it is (6.3
-  against 9.4 iterations): the error a Gauss–Seidel solve leaves behind is smoother, and
-  the next step starts from it. Correcting that warm start on the coarse blocks first
-  (an exact-ish coarse solve of its residual) left 8.1 instead of 8.4 iterations, not
-  worth its cost; a V-cycle (Gauss–Seidel smoothing around the coarse solve) needs 3-5
-  iterations on those states but each costs two Gauss–Seidel iterations; SSOR at
-  ω = 1.2 took 8.5 instead of 8.8 iterations, each dearer (one more term in two passes).
-  Incomplete-Cholesky pivots in place of D (M = (P+L) P⁻¹ (P+U), the same passes, one
-  more to form P and one more term in the forward solve): 8.09 instead of 8.55 iterations
-  with P_i = d_i - Σ_{k<i~k} 1/P_k, and worse with the row sums kept (modified IC: 28.8;
-  relaxed at 0.9 / 0.95: 10.0 / 11.4), too little to pay for the pass.
-- iterations grow with N (Jacobi cannot reach long-wavelength modes: 8 at N = 2500,
-  11-13 at 10 000, 15-20 at 40 000). ``preconditioner="two-level"`` (a `SimulationSpec` field)
-  adds a coarse correction over square blocks of side 8 <R> (`polyshear.solve.two_level`; A_c =
-  Pᵀ A P rebuilt every step, one symmetric Gauss–Seidel sweep pair as coarse solve):
-  5.3-5.8 / 7.0 / 8.3-9.9 iterations at N = 2500 / 10 000 / 40 000, but each costs more
-  (building A_c ~3 fine CG iterations, a coarse correction ~1 contact pass). At dt = 0.1
-  that made the step 0.88-0.95x as fast at N = 2500, 0.9-1.08x at 10 000 and 1.0-1.2x at
-  40 000; at the default dt = 0.4 the warm start helps less (Jacobi 20, two-level 11
-  iterations per step on a sheared α = 10 packing) and the step is 1.37x (α = 10) and
-  1.30x (α = 2) as fast at N = 2500, 1.04-1.22x at N = 3098 (interleaved runs of 2000
-  steps, medians of 5). It is also the more accurate at equal tolerance (paired windows:
-  ⟨A₂,far⟩ changes 9e-8 against Jacobi's 2.4e-7), so it was the default until 0.2. It falls back to
-  Jacobi below 8 blocks per side (L < 64 <R>), and for a step whose coarse rows overflow.
-- cost of a contact step at 1e-4 (Gauss–Seidel, N = 2500, interleaved with mean-field at dt =
-  0.1 / 0.2 / 0.4): 211 / 261 / 345 µs at 3.9 / 6.0 / 8.9 CG iterations, i.e. ~108 µs
-  before the first iteration (forces and system in one pass, the transposed contacts,
-  the CG set-up: 2.7 mean-field steps) and ~27 µs per iteration; 5.7 / 7.0 / 8.4x a
-  mean-field step (two-level: 7.2 / 8.7 / 9.6x at 5.9 / 8.3 / 10.8 iterations; under
-  0.1.0, before the system moved into the force pass, 6.8 / 8.1 / 9.5x). At the default
-  1e-3 and dt = 0.4: 178-184 µs at 2.8-2.9 iterations, 4.2x.
-- b0/b = 0.01: the background drag takes 0.8 % of the dissipated power (b0/b = 0.1:
-  6 %, 0.001: 0.08 %), so the paper's relative-velocity dissipation dominates, and the
-  solve costs the same within noise from 0.1 to 0.001 (6.3 -> 8.7 CG iterations).
-- stability: from a relaxed packing (N = 1000, durian law) 3000 steps run at dt = 1.0
-  (mean-field) and dt = 1.4 (contact, Gauss–Seidel); dt = 1.4 (at step 8) and 2.0 (at
-  step 1598) respectively blow up (benchmarks table 5; under two-level the contact model
-  ran at 2.0 and blew up at 2.8). The default dt = 0.4 is 2.5x (mean-field) and 3.5x
-  (contact) inside the limit.
+Why the solve, tolerance, preconditioner, warm start, time step and background drag are
+what they are, with the measurements: docs/performance.md.
 
 Step n (strain γ_n = n·spec.strain_per_step, offset s_n): forces at (positions, s_n),
 then r_i += dt (u(y_i) + w_i), then the strain becomes γ_{n+1} (n_x += n_y when it
@@ -132,8 +36,8 @@ Failure: on non-finite velocities, a step that moves a disk more than
 not converge, `advance` stops *before* that step (the state stays finite, at the last
 good step) and raises `UnstableError` naming dt.
 
-Arrays: positions (N, 2) float64 in [0, L)², images (N, 2) int64, velocities (N, 2)
-float64 (w of the last step).
+Arrays: positions (N, 2) float64 in [0, L)², images (N, 2) int64, nonaffine_velocity
+(N, 2) float64 (w of the last step; ``velocities`` is its old name).
 """
 
 from __future__ import annotations
@@ -463,9 +367,9 @@ def _store_rows(xy, positions):
 @numba.njit(cache=True, error_model="numpy")
 def _largest(squares, scratch):
     """max of ``squares`` (N,) (finite, >= 0), for the rebuild bound: the largest bit
-    pattern read as int64, which orders non-negative doubles as their values do; an integer
-    maximum vectorises (a float one did not: 1.1 µs at N = 2500 as four running maxima,
-    2.9 µs as one). ``scratch`` (1,) int64."""
+    pattern read as int64, which orders non-negative doubles as their values do, because an
+    integer maximum vectorises and a float one does not (docs/performance.md, "Step cost").
+    ``scratch`` (1,) int64."""
     bits = squares.view(np.int64)
     best = 0
     for i in range(bits.shape[0]):
@@ -480,9 +384,8 @@ def _move_checked(xy, xy_next, w, dt, rate, box_length, limit2, squares):
     (whether a disk left [0, L)², status): status 0 if every |w_i|² <= limit2, else 1 (some
     w non-finite) or 2 (too fast), and then xy_next is to be ignored.
 
-    One pass over flat views, with the check (a count, no running maximum): the move,
-    the check and the copy of w into the state were three passes and 4.3 + 1.5 + 0.9 µs
-    at N = 2500 (w[i, 0] indexing did not vectorise).
+    One pass over flat views, with the check (a count, no running maximum): cheaper than
+    the three passes it replaced (docs/performance.md, "Step cost").
     """
     n = xy.shape[1]
     flat_w = w.reshape(2 * n)

@@ -31,36 +31,23 @@ class SimulationSpec:
     strain: float = 10.0
     record_every: float = 0.005
     transient: float = 0.2
-    # integration step (τ). 0.4: from the same recorded states (paper scale, α = 10), one
-    # frame at dt = 0.4 changes ⟨Δr²_NA⟩(R) by 5.8e-4 relative and ⟨A₂,far⟩ by 9e-7 against
-    # dt = 0.05 — both far below a full run's statistical error (1.2e-2, 6.8e-5)
-    # (the paper's trade study, benchmarks/paired_windows.py) — and is 3.5x inside the
-    # contact model's stability limit and 2.5x inside the mean-field one's (dt 1.4 and 1.0
-    # run, 2.0 and 1.4 blow up: benchmarks/bench_simulate.py table 5)
+    # integration step (τ): well inside both models' stability limits, and what it changes
+    # is far below a run's statistical error (docs/performance.md, "Time step and stability")
     dt: float = 0.4
     dissipation: str = "contact"
     contact_law: str = "durian"
     seed: int = 0
-    # contact model: background drag b0 toward the imposed flow, in units of the
-    # contact drag b; small, so that the paper's relative-velocity dissipation dominates.
-    # Measured (N = 2500, alpha = 10): at 0.01 it takes 0.8 % of the dissipated power
-    # (0.1: 6 %), and the velocity solve costs the same within noise from 0.1 to 0.001
+    # contact model: background drag b0 toward the imposed flow, in units of the contact drag
+    # b; small, so that the paper's relative-velocity dissipation dominates, at no cost to the
+    # solve (docs/performance.md, "Background drag")
     background_drag: float = 0.01
-    # contact model: relative residual at which the velocity solve stops. 1e-3 (since 0.3;
-    # 1e-4 before): paired at dt 0.4 against 1e-10, from the same recorded states, it
-    # changes ⟨Δr²_NA⟩(R) by 8.5e-5 relative and ⟨A₂,far⟩ by 2.3e-6 at α = 10 (1e-4: 5e-6
-    # and 1.6e-7; bidisperse 2.5e-4 and 3e-8), each about its paired noise and under 5 %
-    # of one run's statistical error, and by no more at dt 0.05 to 0.2 (where the warm
-    # start often passes the test untouched). The contact step then costs ~4.2x a
-    # mean-field step, against ~8x at 1e-4 (docs/paper.md, benchmarks/paired_windows.py,
-    # benchmarks/bench_simulate.py)
+    # contact model: relative residual at which the velocity solve stops; 1e-3 (1e-4 before
+    # 0.3) changes the outputs by about their paired noise at half the cost
+    # (docs/performance.md, "Tolerance")
     solver_tolerance: float = 1e-3
-    # contact model: preconditioner of the velocity solve, "gauss-seidel" (symmetric,
-    # polyshear.gauss_seidel), "two-level" (polyshear.coarse) or "jacobi". It changes the
-    # bits of a run, not its physics beyond the tolerance; at N = 2500, dt = 0.4 and the
-    # default tolerance the step is 1.37x faster under gauss-seidel than under two-level
-    # and 1.17x faster than under jacobi (benchmarks/bench_simulate.py table 1, see
-    # polyshear.dynamics)
+    # contact model: preconditioner of the velocity solve (polyshear.solve), "gauss-seidel",
+    # "two-level" or "jacobi"; it changes the bits of a run, not its physics beyond the
+    # tolerance, and Gauss–Seidel is the fastest (docs/performance.md, "Preconditioners")
     preconditioner: str = "gauss-seidel"
 
     def __post_init__(self) -> None:
