@@ -1,6 +1,12 @@
 """Simulator speed, side by side with LAMMPS, and the solver / step-size trade-offs.
 
     LD_LIBRARY_PATH=/work/venv/lib python benchmarks/bench_simulate.py [--quick] [--no-lammps] [--baseline REV]
+        [--write-docs | --check-docs] [--docs PATH]
+
+``--write-docs`` replaces table 1's block in docs/performance.md (between the
+``<!-- bench_simulate:table1 -->`` markers) with the table just measured; ``--check-docs``
+compares the measured contact / mean-field ratios and CG iterations with that block and
+exits 1 if one drifted by more than 20 %.
 
 Tables (medians of repeated timed chunks, after a warm-up that includes compilation):
 1. µs per step and ns per particle-step, N = 1000 ... 40 000, α = 10, φ = 0.93, both
@@ -42,6 +48,8 @@ from polyshear.dynamics import Integrator, State, UnstableError, strain
 from polyshear.spec import SimulationSpec
 
 CACHE = Path("/tmp/polyshear_bench_packings")
+DOCS = Path(__file__).resolve().parent.parent / "docs" / "performance.md"
+DRIFT = 0.2  # --check-docs: largest relative change of a dimensionless column
 DEFAULTS = f"dt = {SimulationSpec().dt}, tolerance {SimulationSpec().solver_tolerance:g}"
 
 
@@ -124,6 +132,7 @@ def scaling_table(sizes, models=("mean-field", "contact GS", TIGHT_ROW, "contact
             times[key].append(time_chunk(integ, state, chunk))
     times = {key: np.array(v) for key, v in times.items()}  # (rounds, 3)
     rows = {key: tuple(float(x) for x in np.median(v, axis=0)) for key, v in times.items()}
+    records = []
     for n in sizes:
         for model in models:
             sec, wall, its = rows[n, model]
@@ -134,7 +143,66 @@ def scaling_table(sizes, models=("mean-field", "contact GS", TIGHT_ROW, "contact
                      if model != "mean-field" and (n, "mean-field") in times else float("nan"))
             print(f"{n:>7} {model:>11} {sec * 1e6:>10.1f} {wall * 1e6:>9.1f} {sec / n * 1e9:>17.2f} {ref:>10.2f}"
                   f" {ratio:>11.2f} {its:>11.1f}")
-    return rows
+            records.append(dict(n=n, model=model, us=sec * 1e6, wall=wall * 1e6, ns=sec / n * 1e9, ref=ref,
+                                ratio=ratio, its=its))
+    return rows, records
+
+
+def table1_markdown(records, rounds: int = 7) -> str:
+    """Table 1 as the Markdown that docs/performance.md holds between its markers."""
+    from polyshear.version import __version__
+
+    root = Path(__file__).resolve().parent.parent
+    rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True).stdout
+    lines = [f"Measured {time.strftime('%Y-%m-%d')} by `bench_simulate.py` (polyshear {__version__}, git"
+             f" {rev.strip() or '?'}), alpha = 10, phi = 0.93, durian law, {DEFAULTS}; medians of {rounds}"
+             " interleaved rounds.", "",
+             "| N | model | µs/step | (wall) | ns/particle-step | vs N=2500 | contact/mf | CG it/step |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in records:
+        lines.append(f"| {r['n']} | {r['model']} | {r['us']:.1f} | {r['wall']:.1f} | {r['ns']:.2f} | {r['ref']:.2f} |"
+                     f" {r['ratio']:.2f} | {r['its']:.1f} |")
+    return "\n".join(lines)
+
+
+def _block_span(text: str, name: str):
+    start, end = f"<!-- bench_simulate:{name} -->", f"<!-- /bench_simulate:{name} -->"
+    a, b = text.find(start), text.find(end)
+    if a < 0 or b < a:
+        raise SystemExit(f"no {start} ... {end} block in the docs")
+    return a + len(start), b
+
+
+def write_table1(path: Path, records) -> None:
+    text = path.read_text()
+    a, b = _block_span(text, "table1")
+    path.write_text(text[:a] + "\n" + table1_markdown(records) + "\n" + text[b:])
+    print(f"(table 1 written to {path})")
+
+
+def check_table1(path: Path, records) -> int:
+    """Compare the dimensionless columns with the docs' block; returns the number of drifts."""
+    text = path.read_text()
+    a, b = _block_span(text, "table1")
+    documented = {}
+    for line in text[a:b].splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 8 and cells[0].isdigit():
+            documented[int(cells[0]), cells[1]] = (float(cells[6]), float(cells[7]))
+    if not documented:
+        print(f"{path}: table 1's block is not in the benchmark's format; run --write-docs")
+        return 1
+    drifts = 0
+    for r in records:
+        if (r["n"], r["model"]) not in documented:
+            continue
+        for name, got, want in zip(("contact/mf", "CG it/step"), (r["ratio"], r["its"]),
+                                   documented[r["n"], r["model"]]):
+            if np.isfinite(want) and abs(got - want) > DRIFT * abs(want):
+                print(f"drift: N = {r['n']} {r['model']} {name}: measured {got:.2f}, documented {want:.2f}")
+                drifts += 1
+    print(f"(table 1 checked against {path}: {drifts} drifts)")
+    return drifts
 
 
 def measure_one(n: int, model: str, law: str, preconditioner: str = "gauss-seidel") -> dict:
@@ -499,6 +567,11 @@ def stable_dt_table(n: int, steps: int):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="N = 1000, 2500 only")
+    parser.add_argument("--sizes", type=int, nargs="+", help="N of table 1 (default 1000 2500 10000 40000)")
+    docs = parser.add_mutually_exclusive_group()
+    docs.add_argument("--write-docs", action="store_true", help="write table 1 into the docs (see above)")
+    docs.add_argument("--check-docs", action="store_true", help="check table 1 against the docs (see above)")
+    parser.add_argument("--docs", type=Path, default=DOCS, help="the Markdown file with the table's block")
     parser.add_argument("--no-lammps", action="store_true")
     parser.add_argument("--only", choices=["scaling", "lammps", "solver", "dt", "skin"], nargs="*")
     parser.add_argument("--baseline", metavar="REV", help="also time the package at this git revision (table 0)")
@@ -511,13 +584,18 @@ def main() -> None:
         print(json.dumps(measure_one(int(args.measure[0]), *args.measure[1:])))
         return
     only = set(["scaling", "lammps", "solver", "dt", "skin"] if args.only is None else args.only)
-    sizes = [1000, 2500] if args.quick else [1000, 2500, 10_000, 40_000]
+    sizes = args.sizes or ([1000, 2500] if args.quick else [1000, 2500, 10_000, 40_000])
     print(f"polyshear simulator benchmark, {time.strftime('%Y-%m-%d %H:%M')} UTC, {os.cpu_count()} cores (1 used)")
     baseline = None
     if args.baseline:
         baseline = (args.baseline, before_after_table(args.baseline, args.baseline_rounds, args.baseline_sizes,
                                                       args.baseline_all))
-    rows = scaling_table(sizes) if "scaling" in only else {}
+    rows, records = scaling_table(sizes) if "scaling" in only else ({}, [])
+    drifts = 0
+    if records and args.write_docs:
+        write_table1(args.docs, records)
+    elif records and args.check_docs:
+        drifts = check_table1(args.docs, records)
     if "lammps" in only and not args.no_lammps:
         lammps_table(steps=1000, baseline=baseline)
     if rows:
@@ -531,6 +609,8 @@ def main() -> None:
         stable_dt_table(1000, 3000)
     if "skin" in only:
         skin_table(2500)
+    if drifts:
+        sys.exit(1)
 
 
 if __name__ == "__main__":
