@@ -34,7 +34,7 @@ def canonical_json(obj) -> str:
 
 
 PACKAGE = Path(__file__).resolve().parents[1]
-_SIMULATOR = ("spec", "sizes", "box", "packing", "neighbors", "forces", "coarse", "dynamics", "simulate",
+_SIMULATOR = ("spec", "sizes", "box", "packing", "neighbors", "forces", "solve/*", "dynamics", "simulate",
               "trajectory", "schema")
 # the one pass over the frames; the fits (analysis/fits) come after it, in "results"
 _ACCUMULATION = ("sizes", "trajectory", "schema", "analysis/kernels", "analysis/nonaffine", "analysis/fields",
