@@ -113,10 +113,10 @@ def test_every_preconditioner_stops_only_when_the_true_residual_meets_the_tolera
 
 
 @pytest.mark.parametrize("preconditioner", PRECONDITIONERS)
-@given(graph=sheared_contacts(), rhs=st.builds(np.ones, st.just((120, 2))))
-def test_an_exact_warm_start_takes_no_iteration_and_a_zero_rhs_gives_zero(preconditioner, graph, rhs):
+@given(graph=sheared_contacts())
+def test_an_exact_warm_start_takes_no_iteration_and_a_zero_rhs_gives_zero(preconditioner, graph):
     n, contacts, b0, positions, shift = graph
-    rhs = rhs[:n]
+    rhs = np.ones((n, 2))
     exact = np.linalg.solve(dense(n, contacts, b0), rhs)
     _, it = run((n, contacts, b0, rhs, exact, (positions, shift)), preconditioner, 1e-6)
     assert it == 0
