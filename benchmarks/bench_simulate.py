@@ -1,12 +1,18 @@
 """Simulator speed, side by side with LAMMPS, and the solver / step-size trade-offs.
 
     LD_LIBRARY_PATH=/work/venv/lib python benchmarks/bench_simulate.py [--quick] [--no-lammps] [--baseline REV]
+        [--write-docs | --check-docs] [--docs PATH]
+
+``--write-docs`` replaces table 1's block in docs/performance.md (between the
+``<!-- bench_simulate:table1 -->`` markers) with the table just measured; ``--check-docs``
+compares the measured contact / mean-field ratios and CG iterations with that block and
+exits 1 if one drifted by more than 20 %.
 
 Tables (medians of repeated timed chunks, after a warm-up that includes compilation):
 1. µs per step and ns per particle-step, N = 1000 ... 40 000, α = 10, φ = 0.93, both
    dissipation models (durian law), the contact model under each preconditioner
-   ("contact GS" symmetric Gauss–Seidel, the default, polyshear.gauss_seidel; "contact 2L"
-   two-level, polyshear.coarse; "contact J" Jacobi) at the default tolerance, and
+   ("contact GS" symmetric Gauss–Seidel, the default; "contact 2L" two-level; "contact J"
+   Jacobi; all in polyshear.solve) at the default tolerance, and
    Gauss–Seidel at 1e-4 ("GS 1e-4", the default before 0.3); per-particle cost relative
    to N = 2500 and the contact / mean-field ratio.
 2. polyshear mean-field + harmonic against LAMMPS on the same relaxed N = 2500 packing
@@ -42,6 +48,8 @@ from polyshear.dynamics import Integrator, State, UnstableError, strain
 from polyshear.spec import SimulationSpec
 
 CACHE = Path("/tmp/polyshear_bench_packings")
+DOCS = Path(__file__).resolve().parent.parent / "docs" / "performance.md"
+DRIFT = 0.2  # --check-docs: largest relative change of a dimensionless column
 DEFAULTS = f"dt = {SimulationSpec().dt}, tolerance {SimulationSpec().solver_tolerance:g}"
 
 
@@ -124,6 +132,7 @@ def scaling_table(sizes, models=("mean-field", "contact GS", TIGHT_ROW, "contact
             times[key].append(time_chunk(integ, state, chunk))
     times = {key: np.array(v) for key, v in times.items()}  # (rounds, 3)
     rows = {key: tuple(float(x) for x in np.median(v, axis=0)) for key, v in times.items()}
+    records = []
     for n in sizes:
         for model in models:
             sec, wall, its = rows[n, model]
@@ -134,12 +143,71 @@ def scaling_table(sizes, models=("mean-field", "contact GS", TIGHT_ROW, "contact
                      if model != "mean-field" and (n, "mean-field") in times else float("nan"))
             print(f"{n:>7} {model:>11} {sec * 1e6:>10.1f} {wall * 1e6:>9.1f} {sec / n * 1e9:>17.2f} {ref:>10.2f}"
                   f" {ratio:>11.2f} {its:>11.1f}")
-    return rows
+            records.append(dict(n=n, model=model, us=sec * 1e6, wall=wall * 1e6, ns=sec / n * 1e9, ref=ref,
+                                ratio=ratio, its=its))
+    return rows, records
 
 
-def measure_one(n: int, model: str, law: str) -> dict:
+def table1_markdown(records, rounds: int = 7) -> str:
+    """Table 1 as the Markdown that docs/performance.md holds between its markers."""
+    from polyshear.version import __version__
+
+    root = Path(__file__).resolve().parent.parent
+    rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True).stdout
+    lines = [f"Measured {time.strftime('%Y-%m-%d')} by `bench_simulate.py` (polyshear {__version__}, git"
+             f" {rev.strip() or '?'}), alpha = 10, phi = 0.93, durian law, {DEFAULTS}; medians of {rounds}"
+             " interleaved rounds.", "",
+             "| N | model | µs/step | (wall) | ns/particle-step | vs N=2500 | contact/mf | CG it/step |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in records:
+        lines.append(f"| {r['n']} | {r['model']} | {r['us']:.1f} | {r['wall']:.1f} | {r['ns']:.2f} | {r['ref']:.2f} |"
+                     f" {r['ratio']:.2f} | {r['its']:.1f} |")
+    return "\n".join(lines)
+
+
+def _block_span(text: str, name: str):
+    start, end = f"<!-- bench_simulate:{name} -->", f"<!-- /bench_simulate:{name} -->"
+    a, b = text.find(start), text.find(end)
+    if a < 0 or b < a:
+        raise SystemExit(f"no {start} ... {end} block in the docs")
+    return a + len(start), b
+
+
+def write_table1(path: Path, records) -> None:
+    text = path.read_text()
+    a, b = _block_span(text, "table1")
+    path.write_text(text[:a] + "\n" + table1_markdown(records) + "\n" + text[b:])
+    print(f"(table 1 written to {path})")
+
+
+def check_table1(path: Path, records) -> int:
+    """Compare the dimensionless columns with the docs' block; returns the number of drifts."""
+    text = path.read_text()
+    a, b = _block_span(text, "table1")
+    documented = {}
+    for line in text[a:b].splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 8 and cells[0].isdigit():
+            documented[int(cells[0]), cells[1]] = (float(cells[6]), float(cells[7]))
+    if not documented:
+        print(f"{path}: table 1's block is not in the benchmark's format; run --write-docs")
+        return 1
+    drifts = 0
+    for r in records:
+        if (r["n"], r["model"]) not in documented:
+            continue
+        for name, got, want in zip(("contact/mf", "CG it/step"), (r["ratio"], r["its"]),
+                                   documented[r["n"], r["model"]]):
+            if np.isfinite(want) and abs(got - want) > DRIFT * abs(want):
+                print(f"drift: N = {r['n']} {r['model']} {name}: measured {got:.2f}, documented {want:.2f}")
+                drifts += 1
+    print(f"(table 1 checked against {path}: {drifts} drifts)")
+    return drifts
+
+
+def measure_one(n: int, model: str, law: str, preconditioner: str = "gauss-seidel") -> dict:
     """One scaling-table measurement (for a subprocess running another revision's package)."""
-    spec = SimulationSpec(n=n, dissipation=model, contact_law=law)
+    spec = SimulationSpec(n=n, dissipation=model, contact_law=law, preconditioner=preconditioner)
     if law == "harmonic":  # table 2's system: LAMMPS's dt (the stiffer law is unstable at the default)
         spec = spec.replace(dt=0.1)
     radii, positions, box_length = cached_packing(spec.replace(dissipation="mean-field"))
@@ -161,36 +229,47 @@ def export_revision(rev: str) -> Path:
     return target
 
 
-def run_measure(n: int, model: str, law: str, package_root: Path | None) -> dict:
+def run_measure(n: int, model: str, law: str, package_root: Path | None, preconditioner: str = "gauss-seidel") -> dict:
     env = dict(os.environ)
     if package_root is not None:  # found before the installed (editable) package
         env["PYTHONPATH"] = str(package_root) + os.pathsep + env.get("PYTHONPATH", "")
-    out = subprocess.run([sys.executable, __file__, "--measure", str(n), model, law], env=env, check=True,
-                         capture_output=True, text=True).stdout
+    out = subprocess.run([sys.executable, __file__, "--measure", str(n), model, law, preconditioner], env=env,
+                         check=True, capture_output=True, text=True).stdout
     return json.loads(out.strip().splitlines()[-1])
 
 
-def before_after_table(rev: str, rounds: int = 3):
+def before_after_table(rev: str, rounds: int = 3, sizes=(2500, 10_000), all_preconditioners: bool = False):
+    """Each configuration timed in a fresh process per revision, before and after alternating
+    within every round; the speed-up is the median of the rounds' before / after ratios."""
     root = export_revision(rev)
     print(f"\n## 0. before ({rev}) / after (working tree), alpha = 10, phi = 0.93, {DEFAULTS};"
-          f" (harmonic: dt = 0.1); medians of {rounds} interleaved rounds, each a fresh process")
-    configs = [(2500, "mean-field", "harmonic"), (2500, "mean-field", "durian"), (2500, "contact", "durian"),
-               (10_000, "mean-field", "durian"), (10_000, "contact", "durian")]
+          f" (harmonic: dt = 0.1); {rounds} interleaved rounds, each a fresh process")
+    configs = [(2500, "mean-field", "harmonic", "gauss-seidel")] if 2500 in sizes else []
+    for n in sizes:
+        configs.append((n, "mean-field", "durian", "gauss-seidel"))
+        for p in (("gauss-seidel", "two-level", "jacobi") if all_preconditioners else ("gauss-seidel",)):
+            configs.append((n, "contact", "durian", p))
     results = {c: {"before": [], "after": []} for c in configs}
-    for _ in range(rounds):
+    for k in range(rounds):
         for config in configs:
-            results[config]["before"].append(run_measure(*config, root))
-            results[config]["after"].append(run_measure(*config, None))
-    print(f"{'N':>7} {'model':>11} {'law':>9} {'before us/step':>15} {'after us/step':>14} {'speed-up':>9}"
-          f" {'CG it before':>13} {'CG it after':>12}")
-    for n, model, law in configs:
-        b = results[n, model, law]["before"]
-        a = results[n, model, law]["after"]
-        bc = float(np.median([r["cpu"] for r in b]))
-        ac = float(np.median([r["cpu"] for r in a]))
+            order = ("before", "after") if k % 2 == 0 else ("after", "before")
+            for side in order:
+                n, model, law, p = config
+                results[config][side].append(run_measure(n, model, law, root if side == "before" else None, p))
+    print(f"{'N':>7} {'model':>11} {'law':>9} {'precond.':>13} {'before us/step':>15} {'after us/step':>14}"
+          f" {'before/after':>13} {'(range)':>13} {'CG it before':>13} {'CG it after':>12}")
+    ratios = {}
+    for config in configs:
+        n, model, law, p = config
+        b = results[config]["before"]
+        a = results[config]["after"]
+        per_round = np.array([x["cpu"] / y["cpu"] for x, y in zip(b, a)])
+        ratios[config] = float(np.median(per_round))
         bi = float(np.median([r["iterations"] for r in b]))
         ai = float(np.median([r["iterations"] for r in a]))
-        print(f"{n:>7} {model:>11} {law:>9} {bc * 1e6:>15.1f} {ac * 1e6:>14.1f} {bc / ac:>8.2f}x {bi:>13.1f} {ai:>12.1f}")
+        print(f"{n:>7} {model:>11} {law:>9} {p if model == 'contact' else '-':>13}"
+              f" {np.median([r['cpu'] for r in b]) * 1e6:>15.1f} {np.median([r['cpu'] for r in a]) * 1e6:>14.1f}"
+              f" {ratios[config]:>12.3f}x {per_round.min():>6.3f}-{per_round.max():.3f} {bi:>13.1f} {ai:>12.1f}")
     return root
 
 
@@ -326,7 +405,7 @@ def two_level_table(sizes):
         a = sparse_system(diag, contacts)
 
         def pcg(precondition):
-            w = state.velocities.copy()
+            w = state.nonaffine_velocity.copy()
             r = rhs - a @ w
             z = precondition(r)
             p, rz, goal = z.copy(), float(np.sum(r * z)), spec.solver_tolerance * np.linalg.norm(rhs)
@@ -362,7 +441,8 @@ def warm_start_table(cases=((2500, 0.1, 200), (2500, 0.4, 200), (10_000, 0.4, 10
     import scipy.sparse
     import scipy.sparse.linalg
 
-    from polyshear import gauss_seidel
+    from polyshear import solve
+    from polyshear.solve import gauss_seidel
 
     print("\n## 4d. contact solve: CG iterations on steps with and without a change of the contact set,"
           " by warm start (from strain 0.3, tolerance 1e-4, Gauss–Seidel)")
@@ -379,10 +459,10 @@ def warm_start_table(cases=((2500, 0.1, 200), (2500, 0.4, 200), (10_000, 0.4, 10
         integ = Integrator(spec, radii, box_length)
         state = State.at_rest(positions)
         integ.advance(state, round(0.3 / spec.strain_per_step))
-        past = [[state.velocities.copy()] for _ in variants]
+        past = [[state.nonaffine_velocity.copy()] for _ in variants]
         its = [[] for _ in variants]
         changed, own, previous = [], [], None
-        vectors, counts = np.zeros((5, n, 2)), np.zeros(n + 1, np.int64)
+        space, counts = solve.workspace("gauss-seidel", n, box_length), np.zeros(n + 1, np.int64)
         for _ in range(steps):
             diag, rhs, contacts = integ.contact_system(state)
             ci, cj = contacts[:, 0].astype(np.uint32), contacts[:, 1].astype(np.uint32)
@@ -407,8 +487,8 @@ def warm_start_table(cases=((2500, 0.1, 200), (2500, 0.4, 200), (10_000, 0.4, 10
                         w[:, c] += d @ np.linalg.lstsq(gram, d.T @ r[:, c], rcond=None)[0]
                 if exact and changed[-1]:  # the response to -(A_n - A_{n-1}) w, solved directly
                     w += scipy.sparse.linalg.splu(a.tocsc()).solve(np.ascontiguousarray(-(change @ w)))
-                its[k].append(gauss_seidel.solve_gauss_seidel(ci, cj, by_j_i, by_j_j, diag, np.empty(n), rhs, w,
-                                                              vectors, spec.solver_tolerance, 1000))
+                its[k].append(gauss_seidel.solve_gauss_seidel(ci, cj, by_j_i, by_j_j, diag, rhs, w, space,
+                                                              spec.solver_tolerance, 1000))
                 h.append(w)
                 del h[:-5]
             integ.advance(state, 1)
@@ -432,7 +512,7 @@ def nonaffine_displacement(start: State, end: State, spec: SimulationSpec, box_l
 
 def background_share(integ: Integrator, state: State, spec: SimulationSpec) -> float:
     """Fraction of the dissipated power b0 Σ w² + b Σ_contacts |Δv|² that the background drag takes."""
-    w = state.velocities
+    w = state.nonaffine_velocity
     L = integ.box_length
     shift = box.offset(strain(spec, state), L)
     row_start, partners = neighbors.build(state.positions, integ.radii, L, shift, skin=0.0)
@@ -487,24 +567,39 @@ def stable_dt_table(n: int, steps: int):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="N = 1000, 2500 only")
+    parser.add_argument("--sizes", type=int, nargs="+", help="N of table 1 (default 1000 2500 10000 40000)")
+    docs = parser.add_mutually_exclusive_group()
+    docs.add_argument("--write-docs", action="store_true", help="write table 1 into the docs (see above)")
+    docs.add_argument("--check-docs", action="store_true", help="check table 1 against the docs (see above)")
+    parser.add_argument("--docs", type=Path, default=DOCS, help="the Markdown file with the table's block")
     parser.add_argument("--no-lammps", action="store_true")
     parser.add_argument("--only", choices=["scaling", "lammps", "solver", "dt", "skin"], nargs="*")
     parser.add_argument("--baseline", metavar="REV", help="also time the package at this git revision (table 0)")
-    parser.add_argument("--measure", nargs=3, metavar=("N", "MODEL", "LAW"), help=argparse.SUPPRESS)
+    parser.add_argument("--baseline-sizes", type=int, nargs="+", default=[2500, 10_000], help="N of table 0")
+    parser.add_argument("--baseline-rounds", type=int, default=3, help="rounds of table 0")
+    parser.add_argument("--baseline-all", action="store_true", help="table 0 under every preconditioner")
+    parser.add_argument("--measure", nargs=4, metavar=("N", "MODEL", "LAW", "PRECONDITIONER"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.measure:  # a subprocess of table 0
-        print(json.dumps(measure_one(int(args.measure[0]), args.measure[1], args.measure[2])))
+        print(json.dumps(measure_one(int(args.measure[0]), *args.measure[1:])))
         return
-    only = set(args.only or ["scaling", "lammps", "solver", "dt", "skin"])
-    sizes = [1000, 2500] if args.quick else [1000, 2500, 10_000, 40_000]
+    only = set(["scaling", "lammps", "solver", "dt", "skin"] if args.only is None else args.only)
+    sizes = args.sizes or ([1000, 2500] if args.quick else [1000, 2500, 10_000, 40_000])
     print(f"polyshear simulator benchmark, {time.strftime('%Y-%m-%d %H:%M')} UTC, {os.cpu_count()} cores (1 used)")
     baseline = None
     if args.baseline:
-        baseline = (args.baseline, before_after_table(args.baseline))
-    rows = scaling_table(sizes) if "scaling" in only else {}
+        baseline = (args.baseline, before_after_table(args.baseline, args.baseline_rounds, args.baseline_sizes,
+                                                      args.baseline_all))
+    rows, records = scaling_table(sizes) if "scaling" in only else ({}, [])
+    drifts = 0
+    if records and args.write_docs:
+        write_table1(args.docs, records)
+    elif records and args.check_docs:
+        drifts = check_table1(args.docs, records)
     if "lammps" in only and not args.no_lammps:
         lammps_table(steps=1000, baseline=baseline)
-    paper_run_table(rows)
+    if rows:
+        paper_run_table(rows)
     if "solver" in only:
         solver_table(2500)
         background_drag_table(2500)
@@ -514,6 +609,8 @@ def main() -> None:
         stable_dt_table(1000, 3000)
     if "skin" in only:
         skin_table(2500)
+    if drifts:
+        sys.exit(1)
 
 
 if __name__ == "__main__":

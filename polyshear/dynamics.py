@@ -13,109 +13,13 @@ time τ = b<R>/k). Explicit (forward Euler) steps of ``spec.dt_used``:
   z_i the number of contacts of i and Δy_ji = y_j - y_i the minimum-image separation,
   which carries the velocity jump γ̇L of images across the y boundary. It is solved by
   conjugate gradients under the ``spec.preconditioner``: symmetric Gauss–Seidel (the
-  default, `polyshear.gauss_seidel`), two-level (`polyshear.coarse`) or Jacobi,
-  warm-started from the previous step's w (``State.velocities``), to relative residual
+  default), two-level or Jacobi (`polyshear.solve`, which also assembles it),
+  warm-started from the previous step's w (``State.nonaffine_velocity``), to relative residual
   ``spec.solver_tolerance`` (‖r‖ <= tol·‖rhs‖). Only touching pairs enter, in list order;
   the system is assembled in the same pass over the list as the forces.
 
-Measured choices (benchmarks/bench_simulate.py, N = 2500, α = 10, φ = 0.93):
-- tolerance (default 1e-3 since 0.3, 1e-4 before; see `polyshear.spec`): at dt = 0.4,
-  2.9 Gauss–Seidel CG iterations per step at N = 2500 (1e-4: 8.9; 5e-4: 4.2; interleaved,
-  from a sheared state), and the contact step costs 4.2x a mean-field step (1e-4: 8.1x;
-  5e-4: 5.0x; at 1e-3 3.9-4.3x for N = 1000 to 40 000, and 4.4-4.8x in table 1, which
-  starts from rest). One frame's (Δγ = 0.005) nonaffine displacements differ from a
-  1e-10 solve by 2.3e-3 of their rms at 1e-3 (5e-4: 1.2e-3; 1e-4: 2.2e-4; 1e-6: 1.1e-5
-  at 2.4x the cost of 1e-4; benchmarks table 4).
-  `polyshear.paired` measures what that does to the outputs from the same recorded
-  states (60 windows of a paper-scale run, dt = 0.4, against 1e-10): 1e-3 changes
-  ⟨Δr²_NA⟩(R) by 8.5e-5 relative and ⟨A₂,far⟩(R) by 2.3e-6 at α = 10 (bidisperse: 2.5e-4
-  and 3e-8), each about its own paired noise and under 5 % of one full run's statistical
-  error (1.2e-2 and 5.9e-5; bidisperse 5.4e-3 and 9e-6); 1e-4 changes them by 5e-6 and
-  1.6e-7. The time step's own change at dt = 0.4 (against 0.05) is 5.3e-4 and 3.4e-7
-  (paired noise 3.4e-7). At smaller dt the warm start often passes the test untouched
-  (dt = 0.05: 0.8 iterations per step), yet the change is no larger: at dt = 0.05 / 0.1 /
-  0.2, 1e-3 changes the bidisperse ⟨Δr²_NA⟩(R) by 3.7 / 3.1 / 3.2e-4 and ⟨A₂,far⟩ by
-  at most 4e-8, and at α = 10 and dt = 0.05 by 5.3e-5 and 1.9e-6 (docs/paper.md).
-- at 1e-4 the warm start cuts iterations 24 -> 7.7 (Gauss–Seidel, table 4; under Jacobi
-  54 -> 8 at dt = 0.1), the Jacobi preconditioner 24 -> 17, Gauss–Seidel to 7.7. Where
-  the remaining iterations go at 1e-4 (table 4d): to the steps whose contact set changed, 70 % of
-  them at N = 2500 and dt = 0.4 (23 % at dt = 0.1, 99 % at N = 10 000). A contact that
-  forms or breaks switches a drag on or off, which puts a dipole into the residual whose response
-  reaches far: 9.9 iterations on those steps, 6.8 on the others. Better starts were
-  measured and left out, as none pays at the default dt and N >= 10 000:
-  - extrapolating, 2 w_{n-1} - w_{n-2}: the jump in w at a contact change does not repeat,
-    so a fixed step overshoots; two-level iterations went 10.0 -> 9.8 at dt = 0.4 (no
-    faster) and 5.7 -> 4.1 at dt = 0.1 (1.19x).
-  - the A-norm-best step along the last change, w_n + c (w_n - w_{n-1}) with c = dᵀr / dᵀAd
-    per column: 8.97 -> 8.03 iterations at N = 2500 (dt = 0.1: 4.27 -> 2.93), 10.37 -> 9.97 at
-    10 000. In the kernel (sums over disks and contacts, one more pass over the contacts,
-    and w_{n-1} kept in the state and checkpoint) the step was 1.049x / 1.146x as fast at
-    N = 2500, dt = 0.4 / 0.1, and 0.980x / 0.965x at N = 10 000 / 40 000, dt = 0.4
-    (interleaved, medians of ratios). One coefficient per 16 <R> block: 7.62 and 8.96
-    iterations, but a block Gram matrix to build and solve every step; the last three
-    changes: 7.47 and 9.65.
-  - a bound: adding the exact response to the step's new and lost contacts still leaves
-    5.0 iterations at N = 2500, dt = 0.4 (7.2 at 10 000). With ~108 µs before the first
-    iteration and ~27 µs per iteration (below) that is ~6x a mean-field step, so no start
-    brings the contact step to 5x at this tolerance and dt.
-  - A itself only changes when a contact forms or breaks (b = 1 for any overlap), by
-    ±(e_i - e_j)(e_i - e_j)ᵀ, so a sparse LDLᵀ factor could be kept exact by rank-1
-    updates and replace CG. Measured in Numba on SuperLU's minimum-degree ordering
-    (N = 2500: 31 000 entries in L; 10 000: 165 000): the two triangular solves take 118
-    and 695 µs, an update or downdate 9.6 and 42 µs (drift 6e-16 after 800). That is a
-    step of ~200 µs at N = 2500, ~5x mean-field, before ordering and factoring anew at
-    every list build (a geometric nested dissection doubled the fill) and with bits that
-    depend on where the factor was built; left out.
-- the preconditioner. Symmetric Gauss–Seidel (SSOR at ω = 1, disk-index order) is the
-  default since version 0.2. At 1e-3 (table 1, N = 1000 / 2500 / 10 000 / 40 000) it
-  takes 2.5 / 2.8 / 2.9 / 2.6 iterations, and the step is 1.30 / 1.37 / 1.73 / 1.45x as
-  fast as under two-level (4.2-4.8 iterations) and 1.01 / 1.17 / 1.24 / 1.01x as fast as
-  under Jacobi (5.1-6.1), and its frame error (2.3e-3) lies between two-level's (9.4e-4)
-  and Jacobi's (3.1e-3; table 4). At 1e-4, in interleaved runs at dt = 0.4 it took 7.1 / 8.9 / 10.4 /
-  9.4 CG iterations per step at N = 1000 / 2500 / 10 000 / 40 000, against 9.4 / 10.8 /
-  12.0 / 11.2 for two-level, and the step was 1.23 / 1.14 / 1.14 / 1.14x as fast (at
-  N = 2500 and dt = 0.1: 3.9 against 5.9 iterations, 1.27x). Each iteration is two
-  passes over the contacts and three over the disks, 27.5 µs at N = 2500 (the triangular
-  solves 9.4 and 8.0 µs), about what a two-level iteration costs, and it needs no coarse
-  matrix. Measured on states from two-level runs it looked better than it is (6.3
-  against 9.4 iterations): the error a Gauss–Seidel solve leaves behind is smoother, and
-  the next step starts from it. Correcting that warm start on the coarse blocks first
-  (an exact-ish coarse solve of its residual) left 8.1 instead of 8.4 iterations, not
-  worth its cost; a V-cycle (Gauss–Seidel smoothing around the coarse solve) needs 3-5
-  iterations on those states but each costs two Gauss–Seidel iterations; SSOR at
-  ω = 1.2 took 8.5 instead of 8.8 iterations, each dearer (one more term in two passes).
-  Incomplete-Cholesky pivots in place of D (M = (P+L) P⁻¹ (P+U), the same passes, one
-  more to form P and one more term in the forward solve): 8.09 instead of 8.55 iterations
-  with P_i = d_i - Σ_{k<i~k} 1/P_k, and worse with the row sums kept (modified IC: 28.8;
-  relaxed at 0.9 / 0.95: 10.0 / 11.4), too little to pay for the pass.
-- iterations grow with N (Jacobi cannot reach long-wavelength modes: 8 at N = 2500,
-  11-13 at 10 000, 15-20 at 40 000). ``preconditioner="two-level"`` (a `SimulationSpec` field)
-  adds a coarse correction over square blocks of side 8 <R> (`polyshear.coarse`; A_c =
-  Pᵀ A P rebuilt every step, one symmetric Gauss–Seidel sweep pair as coarse solve):
-  5.3-5.8 / 7.0 / 8.3-9.9 iterations at N = 2500 / 10 000 / 40 000, but each costs more
-  (building A_c ~3 fine CG iterations, a coarse correction ~1 contact pass). At dt = 0.1
-  that made the step 0.88-0.95x as fast at N = 2500, 0.9-1.08x at 10 000 and 1.0-1.2x at
-  40 000; at the default dt = 0.4 the warm start helps less (Jacobi 20, two-level 11
-  iterations per step on a sheared α = 10 packing) and the step is 1.37x (α = 10) and
-  1.30x (α = 2) as fast at N = 2500, 1.04-1.22x at N = 3098 (interleaved runs of 2000
-  steps, medians of 5). It is also the more accurate at equal tolerance (paired windows:
-  ⟨A₂,far⟩ changes 9e-8 against Jacobi's 2.4e-7), so it was the default until 0.2. It falls back to
-  Jacobi below 8 blocks per side (L < 64 <R>), and for a step whose coarse rows overflow.
-- cost of a contact step at 1e-4 (Gauss–Seidel, N = 2500, interleaved with mean-field at dt =
-  0.1 / 0.2 / 0.4): 211 / 261 / 345 µs at 3.9 / 6.0 / 8.9 CG iterations, i.e. ~108 µs
-  before the first iteration (forces and system in one pass, the transposed contacts,
-  the CG set-up: 2.7 mean-field steps) and ~27 µs per iteration; 5.7 / 7.0 / 8.4x a
-  mean-field step (two-level: 7.2 / 8.7 / 9.6x at 5.9 / 8.3 / 10.8 iterations; under
-  0.1.0, before the system moved into the force pass, 6.8 / 8.1 / 9.5x). At the default
-  1e-3 and dt = 0.4: 178-184 µs at 2.8-2.9 iterations, 4.2x.
-- b0/b = 0.01: the background drag takes 0.8 % of the dissipated power (b0/b = 0.1:
-  6 %, 0.001: 0.08 %), so the paper's relative-velocity dissipation dominates, and the
-  solve costs the same within noise from 0.1 to 0.001 (6.3 -> 8.7 CG iterations).
-- stability: from a relaxed packing (N = 1000, durian law) 3000 steps run at dt = 1.0
-  (mean-field) and dt = 1.4 (contact, Gauss–Seidel); dt = 1.4 (at step 8) and 2.0 (at
-  step 1598) respectively blow up (benchmarks table 5; under two-level the contact model
-  ran at 2.0 and blew up at 2.8). The default dt = 0.4 is 2.5x (mean-field) and 3.5x
-  (contact) inside the limit.
+Why the solve, tolerance, preconditioner, warm start, time step and background drag are
+what they are, with the measurements: docs/performance.md.
 
 Step n (strain γ_n = n·spec.strain_per_step, offset s_n): forces at (positions, s_n),
 then r_i += dt (u(y_i) + w_i), then the strain becomes γ_{n+1} (n_x += n_y when it
@@ -132,22 +36,24 @@ Failure: on non-finite velocities, a step that moves a disk more than
 not converge, `advance` stops *before* that step (the state stays finite, at the last
 good step) and raises `UnstableError` naming dt.
 
-Arrays: positions (N, 2) float64 in [0, L)², images (N, 2) int64, velocities (N, 2)
-float64 (w of the last step).
+Arrays: positions (N, 2) float64 in [0, L)², images (N, 2) int64, nonaffine_velocity
+(N, 2) float64 (w of the last step; ``velocities`` is its old name).
 """
 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from dataclasses import dataclass
 
 import numba
 import numpy as np
 
-from polyshear import box, coarse, gauss_seidel, neighbors
+from polyshear import box, neighbors, solve
 from polyshear import forces as forces_module
 from polyshear.errors import InputError
 from polyshear.forces import law_code, pair_forces
+from polyshear.solve.dispatch import DEEP_OVERLAP, NOT_CONVERGED
 from polyshear.spec import SimulationSpec
 
 MAX_STEP_DISPLACEMENT = 0.25  # <R> per step: far beyond quasi-static motion (~γ̇ dt <R>)
@@ -157,9 +63,13 @@ MAX_SOLVER_ITERATIONS = 20000
 _REASONS = {
     1: "non-finite velocities",
     2: "a disk moved more than {:g} <R> in one step".format(MAX_STEP_DISPLACEMENT),
-    3: "overlaps above {:g} of the contact distance".format(MAX_OVERLAP),
-    4: "the contact velocity solve did not converge",
+    DEEP_OVERLAP: "overlaps above {:g} of the contact distance".format(MAX_OVERLAP),
+    NOT_CONVERGED: "the contact velocity solve did not converge",
 }
+
+# what the step loop needs besides the solve's `solve.Model`: the radius rank order of the
+# neighbour list, its skin, the largest radius, the strain and time per step, the model
+Stepping = namedtuple("Stepping", "rank skin r_max strain_per_step dt contact_model")
 
 
 class UnstableError(InputError):
@@ -170,15 +80,24 @@ class UnstableError(InputError):
 class State:
     positions: np.ndarray  # (N, 2) float64, wrapped into [0, L)^2
     images: np.ndarray  # (N, 2) int64 image counts (box.py)
-    velocities: np.ndarray  # (N, 2) float64 nonaffine velocity w = v - u(y) of the last step
+    nonaffine_velocity: np.ndarray  # (N, 2) float64 w = v - u(y) of the last step (the warm start)
     step: int  # steps since the start of shear; strain = step * spec.strain_per_step
 
+    @property
+    def velocities(self) -> np.ndarray:
+        """The old name of ``nonaffine_velocity`` (read and write), kept for existing callers."""
+        return self.nonaffine_velocity
+
+    @velocities.setter
+    def velocities(self, value: np.ndarray) -> None:
+        self.nonaffine_velocity = value
+
     def copy(self) -> "State":
-        return State(self.positions.copy(), self.images.copy(), self.velocities.copy(), int(self.step))
+        return State(self.positions.copy(), self.images.copy(), self.nonaffine_velocity.copy(), int(self.step))
 
     @classmethod
     def at_rest(cls, positions: np.ndarray, step: int = 0) -> "State":
-        """A state with zero image counts and velocities (e.g. a fresh packing)."""
+        """A state with zero image counts and nonaffine velocity (e.g. a fresh packing)."""
         positions = np.array(positions, dtype=np.float64)
         return cls(positions, np.zeros(positions.shape, dtype=np.int64), np.zeros_like(positions), int(step))
 
@@ -197,9 +116,8 @@ class Integrator:
     """Advances a `State` of these disks (radii (N,), box side L) under ``spec``'s shear."""
 
     def __init__(self, spec: SimulationSpec, radii: np.ndarray, box_length: float, *, skin: float = neighbors.DEFAULT_SKIN):
-        """The contact solve's preconditioner is ``spec.preconditioner``: "gauss-seidel"
-        (`polyshear.gauss_seidel`), "two-level" (`polyshear.coarse`) or "jacobi" (see the
-        module doc for what each costs)."""
+        """The contact solve's preconditioner is ``spec.preconditioner``: "gauss-seidel",
+        "two-level" or "jacobi" (`polyshear.solve`; what each costs: docs/performance.md)."""
         radii = np.ascontiguousarray(radii, dtype=np.float64)
         if radii.ndim != 1 or len(radii) != spec.n:
             raise InputError(f"radii must have shape ({spec.n},) (got {radii.shape})")
@@ -215,12 +133,11 @@ class Integrator:
         self.skin = float(skin)
         self.law = law_code(spec.contact_law)
         self.contact_model = spec.dissipation == "contact"
-        self._rank = neighbors.size_rank(radii)
-        self._sweeps = coarse.SWEEPS if spec.preconditioner == "two-level" else 0
-        self._coarse = coarse.workspace(len(radii) if self._sweeps else 0, box_length)
-        self._gauss_seidel = _gauss_seidel_workspace(len(radii) if spec.preconditioner == "gauss-seidel" else 0)
-        self._work = np.zeros((6, len(radii), 2))  # w, rhs, CG vectors: no per-step allocation
-        self._zdiag = np.zeros((2, len(radii)))  # b0 + z_i and its inverse
+        self._model = solve.Model(radii, box_length, self.law, float(spec.background_drag), float(spec.strain_rate))
+        self._stepping = Stepping(neighbors.size_rank(radii), self.skin, float(radii.max()),
+                                  float(spec.strain_per_step), float(spec.dt_used), self.contact_model)
+        self._space = solve.workspace(spec.preconditioner, len(radii), box_length)  # no per-step allocation
+        self._spare = np.zeros((len(radii), 2))  # the step loop's second velocity buffer
         self.solver_iterations = 0  # total CG iterations of the last advance call (contact model)
         # solver choices, switchable only to measure what each buys (benchmarks/bench_simulate.py)
         self.warm_start = True
@@ -238,12 +155,9 @@ class Integrator:
             return
         spec = self.spec
         status, done, iterations, rebuilds = _advance_kernel(
-            state.positions, state.images, state.velocities, int(state.step), n_steps,
-            self.radii, self._rank, self.box_length, spec.strain_per_step, spec.dt_used, spec.strain_rate,
-            self.law, self.skin, float(self.radii.max()), self.contact_model, spec.background_drag,
-            spec.solver_tolerance, MAX_SOLVER_ITERATIONS, self._work, self._zdiag, self.warm_start, self.jacobi,
-            self._coarse, self._sweeps, self._gauss_seidel,
-        )
+            state.positions, state.images, state.nonaffine_velocity, int(state.step), n_steps, self._model,
+            self._stepping,
+            self._settings(), self._space, self._spare)
         state.step = int(state.step) + int(done)
         self.solver_iterations = int(iterations)
         self.rebuilds = int(rebuilds)
@@ -268,19 +182,15 @@ class Integrator:
 
     def nonaffine_velocity(self, state: State) -> tuple[np.ndarray, int]:
         """(w (N, 2), CG iterations) of the step from this state, as `advance` computes it:
-        the contact solve warm-started from ``state.velocities``; mean-field w = F/b, 0 iterations."""
+        the contact solve warm-started from ``state.nonaffine_velocity``; mean-field w = F/b, 0 iterations."""
         self._check(state)
         s = box.offset(strain(self.spec, state), self.box_length)
-        spec = self.spec
-        work = np.zeros_like(self._work)
-        status, it = _velocities_once(state.positions, self.radii, self._rank, self.box_length, s, self.skin,
-                                      self.law, self.contact_model, spec.background_drag, spec.strain_rate,
-                                      spec.solver_tolerance, MAX_SOLVER_ITERATIONS, state.velocities, work,
-                                      np.zeros((2, len(self.radii))), self._coarse, self._sweeps,
-                                      self._gauss_seidel)
+        w = np.zeros_like(state.positions)
+        status, it = _velocities_once(state.positions, state.nonaffine_velocity, s, self._model, self._stepping,
+                                      self._settings(), self._space, w)
         if status:
-            raise UnstableError(f"{_REASONS[status]} at this state with {_dt_text(spec)}")
-        return work[0].copy(), int(it)
+            raise UnstableError(f"{_REASONS[status]} at this state with {_dt_text(self.spec)}")
+        return w, int(it)
 
     def contact_system(self, state: State) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The contact solve's system at this state, as the step assembles it: diagonal
@@ -288,30 +198,34 @@ class Integrator:
         list order (m, 2) int64, the matrix being diag - adjacency (module doc)."""
         self._check(state)
         s = box.offset(strain(self.spec, state), self.box_length)
-        row_start, partners = neighbors.build_kernel(state.positions, self.radii, self._rank, self.box_length, s,
-                                                     self.skin)
+        row_start, partners = neighbors.build_kernel(state.positions, self.radii, self._stepping.rank,
+                                                     self.box_length, s, self.skin)
         first = neighbors.row_of_pairs(row_start)
         n = len(self.radii)
         diag, rhs = np.empty(n), np.empty((n, 2))
         contact_i, contact_j = np.empty(len(partners), np.uint32), np.empty(len(partners), np.uint32)
         xy = np.ascontiguousarray(state.positions.T)
-        _, m = contact_system(xy[0], xy[1], self.radii, self.box_length, s, first, partners, self.law,
-                              np.empty((5, forces_module.BLOCK)), self.spec.background_drag, self.spec.strain_rate,
-                              diag, rhs, contact_i, contact_j)
+        _, m = solve.contact_system(xy[0], xy[1], first, partners, self._model, s, np.empty((5, forces_module.BLOCK)),
+                                    diag, rhs, contact_i, contact_j)
         return diag, rhs, np.stack([contact_i[:m], contact_j[:m]], axis=1).astype(np.int64)
 
     def _observe(self, state: State):
         self._check(state)
         s = box.offset(strain(self.spec, state), self.box_length)
-        pairs = neighbors.build_kernel(state.positions, self.radii, self._rank, self.box_length, s, self.skin)
+        pairs = neighbors.build_kernel(state.positions, self.radii, self._stepping.rank, self.box_length, s,
+                                       self.skin)
         forces = np.empty_like(state.positions)
         _, energy, virial_xy, _ = pair_forces(state.positions, self.radii, self.box_length, s, pairs[0], pairs[1],
                                               self.law, forces)
         return forces, energy / len(self.radii), -virial_xy / self.box_length**2
 
+    def _settings(self) -> solve.Settings:
+        return solve.settings(self.spec.preconditioner, self.spec.solver_tolerance, MAX_SOLVER_ITERATIONS,
+                              warm_start=self.warm_start, jacobi=self.jacobi)
+
     def _check(self, state: State) -> None:
         n = len(self.radii)
-        for name, dtype in (("positions", np.float64), ("images", np.int64), ("velocities", np.float64)):
+        for name, dtype in (("positions", np.float64), ("images", np.int64), ("nonaffine_velocity", np.float64)):
             a = getattr(state, name)
             if not (isinstance(a, np.ndarray) and a.shape == (n, 2) and a.dtype == dtype and a.flags.c_contiguous):
                 raise InputError(f"state.{name} must be a C-contiguous ({n}, 2) {np.dtype(dtype).name} array")
@@ -328,286 +242,53 @@ def _offset(gamma, box_length):
     return s if s < box_length else 0.0
 
 
-def _gauss_seidel_workspace(n: int):
-    """Scratch of the Gauss–Seidel solve for n disks (n = 0: not used): row counts (n + 1,)
-    and the solver's vectors (5, n, 2)."""
-    return np.zeros(n + 1, dtype=np.int64), np.zeros((5, n, 2))
-
-
 @numba.njit(cache=True)
-def _pair_buffers(count):
-    """Per-pair scratch for ``count`` pairs (allocated only when a list is built): the
-    contacts (i, j) of the contact model, and the same contacts grouped by j
-    (`polyshear.gauss_seidel.transpose`), uint32."""
-    m = max(count, 1)
-    return (np.empty(m, dtype=np.uint32), np.empty(m, dtype=np.uint32), np.empty(m, dtype=np.uint32),
-            np.empty(m, dtype=np.uint32))
-
-
-@numba.njit(cache=True, error_model="numpy")
-def contact_system(x, y, radii, box_length, shift, first, partners, law, scratch, b0, rate, diag, rhs,
-                   contact_i, contact_j):
-    """The solve's system in one pass over the listed pairs (b = 1): diagonal b0 + z_i
-    (N,), right-hand side F_i + γ̇ Σ_j Δy_ji x̂ (N, 2) and the touching pairs in list order
-    into contact_i/j. Returns (pairs overlapping by more than half σ, number of contacts).
-
-    Positions as in `forces.list_forces`. Per pair, the force and the shear term enter
-    the right-hand side together, F_ij - γ̇ (y_i - y_j) x̂ on i and its opposite on j; a
-    pair that does not touch adds exact zeros and is not kept, so the system does not
-    depend on when the list was built. (Assembled apart, from a per-pair record the force
-    pass wrote, the step cost 13 µs more at N = 2500: interleaved, two-level, dt 0.1 and 0.4.)
-    """
-    n = diag.shape[0]
-    total = rhs.reshape(2 * n).view(np.complex128)
-    for i in range(n):
-        diag[i] = b0
-        total[i] = 0.0
-    dx, dy, sigma, fx, fy = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]
-    block = scratch.shape[1]
-    count = partners.shape[0]
-    deep = 0
-    m = 0
-    for p0 in range(0, count, block):
-        size = min(block, count - p0)
-        forces_module.gather_block(x, y, radii, first, partners, p0, size, dx, dy, sigma)
-        deep += forces_module.block_terms(dx, dy, sigma, size, box_length, shift, law, fx, fy)
-        for q in range(size):
-            i = first[p0 + q]
-            j = partners[p0 + q]
-            touch = sigma[q]
-            f = complex(fx[q] - rate * dy[q] * touch, fy[q])
-            total[i] += f
-            total[j] -= f
-            diag[i] += touch
-            diag[j] += touch
-            contact_i[m] = i  # written always, kept only if touching: no branch
-            contact_j[m] = j
-            m += touch > 0.0
-    return deep, m
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _subtract_adjacency(contact_i, contact_j, v, out):
-    """out -= (contact adjacency) v, contacts in order.
-
-    Rows (x, y) as complex numbers: one 16-byte access each, the same bits, 1.21x faster
-    at N = 2500. (Measured slower: out_i kept in registers along a row, as the row-change
-    branch mispredicts, 2.1 vs 1.9 ms for 20 iterations at N = 10 000; a branch-free
-    restart of that row sum, 23 vs 11 µs at N = 2500; the contacts of each disk in rows of
-    6 slots (ELLPACK), 12 µs plus 25 µs per step to lay them out.)
-    """
-    vc = v.reshape(v.size).view(np.complex128)
-    outc = out.reshape(out.size).view(np.complex128)
-    for c in range(contact_i.shape[0]):
-        i = contact_i[c]
-        j = contact_j[c]
-        outc[i] -= vc[j]
-        outc[j] -= vc[i]
-
-
-@numba.njit(cache=True, error_model="numpy")
-def solve_nonaffine(contact_i, contact_j, diag, rhs, w, residual, direction, product, inverse, tol, max_iter, jacobi):
-    """Jacobi-preconditioned CG for (b0 + z_i) w_i - Σ_j w_j = rhs_i (b = 1), from w in place.
-
-    Stops at ‖r‖ <= tol·‖rhs‖. Returns the iteration count, or -1 if it did not converge.
-    ``jacobi=False`` (plain CG) is only there to measure what the preconditioner buys;
-    ``inverse`` (N,) is scratch for the preconditioner. An iteration is four passes: the
-    contacts (A p = diag p - adjacency p), p·Ap, the w / r update with the norms, and the
-    new direction together with the diagonal part of the next A p.
-    """
-    n = w.shape[0]
-    norm_rhs2 = 0.0
-    for i in range(n):
-        norm_rhs2 += rhs[i, 0] * rhs[i, 0] + rhs[i, 1] * rhs[i, 1]
-        inverse[i] = 1.0 / diag[i] if jacobi else 1.0
-        product[i, 0] = diag[i] * w[i, 0]
-        product[i, 1] = diag[i] * w[i, 1]
-    if norm_rhs2 == 0.0:
-        w[:, :] = 0.0
-        return 0
-    goal2 = tol * tol * norm_rhs2
-    _subtract_adjacency(contact_i, contact_j, w, product)
-    r2 = 0.0
-    rz = 0.0
-    for i in range(n):
-        for a in range(2):
-            r = rhs[i, a] - product[i, a]
-            residual[i, a] = r
-            direction[i, a] = r * inverse[i]
-            product[i, a] = diag[i] * direction[i, a]
-            r2 += r * r
-            rz += r * r * inverse[i]
-    if r2 <= goal2:
-        return 0
-    for it in range(1, max_iter + 1):
-        _subtract_adjacency(contact_i, contact_j, direction, product)
-        pap = 0.0
-        for i in range(n):
-            pap += direction[i, 0] * product[i, 0] + direction[i, 1] * product[i, 1]
-        step = rz / pap
-        r2 = 0.0
-        rz_new = 0.0
-        for i in range(n):
-            for a in range(2):
-                w[i, a] += step * direction[i, a]
-                r = residual[i, a] - step * product[i, a]
-                residual[i, a] = r
-                r2 += r * r
-                rz_new += r * r * inverse[i]
-        if r2 <= goal2:
-            return it
-        if not math.isfinite(r2):
-            return -1
-        beta = rz_new / rz
-        rz = rz_new
-        for i in range(n):
-            for a in range(2):
-                d = residual[i, a] * inverse[i] + beta * direction[i, a]
-                direction[i, a] = d
-                product[i, a] = diag[i] * d
-    return -1
-
-
-@numba.njit(cache=True, error_model="numpy")
-def solve_two_level(contact_i, contact_j, diag, rhs, w, residual, direction, product, preconditioned, inverse,
-                    space, sweeps, tol, max_iter):
-    """CG for the same system as `solve_nonaffine` under the two-level preconditioner of
-    `polyshear.coarse` (its ``space`` already built for these contacts); same stopping rule
-    and return value. ``preconditioned`` (N, 2) is scratch for M⁻¹ r. The restriction Pᵀ r
-    is summed in the residual update pass."""
-    n = w.shape[0]
-    aggregate = space[0]
-    rc = space[8][0]
-    xc = space[8][1]
-    norm_rhs2 = 0.0
-    for i in range(n):
-        norm_rhs2 += rhs[i, 0] * rhs[i, 0] + rhs[i, 1] * rhs[i, 1]
-        inverse[i] = 1.0 / diag[i]
-        product[i, 0] = diag[i] * w[i, 0]
-        product[i, 1] = diag[i] * w[i, 1]
-    if norm_rhs2 == 0.0:
-        w[:, :] = 0.0
-        return 0
-    goal2 = tol * tol * norm_rhs2
-    _subtract_adjacency(contact_i, contact_j, w, product)
-    r2 = 0.0
-    for i in range(n):
-        for a in range(2):
-            r = rhs[i, a] - product[i, a]
-            residual[i, a] = r
-            r2 += r * r
-    if r2 <= goal2:
-        return 0
-    rz = coarse.precondition(residual, inverse, space, sweeps, preconditioned)
-    for i in range(n):
-        for a in range(2):
-            direction[i, a] = preconditioned[i, a]
-            product[i, a] = diag[i] * preconditioned[i, a]
-    for it in range(1, max_iter + 1):
-        _subtract_adjacency(contact_i, contact_j, direction, product)
-        pap = 0.0
-        for i in range(n):
-            pap += direction[i, 0] * product[i, 0] + direction[i, 1] * product[i, 1]
-        step = rz / pap
-        r2 = 0.0
-        for i in range(n):
-            g = aggregate[i]
-            for a in range(2):
-                w[i, a] += step * direction[i, a]
-                r = residual[i, a] - step * product[i, a]
-                residual[i, a] = r
-                rc[g, a] += r
-                r2 += r * r
-        if r2 <= goal2 or not math.isfinite(r2):
-            coarse.coarse_solve(space, 0)  # leave r_c zeroed
-            return it if r2 <= goal2 else -1
-        coarse.coarse_solve(space, sweeps)
-        rz_new = coarse.prolong(residual, inverse, aggregate, xc, preconditioned)
-        beta = rz_new / rz
-        rz = rz_new
-        for i in range(n):
-            for a in range(2):
-                d = preconditioned[i, a] + beta * direction[i, a]
-                direction[i, a] = d
-                product[i, a] = diag[i] * d
-    return -1
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _contact_velocities(xy, radii, box_length, shift, law, b0, rate, tol, max_iter,
-                        first, partners, buffers, scratch, work, w, warm, diag,
-                        check_deep, warm_start, jacobi, space, sweeps, gs_space):
-    """Nonaffine velocities of the contact model at this configuration into ``w`` (N, 2)
-    (the right-hand side goes to work[1]). The mean-field w = F/b is `forces.list_forces`
-    itself.
-
-    ``xy`` (2, N) holds the positions as x and y rows.
-    ``warm`` is the warm start of the solve. Returns (status, iterations).
-    """
-    rhs = work[1]
-    deep, m = contact_system(xy[0], xy[1], radii, box_length, shift, first, partners, law, scratch, b0, rate, diag[0],
-                             rhs, buffers[0], buffers[1])
-    if check_deep and deep > 0:
-        return 3, 0
-    contact_i = buffers[0][:m]
-    contact_j = buffers[1][:m]
-    for i in range(w.shape[0]):
-        w[i, 0] = warm[i, 0] if warm_start else 0.0
-        w[i, 1] = warm[i, 1] if warm_start else 0.0
-    if gs_space[1].shape[1] > 0:
-        by_j_i = buffers[2][:m]
-        by_j_j = buffers[3][:m]
-        gauss_seidel.transpose(contact_i, contact_j, w.shape[0], gs_space[0], by_j_i, by_j_j)
-        it = gauss_seidel.solve_gauss_seidel(contact_i, contact_j, by_j_i, by_j_j, diag[0], diag[1], rhs, w,
-                                             gs_space[1], tol, max_iter)
-    elif sweeps > 0 and coarse.build_coarse(xy, box_length, shift, contact_i, contact_j, diag[0], space):
-        it = solve_two_level(contact_i, contact_j, diag[0], rhs, w, work[2], work[3], work[4], work[5], diag[1],
-                             space, sweeps, tol, max_iter)
-    else:
-        it = solve_nonaffine(contact_i, contact_j, diag[0], rhs, w, work[2], work[3], work[4], diag[1], tol,
-                             max_iter, jacobi)
-    if it < 0:
-        return 4, 0
-    return 0, it
-
-
-@numba.njit(cache=True)
-def _velocities_once(positions, radii, rank, box_length, shift, skin, law, contact_model, b0, rate, tol,
-                     max_iter, velocities, work, diag, space, sweeps, gs_space):
-    row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length, shift, skin)
+def _velocities_once(positions, warm, shift, model, stepping, settings, space, w):
+    """w (N, 2) of one step from these positions (a fresh pair list); returns (status, iterations)."""
+    row_start, partners = neighbors.build_kernel(positions, model.radii, stepping.rank, model.box_length, shift,
+                                                 stepping.skin)
     first = neighbors.row_of_pairs(row_start)
-    buffers = _pair_buffers(partners.shape[0])
+    buffers = solve.pair_buffers(partners.shape[0])
     xy = np.empty((2, positions.shape[0]))
     xy[0] = positions[:, 0]
     xy[1] = positions[:, 1]
     scratch = np.empty((5, forces_module.BLOCK))
-    if not contact_model:  # b = 1: w = F
-        forces_module.list_forces(xy[0], xy[1], radii, box_length, shift, first, partners, law, work[0], scratch)
+    if not stepping.contact_model:  # b = 1: w = F
+        forces_module.list_forces(xy[0], xy[1], model.radii, model.box_length, shift, first, partners, model.law, w,
+                                  scratch)
         return 0, 0
-    return _contact_velocities(xy, radii, box_length, shift, law, b0, rate, tol, max_iter, first, partners, buffers,
-                               scratch, work, work[0], velocities, diag, False, True, True, space, sweeps, gs_space)
+    return solve.contact_velocities(xy, shift, first, partners, model, buffers, scratch, w, warm, False, settings,
+                                    space)
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, box_length, strain_per_step, dt,
-                    rate, law, skin, r_max, contact_model, b0, tol, max_iter, work, diag, warm_start, jacobi,
-                    space, sweeps, gs_space):
+def _advance_kernel(positions, images, velocities, step0, n_steps, model, stepping, settings, space, spare):
     """The whole step loop. Returns (status, steps done, CG iterations, list builds).
 
+    ``model`` a `solve.Model`, ``stepping`` a `Stepping`, ``settings`` and ``space`` the
+    solve's (`polyshear.solve.workspace`), ``spare`` (N, 2) the second velocity buffer.
     Inside the loop the positions live in ``xy`` (x and y rows, what the force gathers
     read); ``positions`` is written back once, at the end or before a failure return.
     """
+    radii = model.radii
+    rank = stepping.rank
+    box_length = model.box_length
+    strain_per_step = stepping.strain_per_step
+    dt = stepping.dt
+    rate = model.rate
+    skin = stepping.skin
+    r_max = stepping.r_max
     n = positions.shape[0]
     max_step2 = MAX_STEP_DISPLACEMENT * MAX_STEP_DISPLACEMENT
     build_step = step0
     builds = 0
     iterations = 0
     # bound on the nonaffine displacement of any disk since the build: Σ_steps dt max_i |w_i|
-    # (no per-disk bookkeeping; measured: as few rebuilds as the exact per-disk maximum)
+    # (no per-disk bookkeeping: as few rebuilds as the exact per-disk maximum, docs/performance.md)
     max_drift = 0.0
     row_start, partners = neighbors.build_kernel(positions[:0], radii[:0], rank[:0], box_length, 0.0, skin)
     first = neighbors.row_of_pairs(row_start)
-    buffers = _pair_buffers(0)
+    buffers = solve.pair_buffers(0)
     scratch = np.empty((5, forces_module.BLOCK))
     xy = np.empty((2, n))
     xy[0] = positions[:, 0]
@@ -616,9 +297,8 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
     squares = np.empty(n)  # |w_i|² of the step, for the rebuild bound
     largest_bits = np.empty(1, dtype=np.int64)
     # double buffers, swapped after each good step (no copies): the positions, and the
-    # velocities (w of the last good step, the warm start) with work[0]
+    # velocities (w of the last good step, the warm start) with spare
     last = velocities
-    spare = work[0]
     status = 0
     done = n_steps
     for k in range(n_steps):
@@ -632,20 +312,19 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, radii, rank, 
                 _store_rows(xy, positions)
             row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length, shift, skin)
             first = neighbors.row_of_pairs(row_start)
-            if partners.shape[0] > buffers[0].shape[0]:
-                buffers = _pair_buffers(partners.shape[0] + partners.shape[0] // 8)
+            if partners.shape[0] > buffers.contact_i.shape[0]:
+                buffers = solve.pair_buffers(partners.shape[0] + partners.shape[0] // 8)
             build_step = step
             builds += 1
             max_drift = 0.0
-        if contact_model:
-            status, it = _contact_velocities(xy, radii, box_length, shift, law, b0, rate, tol, max_iter, first,
-                                             partners, buffers, scratch, work, spare, last, diag, True,
-                                             warm_start, jacobi, space, sweeps, gs_space)
+        if stepping.contact_model:
+            status, it = solve.contact_velocities(xy, shift, first, partners, model, buffers, scratch, spare, last,
+                                                  True, settings, space)
         else:  # b = 1: w = F
             it = 0
-            deep = forces_module.list_forces(xy[0], xy[1], radii, box_length, shift, first, partners, law, spare,
-                                             scratch)
-            status = 3 if deep > 0 else 0
+            deep = forces_module.list_forces(xy[0], xy[1], radii, box_length, shift, first, partners, model.law,
+                                             spare, scratch)
+            status = DEEP_OVERLAP if deep > 0 else 0
         if status:
             done = k
             break
@@ -688,9 +367,9 @@ def _store_rows(xy, positions):
 @numba.njit(cache=True, error_model="numpy")
 def _largest(squares, scratch):
     """max of ``squares`` (N,) (finite, >= 0), for the rebuild bound: the largest bit
-    pattern read as int64, which orders non-negative doubles as their values do; an integer
-    maximum vectorises (a float one did not: 1.1 µs at N = 2500 as four running maxima,
-    2.9 µs as one). ``scratch`` (1,) int64."""
+    pattern read as int64, which orders non-negative doubles as their values do, because an
+    integer maximum vectorises and a float one does not (docs/performance.md, "Step cost").
+    ``scratch`` (1,) int64."""
     bits = squares.view(np.int64)
     best = 0
     for i in range(bits.shape[0]):
@@ -705,9 +384,8 @@ def _move_checked(xy, xy_next, w, dt, rate, box_length, limit2, squares):
     (whether a disk left [0, L)², status): status 0 if every |w_i|² <= limit2, else 1 (some
     w non-finite) or 2 (too fast), and then xy_next is to be ignored.
 
-    One pass over flat views, with the check (a count, no running maximum): the move,
-    the check and the copy of w into the state were three passes and 4.3 + 1.5 + 0.9 µs
-    at N = 2500 (w[i, 0] indexing did not vectorise).
+    One pass over flat views, with the check (a count, no running maximum): cheaper than
+    the three passes it replaced (docs/performance.md, "Step cost").
     """
     n = xy.shape[1]
     flat_w = w.reshape(2 * n)
