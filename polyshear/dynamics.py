@@ -52,7 +52,7 @@ import numpy as np
 from polyshear import box, neighbors, solve
 from polyshear import forces as forces_module
 from polyshear.errors import InputError
-from polyshear.forces import law_code, pair_forces
+from polyshear.forces import law_code, system_forces_jit
 from polyshear.solve.dispatch import DEEP_OVERLAP, NOT_CONVERGED
 from polyshear.spec import SimulationSpec
 
@@ -215,7 +215,7 @@ class Integrator:
         pairs = neighbors.build_kernel(state.positions, self.radii, self._stepping.rank, self.box_length, s,
                                        self.skin)
         forces = np.empty_like(state.positions)
-        _, energy, virial_xy, _ = pair_forces(state.positions, self.radii, self.box_length, s, pairs[0], pairs[1],
+        _, energy, virial_xy, _ = system_forces_jit(state.positions, self.radii, self.box_length, s, pairs[0], pairs[1],
                                               self.law, forces)
         return forces, energy / len(self.radii), -virial_xy / self.box_length**2
 
@@ -233,13 +233,6 @@ class Integrator:
             raise InputError("state.positions must be finite")
         if int(state.step) < 0:
             raise InputError(f"state.step must be >= 0 (got {state.step})")
-
-
-@numba.njit(cache=True, inline="always")
-def _offset(gamma, box_length):
-    """`box.offset` for kernels (same formula)."""
-    s = box_length * (gamma - math.floor(gamma))
-    return s if s < box_length else 0.0
 
 
 @numba.njit(cache=True)
@@ -304,7 +297,7 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, model, steppi
     for k in range(n_steps):
         step = step0 + k
         gamma = step * strain_per_step
-        shift = _offset(gamma, box_length)
+        shift = box.offset_jit(gamma, box_length)
         # rebuild when affine + nonaffine motion since the build could reach the skin
         sheared = (step - build_step) * strain_per_step
         if k == 0 or sheared * (2.0 * r_max + 2.0 * max_drift) + 2.0 * max_drift >= skin:
@@ -341,7 +334,7 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, model, steppi
         if crossed != 0:
             for i in range(n):
                 images[i, 0] += crossed * images[i, 1]
-        new_shift = _offset(new_gamma, box_length)
+        new_shift = box.offset_jit(new_gamma, box_length)
         if outside:
             for i in range(n):  # rare: only then the image counts are touched
                 x = xy[0, i]

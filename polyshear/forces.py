@@ -204,7 +204,3 @@ def system_forces(positions, radii, box_length, shift, contact_law="durian", pai
     n = len(radii)
     return forces, energy / n, -virial_xy / box_length**2
 
-
-# the old name of `system_forces_jit` (a whole-system sum, not a pair formula), kept
-# while polyshear.dynamics still calls it
-pair_forces = system_forces_jit

@@ -86,7 +86,7 @@ def _add3(acc, base, a, b):
     acc[u + np.uint64(2)] += b
 
 
-@numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative, with_polar,
                    r_max, n_r, n_theta, xy_extent, n_xy, n_xy_classes, nc, edge_cos, edge_sin,
                    polar, xy):
