@@ -38,12 +38,14 @@ OPTIONS = AnalysisOptions(grid=FieldGrid(r_max=8.0, n_r=8, n_theta=12, xy_extent
 
 # trajectories: recorded with polyshear 0.3.0 (commit 1d81bf5), before the architecture change.
 # results: re-recorded once the pair-binning kernel lost fastmath, whose compiled code (and last
-# bits) differed between a fresh compile and Numba's cache (docs/performance.md, "bit identity")
+# bits) differed between a fresh compile and Numba's cache (docs/performance.md, "bit identity"),
+# and again when R* and beta became count-weighted fits (an intended change of the estimator,
+# docs/statistics.md)
 EXPECTED = {
     "contact/trajectory": "b1195f2f6c7df5d8f14b4319",
-    "contact/results": "7e08e65b74f26101091520d9",
+    "contact/results": "a84e9b37364d39cc10ae97c9",
     "mean-field/trajectory": "752e0d272ac6c5f15871d99f",
-    "mean-field/results": "0a30240a2b7fada85c9b78df",
+    "mean-field/results": "ff44a2cbb883d44bdd567071",
     "jacobi/trajectory": "d215f95461c911a0065205a9",
     "two-level/trajectory": "b95fb9c6dfab7e8ab557c950",
 }

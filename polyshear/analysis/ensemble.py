@@ -20,10 +20,10 @@ Errors, for every pooled quantity X (``docs/statistics.md``):
   variable's ``note`` and the global ``between_run_error`` attribute saying so;
 - ``n_runs`` (scalar), and ``run_seeds`` (run) in the order used.
 
-R* and β: ``weights="counts"`` (the default) fits them with weights √(disks in the bin)
-(`count_weighted`), which do not move with the blocking; ``"jackknife-errors"`` keeps the
-pipeline's fits weighted by 1/(block-jackknife error). With count weights the leave-one-run-out pools
-need no block errors, so each is evaluated on its total alone.
+R* and β: ``weights="counts"`` (the default, as in `analyze`) fits them with weights
+√(disks in the bin), which do not move with the blocking; ``"jackknife-errors"`` keeps
+polyshear ≤ 0.3's fits weighted by 1/(block-jackknife error). With count weights the
+leave-one-run-out pools need no block errors, so each is evaluated on its total alone.
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ WITHIN_RUN = {
     "flow_y": "flow_y_error", "radial_flow": "radial_flow_error", "a2": "a2_jackknife_error",
     "reference_a2_far": "reference_a2_far_error", "rstar": "rstar_error",
 }
-WEIGHTS = ("counts", "jackknife-errors")
+WEIGHTS = pipeline.WEIGHTS
 # float variables that are errors or bookkeeping, not estimates
 _NOT_ESTIMATES = {"a2_error", "size_a2_error", "beta_error", "a2_far_bins", "delta_analytic"}
 
@@ -66,16 +66,30 @@ def _windows(acc: dict) -> dict:
     return dict(window=int(ends[0] - starts[0]), stride=int(starts[1] - starts[0]) if starts.size > 1 else None)
 
 
-def check_runs(runs) -> None:
-    """Raise `InputError` unless the (acc, attrs) ``runs`` are distinct seeds of one system."""
-    if not runs:
+def check_attrs(attrs_list) -> None:
+    """Raise `InputError` unless the trajectory attributes are distinct seeds of one system
+    (cheap: run before any accumulation)."""
+    if not attrs_list:
         raise InputError("pooling needs at least one run")
-    acc0, attrs0 = runs[0]
-    for k, (acc, attrs) in enumerate(runs[1:], start=1):
+    attrs0 = attrs_list[0]
+    for k, attrs in enumerate(attrs_list[1:], start=1):
         for name in PHYSICAL:
             a, b = attrs0.get(name), attrs.get(name)
             if not _same(a, b):
                 raise InputError(f"runs 0 and {k} differ in {name} ({a!r} vs {b!r}): not one system")
+    seeds = [int(attrs.get("seed", -1)) for attrs in attrs_list]
+    if len(set(seeds)) != len(seeds):
+        dup = next(s for s in seeds if seeds.count(s) > 1)
+        raise InputError(f"two runs have seed {dup}: pooled runs must be independent (distinct seeds)")
+
+
+def check_runs(runs) -> None:
+    """Raise `InputError` unless the (acc, attrs) ``runs`` are distinct seeds of one system."""
+    if not runs:
+        raise InputError("pooling needs at least one run")
+    check_attrs([attrs for _, attrs in runs])
+    acc0, attrs0 = runs[0]
+    for k, (acc, attrs) in enumerate(runs[1:], start=1):
         params0, params = acc0.get("params"), acc.get("params")
         if params0 is not None and params is not None:
             for name in sorted(set(params0) | set(params)):
@@ -99,10 +113,6 @@ def check_runs(runs) -> None:
         for key, val in acc0["sums"].items():
             if key not in acc["sums"] or acc["sums"][key].shape[1:] != val.shape[1:]:
                 raise InputError(f"runs 0 and {k} differ in the grid of {key} (analysis options)")
-    seeds = [int(attrs.get("seed", -1)) for _, attrs in runs]
-    if len(set(seeds)) != len(seeds):
-        dup = next(s for s in seeds if seeds.count(s) > 1)
-        raise InputError(f"two runs have seed {dup}: pooled runs must be independent (distinct seeds)")
 
 
 def concatenate(runs) -> tuple[dict, dict]:
@@ -124,46 +134,6 @@ def _estimates(ds: xr.Dataset) -> list[str]:
             if da.dtype.kind == "f" and not name.endswith("_error") and name not in _NOT_ESTIMATES]
 
 
-def count_weighted(res: xr.Dataset, acc: dict, options: pipeline.AnalysisOptions) -> xr.Dataset:
-    """``res`` with R* (its fit, block-jackknife error and the fractions above it) and β
-    from the count-weighted fits (`fits.rstar_count_weighted`, `fits.power_law_count_weighted`)
-    in place of the pipeline's fits weighted by 1/jackknife error."""
-    res = res.copy()
-    n_named, degree = len(acc["ranges"]), options.rstar_degree
-    radius_mean, counts = res["radius_mean"].values, res["disk_count"].values
-    ref_radius = np.concatenate([res["reference_radius_mean"].values, radius_mean])
-    r_c = res["r"].values
-
-    def rstar_of(total):
-        far = fits.far_field(fits.fit_a2(total)[0], r_c, ref_radius, options.far_offset, options.far_max)[0]
-        return fits.rstar_count_weighted(radius_mean, far[n_named:], counts, degree)[0]
-
-    rstar, coef, reason = fits.rstar_count_weighted(radius_mean, res["a2_far"].values, counts, degree)
-    polar = acc["sums"]["polar"]
-    note = ""
-    if np.isfinite(rstar) and polar.shape[0] >= 2:
-        err = float(stats.block_jackknife(rstar_of, polar.sum(axis=0), polar)[1])
-        if not np.isfinite(err):
-            note = "R* is missing from some leave-one-block-out samples: no jackknife error"
-    else:
-        err, note = np.nan, "needs R* and at least 2 blocks"
-    how = "fit weighted by sqrt(disks in the bin)"
-    res["rstar"] = ((), rstar, {**res["rstar"].attrs, "reason": reason, "estimator": how})
-    res["rstar_error"] = ((), err, {**res["rstar_error"].attrs, "note": note})
-    res["rstar_fit_coefficients"] = (("power",), coef, {**res["rstar_fit_coefficients"].attrs, "estimator": how})
-    a = res.attrs
-    frac_s, frac_d = fits.fraction_above(acc["radius"], rstar, a.get("trajectory_distribution", "exponential"),
-                                         float(a.get("trajectory_alpha", 10.0)))
-    res["fraction_above_rstar_sampled"] = ((), frac_s, res["fraction_above_rstar_sampled"].attrs)
-    res["fraction_above_rstar_distribution"] = ((), frac_d, res["fraction_above_rstar_distribution"].attrs)
-    beta, beta_err, prefactor = fits.power_law_count_weighted(radius_mean, res["msd"].values, counts)
-    res["beta"] = ((), beta, {**res["beta"].attrs, "estimator": "log-log fit weighted by sqrt(disks in the bin)"})
-    res["beta_error"] = ((), beta_err, {**res["beta_error"].attrs,
-                                        "long_name": "standard error of beta from the scatter about the count-weighted fit"})
-    res["msd_prefactor"] = ((), prefactor, res["msd_prefactor"].attrs)
-    return res
-
-
 def _one_block(acc: dict) -> dict:
     """``acc`` with its blocks summed into one (for estimates that need no block errors)."""
     return {**acc, "sums": {k: v.sum(axis=0, keepdims=True) for k, v in acc["sums"].items()},
@@ -173,15 +143,10 @@ def _one_block(acc: dict) -> dict:
 def results(acc: dict, options: pipeline.AnalysisOptions, attrs: dict, weights: str = "counts",
             source: str = "", errors: bool = True) -> xr.Dataset:
     """The results Dataset of one accumulation with the chosen fit weights of R* and β
-    (`WEIGHTS`: "counts", the default, or "jackknife-errors", `analyze`'s own until the
-    pipeline calls `count_weighted`).
+    (`WEIGHTS`: "counts", the default and `analyze`'s, or "jackknife-errors").
     ``errors=False`` skips the within-run errors (the estimates are the same)."""
-    if weights not in WEIGHTS:
-        raise InputError(f"weights must be one of {', '.join(WEIGHTS)} (got {weights!r})")
-    if weights == "jackknife-errors":  # the estimate itself needs the blocks
-        return pipeline.results_dataset(acc, options, attrs, source=source)
-    acc = acc if errors else _one_block(acc)
-    return count_weighted(pipeline.results_dataset(acc, options, attrs, source=source), acc, options)
+    acc = acc if errors or weights != "counts" else _one_block(acc)  # jackknife-error weights need the blocks
+    return pipeline.results_dataset(acc, options, attrs, source=source, weights=weights)
 
 
 def pool(runs, options: pipeline.AnalysisOptions | None = None, weights: str = "counts",
@@ -231,4 +196,4 @@ def pool(runs, options: pipeline.AnalysisOptions | None = None, weights: str = "
     return res
 
 
-__all__ = ["PHYSICAL", "WEIGHTS", "WITHIN_RUN", "check_runs", "concatenate", "count_weighted", "pool", "results"]
+__all__ = ["PHYSICAL", "WEIGHTS", "WITHIN_RUN", "check_attrs", "check_runs", "concatenate", "pool", "results"]

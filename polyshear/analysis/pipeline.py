@@ -29,6 +29,10 @@ from polyshear.analysis import fields, fits, nonaffine
 from polyshear.errors import InputError
 
 PAPER_RANGES = ((0.80, 0.84), (2.0, 2.8))
+WEIGHTS = ("counts", "jackknife-errors")
+ESTIMATORS = {"counts": ("fit weighted by sqrt(disks in the bin)", "log-log fit weighted by sqrt(disks in the bin)"),
+              "jackknife-errors": ("fit weighted by 1/(block-jackknife error of the bin)",
+                                   "log-log fit weighted by 1/(relative block-jackknife error of the bin)")}
 
 
 @dataclass(frozen=True)
@@ -163,7 +167,27 @@ def accumulate(ds: xr.Dataset, options: AnalysisOptions = AnalysisOptions(), pro
             sums[key][b] += val
     block_windows = np.bincount([b for b, _, _ in plan], weights=[w1 - w0 for _, w0, w1 in plan], minlength=n_blocks)
     return dict(sums=sums, edges=edges, ranges=ranges, radius=radius, n_windows=int(starts.size),
-                block_windows=block_windows, starts=starts, ends=ends, strain=strain)
+                block_windows=block_windows, starts=starts, ends=ends, strain=strain,
+                options=recorded_options(options))
+
+
+def recorded_options(options: AnalysisOptions) -> dict:
+    """The options that shape the sums, as plain values (`ensemble.check_runs` refuses runs
+    whose options differ; the chunking and the blocking change no sum's meaning)."""
+    out = {k: v for k, v in asdict(options).items() if k not in ("chunk_windows", "n_blocks", "radius_bins")}
+    out["grid"] = str(out["grid"])
+    out["reference_ranges"] = str(out["reference_ranges"])
+    return out
+
+
+def shared_radius_edges(distribution: str, alpha: float, n_bins: int, radius: np.ndarray) -> np.ndarray:
+    """Radius edges that every run of a system shares: log-spaced over the distribution's
+    analytic range padded 10 % (as the paper presets use), or one bin per size of a
+    discrete distribution (``radius``: the disks of every run)."""
+    if distribution == "bidisperse":
+        return default_radius_edges(np.asarray(radius, dtype=float), int(n_bins))
+    m = sizes.moments(distribution, float(alpha))
+    return np.geomspace(m["r_min"] / 1.1, m["r_max"] * 1.1, int(n_bins) + 1)
 
 
 def _compute(tasks, progress: bool, num_workers: int | None):
@@ -249,8 +273,17 @@ def jackknife(stat, total, blocks):
     return value, err
 
 
-def results_dataset(acc: dict, options: AnalysisOptions, attrs: dict, source: str = "") -> xr.Dataset:
-    """The results Dataset (``data_schema/results.json``) from `accumulate`'s block sums."""
+def results_dataset(acc: dict, options: AnalysisOptions, attrs: dict, source: str = "",
+                    weights: str = "counts") -> xr.Dataset:
+    """The results Dataset (``data_schema/results.json``) from `accumulate`'s block sums.
+
+    ``weights`` (`WEIGHTS`): how the fits of β and R* weigh the radius bins. "counts" (the
+    default): √(disks in the bin), which does not move with the blocking
+    (`fits.power_law_count_weighted`, `fits.rstar_count_weighted`; docs/statistics.md);
+    "jackknife-errors": 1/(the bin's block-jackknife error), polyshear ≤ 0.3's estimator.
+    """
+    if weights not in WEIGHTS:
+        raise InputError(f"weights must be one of {', '.join(WEIGHTS)} (got {weights!r})")
     s = acc["sums"]
     grid = options.grid
     edges, ranges, radius = acc["edges"], acc["ranges"], acc["radius"]
@@ -271,7 +304,10 @@ def results_dataset(acc: dict, options: AnalysisOptions, attrs: dict, source: st
 
     msd, msd_err = jackknife(lambda t: fits.bin_means(t)[..., 0], total["msd"], blocks["msd"])
     d2, d2_err = jackknife(lambda t: fits.bin_means(t)[..., 0], total["d2min"], blocks["d2min"])
-    beta, beta_err, prefactor = fits.power_law(radius_mean, msd, msd_err)
+    if weights == "counts":
+        beta, beta_err, prefactor = fits.power_law_count_weighted(radius_mean, msd, disk_count)
+    else:
+        beta, beta_err, prefactor = fits.power_law(radius_mean, msd, msd_err)
 
     field_mean, field_err = jackknife(lambda t: fits.bin_means(t)[..., 0], total["polar"], blocks["polar"])
     a2, a2_se, _ = fits.fit_a2(total["polar"])
@@ -285,13 +321,19 @@ def results_dataset(acc: dict, options: AnalysisOptions, attrs: dict, source: st
     xy_mean, xy_err = jackknife(fits.bin_means, total["xy"], blocks["xy"])
 
     bin_far, bin_far_err = a2_far[n_named:], a2_far_err[n_named:]
-    weights_err = np.where(np.isfinite(bin_far_err) & (bin_far_err > 0), bin_far_err, np.nan)
-    use_err = weights_err if np.isfinite(weights_err).sum() >= 2 else None
-    rstar, coef, reason = fits.zero_crossing(radius_mean, bin_far, use_err, options.rstar_degree)
+    if weights == "counts":
+        def rstar_fit(f):
+            return fits.rstar_count_weighted(radius_mean, f, disk_count, options.rstar_degree)
+    else:  # the weights of the total's fit are kept in every leave-one-block-out fit
+        weights_err = np.where(np.isfinite(bin_far_err) & (bin_far_err > 0), bin_far_err, np.nan)
+        use_err = weights_err if np.isfinite(weights_err).sum() >= 2 else None
+
+        def rstar_fit(f):
+            return fits.zero_crossing(radius_mean, f, use_err, options.rstar_degree)
+    rstar, coef, reason = rstar_fit(bin_far)
 
     def rstar_of(t):
-        f = far(t)[n_named:]
-        return fits.zero_crossing(radius_mean, f, use_err, options.rstar_degree)[0]
+        return rstar_fit(far(t)[n_named:])[0]
 
     error_note = ""
     if np.isfinite(rstar) and s["polar"].shape[0] >= 2:
@@ -334,12 +376,22 @@ def results_dataset(acc: dict, options: AnalysisOptions, attrs: dict, source: st
         block_windows=acc["block_windows"].astype(np.int64),
     )
     return results.results_dataset(values, edges, ranges, options, acc["n_windows"], attrs, source,
-                                   extra_attrs=dict(rstar=dict(reason=reason), rstar_error=dict(note=error_note)))
+                                   extra_attrs=dict(rstar=dict(reason=reason, estimator=ESTIMATORS[weights][0]),
+                                                    rstar_fit_coefficients=dict(estimator=ESTIMATORS[weights][0]),
+                                                    rstar_error=dict(note=error_note),
+                                                    beta=dict(estimator=ESTIMATORS[weights][1])))
 
 
-def analyze(ds: xr.Dataset, options: AnalysisOptions | None = None, progress: bool = False,
+def analyze(ds, options: AnalysisOptions | None = None, progress: bool = False,
             num_workers: int | None = None, source: str = "", **changes) -> xr.Dataset:
-    """All analyses of a trajectory as one results Dataset. Keyword arguments override options."""
+    """All analyses of a trajectory as one results Dataset. Keyword arguments override options.
+
+    ``ds`` may be a list of trajectories: independent runs (distinct seeds) of one system,
+    pooled by `polyshear.analysis.ensemble.pool` with between-run errors. A count of radius
+    bins then gives edges shared by every run, from the distribution
+    (`shared_radius_edges`); runs that differ in a physical parameter are refused
+    (`InputError`, naming it) before any work.
+    """
     options = AnalysisOptions() if options is None else options
     if changes:
         import dataclasses
@@ -348,10 +400,37 @@ def analyze(ds: xr.Dataset, options: AnalysisOptions | None = None, progress: bo
         if unknown:
             raise InputError(f"unknown analysis option(s): {', '.join(sorted(unknown))}")
         options = dataclasses.replace(options, **changes)
+    if isinstance(ds, (list, tuple)):
+        return _analyze_runs(list(ds), options, progress, num_workers, source)
     acc = accumulate(ds, options, progress=progress, num_workers=num_workers)
     res = results_dataset(acc, options, dict(ds.attrs), source=source)
     schema.validate(res, "results", source="analysis results")
     return res
 
 
-__all__ = ["AnalysisOptions", "accumulate", "analyze", "results_dataset"]
+def _analyze_runs(runs: list, options: AnalysisOptions, progress: bool, num_workers, source) -> xr.Dataset:
+    import dataclasses
+
+    from polyshear.analysis import ensemble
+
+    attrs = [dict(d.attrs) for d in runs]
+    ensemble.check_attrs(attrs)
+    if np.ndim(options.radius_bins) == 0:
+        radius = np.concatenate([np.asarray(d["radius"].values, dtype=float) for d in runs])
+        edges = shared_radius_edges(str(attrs[0].get("distribution", "exponential")),
+                                    float(attrs[0].get("alpha", 10.0)), int(options.radius_bins), radius)
+        options = dataclasses.replace(options, radius_bins=tuple(map(float, edges)))
+    parts = []
+    for k, (d, a) in enumerate(zip(runs, attrs)):
+        if progress:
+            import sys
+
+            print(f"run {k + 1} of {len(runs)} (seed {a.get('seed')})", file=sys.stderr)
+        parts.append((accumulate(d, options, progress=progress, num_workers=num_workers), a))
+    res = ensemble.pool(parts, options, source=source)
+    schema.validate(res, "results", source="pooled analysis results")
+    return res
+
+
+__all__ = ["WEIGHTS", "AnalysisOptions", "accumulate", "analyze", "recorded_options", "results_dataset",
+           "shared_radius_edges"]
