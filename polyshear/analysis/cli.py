@@ -1,4 +1,9 @@
-"""``python -m polyshear analyze TRAJ.nc --out RESULTS.nc``: every analysis, one NetCDF file.
+"""``python -m polyshear analyze TRAJ.nc [TRAJ2.nc ...] --out RESULTS.nc``: every analysis, one NetCDF file.
+
+Several trajectories are independent runs (distinct seeds) of one system: they are pooled
+(`polyshear.analysis.ensemble.pool`, radius edges shared from the distribution), and the
+results carry between-run errors beside the within-run ones (none with fewer than 3 runs,
+said in words). Runs that differ in a physical parameter are refused before any work.
 
 Bad input (a file that is not a trajectory, a window that is not a multiple of the
 frame spacing, an empty reference range, ...) is one line on stderr and exit status 2;
@@ -15,6 +20,7 @@ are bounded (`output.check_memory`, ``MAX_ACCUMULATOR_BYTES``).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 import time
 from pathlib import Path
@@ -45,7 +51,8 @@ def _bins(text: str):
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("trajectory", help="trajectory NetCDF file (data_schema/trajectory.json)")
+    p.add_argument("trajectory", nargs="+",
+                   help="trajectory NetCDF file (data_schema/trajectory.json); several: runs of one system, pooled")
     p.add_argument("--out", required=True, help="results NetCDF file to write (data_schema/results.json); "
                    "never one of the inputs, and an existing results file only with --overwrite")
     p.add_argument("--overwrite", action="store_true", help="replace an existing polyshear results file at --out")
@@ -75,14 +82,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from polyshear.analysis import output
+    from polyshear.analysis import ensemble, output
     from polyshear.analysis.pipeline import AnalysisOptions, analyze
     from polyshear.analysis.fields import FieldGrid
     from polyshear.trajectory import open_trajectory
 
-    out = output.check_output(args.out, [args.trajectory], overwrite=args.overwrite)
+    paths = list(args.trajectory)
+    out = output.check_output(args.out, paths, overwrite=args.overwrite)
     chunk = max(1, int(args.chunk))
-    ds = open_trajectory(args.trajectory, chunks={"frame": chunk}, validate=not args.no_validate)
     options = AnalysisOptions(
         window=args.window, stride=args.stride, affine_y=args.affine_y, relative=args.relative,
         radius_bins=args.radius_bins,
@@ -90,14 +97,25 @@ def run(args: argparse.Namespace) -> int:
         grid=FieldGrid(r_max=args.r_max, n_r=args.n_r, n_theta=args.n_theta, xy_extent=args.xy_extent, n_xy=args.n_xy),
         far_offset=args.far_offset, far_max=args.far_max, d2min_factor=args.d2min_factor,
         n_blocks=args.blocks, chunk_windows=args.chunk)
-    output.check_memory(ds, options)
-    with output.results_file(out) as tmp:  # the temporary file exists before the analysis starts
-        t0 = time.perf_counter()
-        with output.reading(args.trajectory):
-            res = analyze(ds, options, progress=not args.no_progress, num_workers=args.workers,
-                          source=str(Path(args.trajectory).resolve()))
-        res.attrs["wall_time_seconds"] = round(time.perf_counter() - t0, 3)
-        output.write(res, tmp, out)
+    with contextlib.ExitStack() as stack:
+        datasets = []
+        for path in paths:
+            ds = open_trajectory(path, chunks={"frame": chunk}, validate=not args.no_validate)
+            stack.callback(ds.close)
+            output.check_memory(ds, options)
+            datasets.append(ds)
+        if len(datasets) > 1:
+            ensemble.check_attrs([dict(d.attrs) for d in datasets])  # before the output file and any work
+        with output.results_file(out) as tmp:  # the temporary file exists before the analysis starts
+            t0 = time.perf_counter()
+            source = ",".join(str(Path(p).resolve()) for p in paths)
+            with output.reading(paths[0] if len(paths) == 1 else "one of " + ", ".join(paths)):
+                res = analyze(datasets if len(datasets) > 1 else datasets[0], options,
+                              progress=not args.no_progress, num_workers=args.workers, source=source)
+            res.attrs["wall_time_seconds"] = round(time.perf_counter() - t0, 3)
+            output.write(res, tmp, out)
+    pooled = f", {len(paths)} runs pooled, between-run error of R* {float(res['rstar_error_between_runs']):.3g}" \
+        if len(paths) > 1 else ""
     print(f"wrote {out} ({res.attrs['n_windows']} windows, R* = {float(res['rstar']):.3g}, "
-          f"beta = {float(res['beta']):.3g}, {res.attrs['wall_time_seconds']:.1f} s)", file=sys.stderr)
+          f"beta = {float(res['beta']):.3g}{pooled}, {res.attrs['wall_time_seconds']:.1f} s)", file=sys.stderr)
     return 0
