@@ -43,15 +43,17 @@ def test_numbers_json_structure(built):
         measured = [entry["delta"]["sampled"], entry["beta"], entry["r_star"],
                     entry["fraction_above_r_star"]["sampled"], entry["fraction_above_r_star"]["distribution"]]
         for m in measured:
-            assert set(m) == {"value", "uncertainty", "resolved", "reason"}
+            assert set(m) == {"value", "uncertainty", "error", "resolved", "reason"}
             assert m["resolved"] == (m["reason"] is None)
             if m["resolved"]:
                 assert m["value"] is not None and m["uncertainty"] is not None and m["uncertainty"] >= 0
+        assert entry["n_runs"] == 1 and entry["r_star"]["error"].startswith("within-run error only")
         assert abs(entry["delta"]["distribution"] - entry["paper"]["delta"]) < 5e-4
         assert entry["run"]["n"] == (settings.n_bidisperse if name == "bidisperse" else settings.n)
     assert doc["systems"]["alpha10"]["paper"] == {"delta": 0.498, "beta": -0.18, "r_star": 1.7, "fraction_above": 0.09}
-    table = layout.numbers_md.read_text()
+    table, claims = layout.numbers_md.read_text().split("## The paper's claims")
     assert table.count("\n| ") == 7  # header + six systems
+    assert "within-run error only" in table and claims.count("\n| ") == 1 + len(doc["claims"]) == 6
     unresolved = [m for e in doc["systems"].values() for m in (e["beta"], e["r_star"]) if not m["resolved"]]
     assert all("unresolved" in table for _ in unresolved)
 
@@ -102,13 +104,15 @@ def test_pooling_and_prefixes_are_block_sums(built):
     layout, settings, _ = built
     acc0, attrs0 = steps.load_sums(steps.analysis(settings, "accumulate", "alpha10").data(layout))
     acc1, _ = steps.load_sums(steps.analysis(settings, "accumulate", "alpha10", sim_changes={"seed": 1}).data(layout))
-    pooled, attrs = steps.pool([(acc0, attrs0), (acc1, {**attrs0, "seed": 1})])
-    assert attrs["pooled_seeds"] == "0,1"
+    from polyshear.analysis import ensemble
+
+    pooled, attrs = ensemble.concatenate([(acc0, attrs0), (acc1, {**attrs0, "seed": 1})])
+    assert attrs["seed"] == "0,1"
     for key, val in acc0["sums"].items():
         assert np.array_equal(pooled["sums"][key], np.concatenate([val, acc1["sums"][key]]))
     assert pooled["n_windows"] == acc0["n_windows"] + acc1["n_windows"]
-    first, _ = steps.pool([(acc0, attrs0)], blocks=2)
-    assert first["n_windows"] == acc0["block_windows"][:2].sum()
+    [(first, attrs)] = steps.first_blocks([(acc0, attrs0)], blocks=2)
+    assert first["n_windows"] == acc0["block_windows"][:2].sum() and attrs["kept_blocks"] == 2
     assert np.array_equal(first["sums"]["msd"], acc0["sums"]["msd"][:2])
 
 

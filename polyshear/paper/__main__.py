@@ -1,6 +1,6 @@
 """``python -m polyshear.paper``: regenerate every figure and quoted number of the paper.
 
-    python -m polyshear.paper [--preset quick|paper] [--figure NAME ...] [--out DIR]
+    python -m polyshear.paper [--preset quick|paper|ensemble] [--figure NAME ...] [--out DIR]
                               [--set KEY=VALUE ...] [--scheduler ADDRESS] [--list]
 
 Simulations and analyses run on a dask.distributed cluster (``--scheduler ADDRESS``) or
@@ -31,7 +31,7 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog=PROG, description=__doc__.splitlines()[0].strip("` :"))
-    p.add_argument("--preset", default="quick", help="quick (default, minutes) or paper (the paper's parameters)")
+    p.add_argument("--preset", default="quick", help="quick (default, minutes), paper (the paper's parameters) or ensemble (paper runs as seed ensembles)")
     p.add_argument("--figure", nargs="+", metavar="NAME", help="only these figures/tables (see --list)")
     p.add_argument("--out", type=Path, default=None, help="output folder (default paper/out)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",

@@ -1,4 +1,4 @@
-"""Presets (``quick``, ``paper``) and ``--set key=value`` overrides: one validated `Settings`.
+"""Presets (``quick``, ``paper``, ``ensemble``) and ``--set key=value`` overrides: one validated `Settings`.
 
 `Settings` is flat: simulation keys (the `SimulationSpec` fields shared by every system,
 plus ``n_bidisperse``), analysis keys and trade-study keys. ``resolve(preset, ["n=1000"])``
@@ -71,6 +71,8 @@ class Settings:
     dissipation: str = _SPEC_DEFAULTS.dissipation
     contact_law: str = _SPEC_DEFAULTS.contact_law
     seed: int = _SPEC_DEFAULTS.seed
+    seeds: int = 1                  # runs per system (seeds seed … seed + seeds − 1), pooled
+    seeds_broadest: int = 0         # runs of the α = 10 system (0: as seeds)
     background_drag: float = _SPEC_DEFAULTS.background_drag
     solver_tolerance: float = _SPEC_DEFAULTS.solver_tolerance
     preconditioner: str = _SPEC_DEFAULTS.preconditioner
@@ -104,6 +106,12 @@ class Settings:
         kwargs.update(changes)
         return SimulationSpec(distribution=system.distribution, alpha=system.alpha, **kwargs)
 
+    def run_seeds(self, system: System | str) -> list[int]:
+        """The seeds of ``system``'s ensemble: ``seeds`` runs (``seeds_broadest`` at α = 10)."""
+        name = system if isinstance(system, str) else system.name
+        k = self.seeds_broadest if name == BROADEST and self.seeds_broadest > 0 else self.seeds
+        return list(range(self.seed, self.seed + k))
+
     def to_dict(self) -> dict:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(self).items()}
 
@@ -113,6 +121,11 @@ PRESETS = {
     # tolerance are measured over their whole range by the paired windows
     "paper": Settings(preset="paper", trade_dt=(0.2, 0.4), trade_n=(1700, 2500, 5000),
                       trade_tolerance=(1e-6, 1e-4, 1e-3)),
+    # the paper's runs as ensembles (docs/paper.md, "The ensemble preset"): single α = 10 runs
+    # scatter by ≈ 0.4 in R*, so 16 seeds give ≈ 0.1 between runs; 6 elsewhere give a
+    # between-run error from a t interval with 5 degrees of freedom
+    "ensemble": Settings(preset="ensemble", seeds=6, seeds_broadest=16, trade_dt=(0.2, 0.4),
+                         trade_n=(1700, 2500, 5000), trade_tolerance=(1e-6, 1e-4, 1e-3)),
     # all figures in a few minutes on 2 cores: small boxes, a faster (still slow) rate,
     # short runs; r_max limited by the half box side
     "quick": Settings(
@@ -181,7 +194,9 @@ def validate(s: Settings) -> None:
     for name in ("window", "r_max", "far_offset", "field_extent", "field_bin", "radial_bin"):
         if getattr(s, name) <= 0:
             raise InputError(f"{name} must be > 0 (got {getattr(s, name)})")
-    for name in ("angular_bins", "size_bins", "trade_seeds", "n_blocks", "paired_windows"):
+    if s.seeds_broadest < 0:
+        raise InputError(f"seeds_broadest must be >= 0 (got {s.seeds_broadest})")
+    for name in ("angular_bins", "size_bins", "trade_seeds", "n_blocks", "paired_windows", "seeds"):
         if getattr(s, name) < 1:
             raise InputError(f"{name} must be >= 1 (got {getattr(s, name)})")
     if s.angular_bins < 4:

@@ -9,11 +9,12 @@ parameters, call them, and store results the figures draw.
 - ``simulate`` → the trajectory (``data_schema/trajectory.json``).
 - ``accumulate`` → `polyshear.analysis.accumulate` of one trajectory: the per-block sums
   of every analysis (``.npz``). The expensive pass over the frames.
-- ``results`` → `polyshear.analysis.results_dataset` (``data_schema/results.json``) from
-  one or more ``accumulate`` entries: several runs are pooled by taking all their strain
-  blocks together (independent seeds), and ``blocks=k`` keeps only the first k blocks
-  (the first k/n_blocks of the strain), so the uncertainty-versus-strain study needs no
-  new pass over the frames.
+- ``results`` → `polyshear.analysis.ensemble.pool` (``data_schema/results.json``) of
+  one or more ``accumulate`` entries: several runs (independent seeds) are pooled, with
+  between-run errors from 3 runs on, and ``blocks=k`` first keeps only each run's first
+  k blocks (the first k/n_blocks of the strain), so the uncertainty-versus-strain study
+  needs no new pass over the frames. The figures' system results are ``settings.seeds``
+  runs (``seeds_broadest`` at α = 10), seeds ``seed`` … ``seed + K − 1``.
 - ``paired`` → `polyshear.paired` windows of one trajectory (the trade study).
 - ``snapshot`` → one window of one run for Fig. 1a: ``radius`` (particle), ``position``
   (particle, spatial) at the window start, ``displacement`` and ``nonaffine`` (particle,
@@ -74,9 +75,14 @@ def analysis(settings: Settings, kind: str, system: str, options: dict | None = 
 
 def results(settings: Settings, system: str, sim_changes: dict | None = None, seeds=None,
             blocks: int | None = None) -> Step:
-    """The results Dataset of ``system``: one run, or ``seeds`` pooled, or the first ``blocks``."""
+    """The results Dataset of ``system``: ``seeds`` pooled (default: the settings' ensemble of
+    the system, `Settings.run_seeds`; one run when ``sim_changes`` make a variant), or the
+    first ``blocks`` of each."""
     sim_changes = dict(sim_changes or {})
-    seeds = [sim_changes.pop("seed", settings.seed)] if seeds is None else list(seeds)
+    if seeds is None:  # a variant of the run (trade study) stays one run; the system itself is an ensemble
+        seeds = [sim_changes.pop("seed")] if "seed" in sim_changes else \
+            ([settings.seed] if sim_changes else settings.run_seeds(system))
+    seeds = list(seeds)
     accs = [analysis(settings, "accumulate", system, sim_changes={**sim_changes, "seed": int(seed)}) for seed in seeds]
     options = {"blocks": blocks} if blocks is not None else {}
     label_bits = [f"seeds={','.join(map(str, seeds))}" if len(seeds) > 1 else "",
@@ -273,26 +279,17 @@ def load_sums(path) -> tuple[dict, dict]:
     return acc, attrs
 
 
-def pool(parts: list[tuple[dict, dict]], blocks: int | None = None) -> tuple[dict, dict]:
-    """Several runs' block sums as one: all blocks side by side (then the first ``blocks`` of each)."""
-    from polyshear.errors import InputError
-
-    first, attrs = parts[0]
-    for acc, _ in parts[1:]:
-        if not (np.array_equal(acc["edges"], first["edges"]) and acc["ranges"] == first["ranges"]):
-            raise InputError("runs pooled together must share radius bins and reference ranges")
-    keep = slice(None) if blocks is None else slice(0, int(blocks))
-    bw = [acc["block_windows"][keep] for acc, _ in parts]
-    acc = dict(sums={k: np.concatenate([a["sums"][k][keep] for a, _ in parts]) for k in first["sums"]},
-               edges=first["edges"], ranges=first["ranges"],
-               radius=np.concatenate([a["radius"] for a, _ in parts]),
-               block_windows=np.concatenate(bw), n_windows=int(sum(b.sum() for b in bw)), params=first["params"])
-    attrs = dict(attrs)
-    if len(parts) > 1:
-        attrs["pooled_seeds"] = ",".join(str(a["seed"]) for _, a in parts)
-    if blocks is not None:
-        attrs["kept_blocks"] = int(blocks)
-    return acc, attrs
+def first_blocks(parts: list[tuple[dict, dict]], blocks: int | None) -> list[tuple[dict, dict]]:
+    """Each run's accumulation cut to its first ``blocks`` strain blocks (all for None)."""
+    if blocks is None:
+        return parts
+    keep = slice(0, int(blocks))
+    out = []
+    for acc, attrs in parts:
+        bw = np.asarray(acc["block_windows"])[keep]
+        out.append(({**acc, "sums": {k: v[keep] for k, v in acc["sums"].items()}, "block_windows": bw,
+                     "n_windows": int(bw.sum())}, {**attrs, "kept_blocks": int(blocks)}))
+    return out
 
 
 @register("results", "nc")
@@ -301,17 +298,19 @@ def results_step(params, inputs, out):
     if (marker := _propagate_unstable(inputs, out)) is not None:
         return marker
     from polyshear import schema
-    from polyshear.analysis import results_dataset
+    from polyshear.analysis import ensemble
 
-    parts = [load_sums(p) for p in inputs]
-    acc, attrs = pool(parts, params.get("blocks"))
-    options = analysis_options(parts[0][0]["params"], attrs["distribution"], float(attrs["alpha"]))
-    res = results_dataset(acc, options, attrs, source=",".join(p.name for p in inputs))
+    parts = first_blocks([load_sums(p) for p in inputs], params.get("blocks"))
+    acc0, attrs0 = parts[0]
+    options = analysis_options(acc0["params"], attrs0["distribution"], float(attrs0["alpha"]))
+    res = ensemble.pool(parts, options, source=",".join(p.name for p in inputs))
     schema.validate(res, "results", source="pooled analysis results")
+    radius = np.concatenate([acc["radius"] for acc, _ in parts])
+    n_windows = sum(int(acc["n_windows"]) for acc, _ in parts)
     res.attrs["system"] = params["system"]
-    res.attrs.update(sampling_errors(acc["radius"], float(res["rstar"]), float(res["rstar_error"])))
+    res.attrs.update(sampling_errors(radius, float(res["rstar"]), float(res["rstar_error"])))
     res.attrs["runs"] = len(parts)
-    res.attrs["analysed_strain"] = float(acc["n_windows"] * options.window)  # summed over pooled runs
+    res.attrs["analysed_strain"] = float(n_windows * options.window)  # summed over pooled runs
     _write_nc(res, out)
     return dict(rstar=_num(res["rstar"]), beta=_num(res["beta"]))
 

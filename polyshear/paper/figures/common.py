@@ -26,11 +26,20 @@ def reference_index(res, lower: float | None = None, which: int | None = None) -
     return int(hits[0]) if hits.size else None
 
 
+def error_bars(res, var: str) -> tuple[np.ndarray, str]:
+    """(error of ``var``, "between-run" or "within-run"): the between-run error of a pool of
+    3 or more runs where it exists, else the block-jackknife error ``{var}_error``."""
+    between = res.get(f"{var}_error_between_runs")
+    if between is not None and np.isfinite(between.values).any():
+        return np.asarray(between.values, dtype=float), "between-run"
+    return np.asarray(res[f"{var}_error"].values, dtype=float), "within-run"
+
+
 def errorbar_curve(ax, res, var: str, system: str, **kwargs):
-    """``var`` versus the bins' mean radius with its jackknife error, in the system's colour."""
+    """``var`` versus the bins' mean radius with its error (`error_bars`), in the system's colour."""
     x = res["radius_mean"].values
     y = res[var].values
-    err = res[f"{var}_error"].values
+    err = error_bars(res, var)[0]
     ok = np.isfinite(x) & np.isfinite(y)
     kw = dict(color=style.COLORS[system], marker=style.MARKERS[system], linestyle="-",
               label=SYSTEMS[system].label)
