@@ -42,7 +42,7 @@ def files(runs, tmp_path_factory):
 
 def test_a_list_is_the_pool_of_each_run_accumulated_on_shared_edges(runs):
     res = analyze(runs, OPTIONS, num_workers=1)
-    edges = shared_radius_edges("exponential", 10.0, 4, np.array([]))
+    edges = shared_radius_edges("exponential", 10.0, 4)
     shared = AnalysisOptions(**{**OPTIONS.__dict__, "radius_bins": tuple(edges)})
     ref = ensemble.pool([(accumulate(ds, shared, num_workers=1), dict(ds.attrs)) for ds in runs], shared)
     xr.testing.assert_identical(res.drop_attrs(), ref.drop_attrs())

@@ -180,13 +180,13 @@ def recorded_options(options: AnalysisOptions) -> dict:
     return out
 
 
-def shared_radius_edges(distribution: str, alpha: float, n_bins: int, radius: np.ndarray) -> np.ndarray:
-    """Radius edges that every run of a system shares: log-spaced over the distribution's
-    analytic range padded 10 % (as the paper presets use), or one bin per size of a
-    discrete distribution (``radius``: the disks of every run)."""
-    if distribution == "bidisperse":
-        return default_radius_edges(np.asarray(radius, dtype=float), int(n_bins))
+def shared_radius_edges(distribution: str, alpha: float, n_bins: int) -> np.ndarray:
+    """Radius edges that every run of a system shares, from the distribution alone (a
+    sample's radii, rescaled to mean 1, differ from run to run): ``n_bins`` log-spaced
+    over the analytic range padded 10 %; bidisperse: one bin per size, split halfway."""
     m = sizes.moments(distribution, float(alpha))
+    if distribution == "bidisperse":
+        return np.array([m["r_min"] / 1.1, 0.5 * (m["r_min"] + m["r_max"]), m["r_max"] * 1.1])
     return np.geomspace(m["r_min"] / 1.1, m["r_max"] * 1.1, int(n_bins) + 1)
 
 
@@ -416,9 +416,8 @@ def _analyze_runs(runs: list, options: AnalysisOptions, progress: bool, num_work
     attrs = [dict(d.attrs) for d in runs]
     ensemble.check_attrs(attrs)
     if np.ndim(options.radius_bins) == 0:
-        radius = np.concatenate([np.asarray(d["radius"].values, dtype=float) for d in runs])
         edges = shared_radius_edges(str(attrs[0].get("distribution", "exponential")),
-                                    float(attrs[0].get("alpha", 10.0)), int(options.radius_bins), radius)
+                                    float(attrs[0].get("alpha", 10.0)), int(options.radius_bins))
         options = dataclasses.replace(options, radius_bins=tuple(map(float, edges)))
     parts = []
     for k, (d, a) in enumerate(zip(runs, attrs)):

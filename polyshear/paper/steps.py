@@ -28,9 +28,9 @@ reports such a variant as unstable; a figure that needs one stops with that mess
 
 An analysis step's parameters are only the settings it reads (`ANALYSIS_KEYS`), so
 changing, say, ``size_bins`` leaves the simulations and other analyses cached. Radius
-bins are fixed by the distribution (log-spaced over its analytic range, padded 10 %;
-bidisperse: one bin per size), so runs of one system with other N or seeds share bins
-and can be compared or pooled.
+bins are fixed by the distribution (`polyshear.analysis.pipeline.shared_radius_edges`:
+log-spaced over its analytic range, padded 10 %; bidisperse: one bin per size), so runs
+of one system with other N or seeds share bins and can be compared or pooled.
 """
 
 from __future__ import annotations
@@ -100,17 +100,13 @@ def request(need, settings: Settings) -> Step:
 
 def analysis_options(params: dict, distribution: str, alpha: float):
     """`polyshear.analysis.AnalysisOptions` from an ``accumulate`` step's parameters."""
-    from polyshear import sizes
     from polyshear.analysis import AnalysisOptions, FieldGrid
+    from polyshear.analysis.pipeline import shared_radius_edges
 
     r_max, extent = float(params["r_max"]), float(params["field_extent"])
     grid = FieldGrid(r_max=r_max, n_r=max(1, round(r_max / params["radial_bin"])), n_theta=int(params["angular_bins"]),
                      xy_extent=extent, n_xy=max(1, round(2 * extent / params["field_bin"])))
-    if distribution == "bidisperse":
-        bins = int(params["size_bins"])  # one bin per size
-    else:
-        m = sizes.moments(distribution, alpha)
-        bins = tuple(np.geomspace(m["r_min"] / 1.1, m["r_max"] * 1.1, int(params["size_bins"]) + 1))
+    bins = tuple(map(float, shared_radius_edges(distribution, alpha, int(params["size_bins"]))))
     return AnalysisOptions(window=float(params["window"]), radius_bins=bins, grid=grid,
                            far_offset=float(params["far_offset"]), far_max=r_max, n_blocks=int(params["n_blocks"]))
 
