@@ -81,3 +81,18 @@ def test_fewer_than_three_runs_say_so_in_words(tmp_path):
     assert "within-run error only" in layout.numbers_md.read_text()
     with xr.open_dataset(steps.results(settings, "alpha5").data(layout)) as res:
         assert "fewer than 3 runs" in res.attrs["between_run_error"]
+
+
+def test_progress_counts_runs_and_estimates_the_time_left():
+    from polyshear.paper import pipeline
+
+    s = presets.resolve("quick", [*TINY, "seeds=2"])
+    sims = [steps.simulation(s, "alpha10", seed=k) for k in range(4)]
+    other = steps.analysis(s, "accumulate", "alpha10")
+    clock = pipeline._RunClock([*sims, other])
+    assert clock(other).startswith("runs 0/4 |")
+    text = clock(sims[0])
+    assert text.startswith("runs 1/4, ETA ") and " min " in text
+    for step in sims[1:]:
+        text = clock(step)
+    assert text.startswith("runs 4/4 |")

@@ -2,6 +2,7 @@
 moments, several times: the run completes, numbers.json is identical to an undisturbed
 run's, and no temporary file or unfinished simulation is left."""
 
+import json
 import os
 import random
 import signal
@@ -39,11 +40,14 @@ class Killer(threading.Thread):
 
 
 @pytest.mark.slow
-def test_worker_kills_change_nothing(tmp_path):
+@pytest.mark.parametrize("extra", [[], ["seeds=3"]], ids=["one-run", "seeds=3"])
+def test_worker_kills_change_nothing(tmp_path, extra):
+    """With ``seeds=3`` every system is an ensemble of three simulations pooled with
+    between-run errors: the kills land in the middle of those simulations too."""
     import dask
     from distributed import Client, LocalCluster
 
-    settings = presets.resolve("quick", TINY)
+    settings = presets.resolve("quick", TINY + extra)
     chosen = catalog.select(["numbers"])
     calm = Layout(tmp_path / "calm")
     make.make(settings, chosen, calm, progress=False)  # the undisturbed run (inline)
@@ -61,5 +65,8 @@ def test_worker_kills_change_nothing(tmp_path):
     during = [t for t, _ in killer.kills if t < finished]
     assert len(during) >= 3, killer.kills  # the workers were killed while the run went on
     assert soak.numbers_json.read_bytes() == calm.numbers_json.read_bytes()
+    if extra:
+        doc = json.loads(soak.numbers_json.read_text())
+        assert all(e["n_runs"] == 3 for e in doc["systems"].values())
     assert atomic.stale_temporaries(soak.out) == []
     assert not list(soak.out.rglob("*.partial"))

@@ -182,15 +182,16 @@ def run(targets, layout: Layout, client=None, progress: bool = True, warm_up: Ca
     if warm_up is not None and (models or any(s.kind == "accumulate" for s in pending)):
         _warm_up(warm_up, client, models, progress)
     bar = _bar(len(pending), progress)
+    clock = _RunClock(pending)
     try:
         if client is None:
             for step in pending:
-                bar.set_postfix_str(step.describe())
                 report.records[step.key] = execute(*_args(step, layout))
                 report.computed.append(step)
+                bar.set_postfix_str(clock(step))
                 bar.update()
         else:
-            _run_distributed(pending, layout, client, report, bar)
+            _run_distributed(pending, layout, client, report, bar, clock)
     finally:
         bar.close()
     return report
@@ -220,7 +221,7 @@ def _warm_up(warm_up: Callable, client, models, progress: bool) -> None:
         client.run(warm_up, models, on_error="return")
 
 
-def _run_distributed(pending: list[Step], layout: Layout, client, report: Report, bar) -> None:
+def _run_distributed(pending: list[Step], layout: Layout, client, report: Report, bar, clock) -> None:
     from distributed import as_completed
 
     futures = {}
@@ -240,7 +241,7 @@ def _run_distributed(pending: list[Step], layout: Layout, client, report: Report
             continue
         report.records[step.key] = fut.result()
         report.computed.append(step)
-        bar.set_postfix_str(step.describe())
+        bar.set_postfix_str(clock(step))
         bar.update()
     if failures:
         step, exc = failures[0]
@@ -268,6 +269,26 @@ def _expected_cost(step: Step) -> float:
     p = step.params
     steps = p.get("strain", 0.0) / (p.get("strain_rate", 1.0) * p.get("dt", 1.0))
     return p.get("n", 0) * steps * (10.0 if p.get("dissipation") == "contact" else 1.0)
+
+
+class _RunClock:
+    """"runs done/total, ETA" for the bar: simulations are most of the cost, so the time
+    left is the time per finished run times the runs left (none before the first ends)."""
+
+    def __init__(self, pending):
+        self.total = sum(s.kind in ("simulate", "synthetic") for s in pending)
+        self.done, self.t0 = 0, time.monotonic()
+
+    def __call__(self, step: Step) -> str:
+        if step.kind in ("simulate", "synthetic"):
+            self.done += 1
+        if not self.total:
+            return step.describe()
+        eta = ""
+        if 0 < self.done < self.total:
+            left = (time.monotonic() - self.t0) / self.done * (self.total - self.done)
+            eta = f", ETA {int(left // 60)} min {int(left % 60):02d} s"
+        return f"runs {self.done}/{self.total}{eta} | {step.describe()}"
 
 
 def _bar(total: int, progress: bool):
