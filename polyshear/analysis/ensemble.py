@@ -32,7 +32,7 @@ import numpy as np
 import xarray as xr
 
 from polyshear import stats
-from polyshear.analysis import fits, pipeline
+from polyshear.analysis import pipeline
 from polyshear.errors import InputError
 
 # trajectory attributes that make two runs different systems (the seed must differ; the

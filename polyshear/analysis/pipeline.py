@@ -8,7 +8,10 @@ are added per block. Memory therefore stays at a few chunks of frames, whatever 
 trajectory's length, and tasks run in parallel (the Numba kernels release the GIL).
 
 Every error bar is a block jackknife over the strain blocks (leave one block out,
-σ² = (B−1)/B Σ (θ_b − θ̄)²), which keeps the time correlations between windows.
+σ² = (B−1)/B Σ (θ_b − θ̄)²), which keeps the time correlations between windows. R* and β
+are fitted with weights √(disks in the bin), which do not move with the blocking
+(docs/statistics.md). A list of trajectories (runs of one system) is pooled by
+`polyshear.analysis.ensemble.pool`, with between-run errors.
 
 The layout of the result is ``data_schema/results.json`` (described in
 ``data_schema/README.md``); `results_dataset` computes the numbers from the block sums and
