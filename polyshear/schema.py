@@ -3,7 +3,9 @@ dims, ``units`` and ``long_name`` are written, the builder that takes them from 
 the validator that enforces them.
 
 `build(name, data, coords, attrs)` makes a Dataset of schema ``name`` from plain arrays
-(names in, labels from the schema); `variable_rules(name)` gives the rules to writers that
+(names in, labels from the schema; a rule with ``"coordinate": true`` becomes a coordinate
+wherever it is passed); `upgrade(ds, name)` brings a file of an older version listed
+under the schema's ``upgrades`` to the current layout; `variable_rules(name)` gives the rules to writers that
 do not go through xarray (the NetCDF writer of `polyshear.trajectory`). xarray never
 interprets attributes, so `validate(ds, "trajectory")` checks dimensions, variables (dims,
 dtype kind, required attrs) and global attributes, and raises `InputError` naming the
@@ -47,6 +49,29 @@ def variable_rules(name: str) -> dict:
     return {**s.get("variables", {}), **s.get("optional_variables", {})}
 
 
+def coordinate_names(name: str) -> list[str]:
+    """Variables of schema ``name`` that are coordinates (``"coordinate": true``), in schema order."""
+    return [var for var, rule in variable_rules(name).items() if rule.get("coordinate")]
+
+
+def upgrade(ds, name: str = "trajectory"):
+    """``ds`` in the current layout of schema ``name`` if it follows an older version that the
+    schema lists under ``upgrades`` (the coordinates set, the attributes of this version);
+    any other ``ds`` is returned unchanged, for `validate` to judge."""
+    s = load(name)
+    tag = ds.attrs.get("schema")
+    old = {f"{s['name']}/{v}" for v in s.get("upgrades", {})}
+    if tag not in old:
+        return ds
+    rules = variable_rules(name)
+    ds = ds.set_coords([v for v in coordinate_names(name) if v in ds.data_vars])
+    for var in ds.variables:
+        if var in rules:
+            ds.variables[var].attrs = {**ds.variables[var].attrs, **rules[var].get("attrs", {})}
+    ds.attrs = {**ds.attrs, "schema": schema_tag(name), "upgraded_from": tag}
+    return ds
+
+
 def build(name: str, data: dict, coords: dict | None = None, attrs: dict | None = None,
           extra_attrs: dict | None = None):
     """A Dataset of schema ``name``: each ``data``/``coords`` entry (variable name → array)
@@ -69,7 +94,10 @@ def build(name: str, data: dict, coords: dict | None = None, attrs: dict | None 
                                                                       **extra_attrs.get(var, {})})
         return out
 
-    return xr.Dataset(labelled(data), coords=labelled(coords or {}), attrs=dict(attrs or {}))
+    coord_names = set(coordinate_names(name))
+    coords = {**{k: v for k, v in data.items() if k in coord_names}, **(coords or {})}
+    data = {k: v for k, v in data.items() if k not in coord_names}
+    return xr.Dataset(labelled(data), coords=labelled(coords), attrs=dict(attrs or {}))
 
 
 def validate(ds, name: str = "trajectory", source: str = "dataset") -> None:
@@ -98,6 +126,8 @@ def validate(ds, name: str = "trajectory", source: str = "dataset") -> None:
 
 
 def _check_variable(da, var: str, rule: dict, where: str) -> None:
+    if rule.get("coordinate") and var not in da.coords:
+        raise InputError(f"{where}: {var!r} should be a coordinate, not a data variable")
     if list(da.dims) != rule["dims"]:
         raise InputError(f"{where}: variable {var!r} has dims {da.dims}, expected {tuple(rule['dims'])}")
     if da.dtype.kind not in _DTYPE_KINDS[rule["dtype"]]:

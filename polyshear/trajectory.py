@@ -91,17 +91,47 @@ def open_trajectory(path, chunks: dict | None = None, validate: bool = True) -> 
     path = Path(path)
     if not path.is_file():
         raise InputError(values.missing_file_message(path, PARTIAL_SUFFIX))
-    try:
-        ds = xr.open_dataset(path, chunks={} if chunks is None else chunks)
+    try:  # the stored chunks first: asking for others at open warns that they split the stored ones
+        ds = xr.open_dataset(path, chunks={})
     except Exception as exc:  # netCDF4/h5py raise several types for a non-NetCDF file
         raise InputError(f"{path} is not a readable NetCDF file ({type(exc).__name__})") from None
-    schema.validate(ds, "trajectory", source=str(path))
     try:
+        ds = schema.upgrade(ds, "trajectory")
+        schema.validate(ds, "trajectory", source=str(path))
         values.check(ds, source=str(path), frames=validate)
     except BaseException:
         ds.close()
         raise
+    out = with_indexes(ds.chunk(chunks) if chunks else ds)
+    out.set_close(ds.close)  # closing what is returned closes the file
+    return out
+
+
+def with_indexes(ds: xr.Dataset) -> xr.Dataset:
+    """``ds`` with its coordinates in memory and ``strain``, ``time``, ``step`` (and
+    ``log_strain``) indexed, so that ``ds.sel(strain=0.5, method="nearest")`` works.
+
+    ``radius`` is loaded but not indexed: radii repeat (a bidisperse packing has two).
+    """
+    coords = [c for c in schema.coordinate_names("trajectory") if c in ds.coords]
+    ds = ds.assign_coords({c: ds[c].load() for c in coords})
+    for c in coords:
+        if c != "radius" and c not in ds.indexes:
+            ds = ds.set_xindex(c)
     return ds
+
+
+def check_whole(ds: xr.Dataset, what: str = "this analysis") -> None:
+    """Raise `InputError` unless ``ds`` holds all ``n`` particles its attributes announce.
+
+    A subset of particles changes every neighbourhood (flow fields, D2min) while the box
+    and ``n`` stay those of the whole run, so its numbers would be silently different;
+    select by radius in the results instead (``res.sel(radius_bin=...)``).
+    """
+    n = ds.attrs.get("n")
+    if n is not None and ds.sizes.get("particle") != int(n):
+        raise InputError(f"{what} needs all n = {int(n)} particles of the trajectory, got {ds.sizes.get('particle')}: "
+                         "a subset of particles changes every neighbourhood; select radii in the results instead")
 
 
 def first_difference(a: SimulationSpec, b: SimulationSpec) -> str | None:
@@ -142,10 +172,16 @@ def write_trajectory(path, spec: SimulationSpec, box_length: float, radii, frame
         nc.createDimension("particle", n)
         nc.createDimension("spatial", 2)
 
+        coords = schema.coordinate_names("trajectory")
+
         def variable(name, dtype, dims, chunks=None, compress=False):
             var = nc.createVariable(name, dtype, dims, fill_value=False, chunksizes=chunks,
                                     zlib=compress, complevel=1, shuffle=compress)
             var.setncatts(rules[name]["attrs"])
+            if name not in coords and name not in dims:  # CF: xarray (and others) read these as coordinates
+                mine = [c for c in coords if rules[c]["dims"][0] in dims and (c != "log_strain" or log is not None)]
+                if mine:
+                    var.setncattr("coordinates", " ".join(mine))
             return var
 
         variable("spatial", str, ("spatial",))[:] = np.array(["x", "y"], dtype=object)
