@@ -225,7 +225,7 @@ _FLAGS = [
     ("--alpha", "alpha", float, "R_max / R_min of the truncated exponential (>= 1)"),
     ("--n", "n", int, "number of disks"),
     ("--phi", "phi", float, "area fraction, in (0, 1); the box side follows from n and phi"),
-    ("--rate", "strain_rate", float, "strain rate in units of 1/tau"),
+    ("--strain-rate", "strain_rate", float, "strain rate in units of 1/tau (alias --rate)"),
     ("--strain", "strain", float, "total strain of the run"),
     ("--record-every", "record_every", float, "strain between frames"),
     ("--transient", "transient", float, "strain before the first frame (discarded as transient)"),
@@ -243,10 +243,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     defaults = SimulationSpec()
     for flag, field, kind, help_text in _FLAGS:
         default = getattr(defaults, field)
+        flags = (flag, "--rate") if field == "strain_rate" else (flag,)  # --rate: the 0.3 name
         if isinstance(kind, tuple):
-            parser.add_argument(flag, dest=field, choices=kind, default=default, help=f"{help_text} (default {default})")
+            parser.add_argument(*flags, dest=field, choices=kind, default=default, help=f"{help_text} (default {default})")
         else:
-            parser.add_argument(flag, dest=field, type=kind, default=default, metavar=kind.__name__.upper(),
+            parser.add_argument(*flags, dest=field, type=kind, default=default, metavar=kind.__name__.upper(),
                                 help=f"{help_text} (default {default})")
     parser.add_argument("--out", type=Path, default=Path("trajectory.nc"), metavar="PATH.nc",
                         help="trajectory file to write; rerunning resumes an interrupted run (default trajectory.nc)")
@@ -255,7 +256,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--checkpoint-every", type=float, default=CHECKPOINT_EVERY, metavar="SECONDS",
                         help="commit frames and a resumable checkpoint at most this often; "
                              f"does not change the results (default {CHECKPOINT_EVERY:g})")
-    parser.add_argument("--quiet", action="store_true", help="no progress bar or messages")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar or messages")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -265,12 +266,12 @@ def run(args: argparse.Namespace) -> int:
         flag = next((f for f, field, _, _ in sorted(_FLAGS, key=lambda x: -len(x[1])) if str(exc).startswith(field)), None)
         raise InputError(f"{flag}: {exc}" if flag else str(exc)) from None
     try:
-        run_simulation(spec, args.out, overwrite=args.overwrite, progress=not args.quiet,
+        run_simulation(spec, args.out, overwrite=args.overwrite, progress=not args.no_progress,
                        checkpoint_every=args.checkpoint_every)
     except KeyboardInterrupt:
         print(f"polyshear: interrupted; rerun the same command to resume {args.out}", file=sys.stderr)
         return 130
     except OSError as exc:  # e.g. the disk filled up: what is committed stays resumable
-        print(f"python -m polyshear simulate: error: {exc}; rerun the same command to resume", file=sys.stderr)
+        print(f"polyshear simulate: error: {exc}; rerun the same command to resume", file=sys.stderr)
         return 1
     return 0

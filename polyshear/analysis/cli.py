@@ -60,13 +60,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--radius-bins", type=_bins, default=10, help="number of log-spaced radius bins, or comma-separated edges")
     p.add_argument("--reference-range", type=_range, action="append", default=None, metavar="LO-HI",
                    help="reference radius range for the flow fields (repeatable; default 0.80-0.84 and 2.0-2.8, bidisperse: each size)")
-    p.add_argument("--r-max", type=float, default=40.0, help="largest distance of the polar field (default 40)")
+    p.add_argument("--r-max", type=float, default=None, help="largest distance of the polar field (default min(40, L/2))")
     p.add_argument("--n-r", type=int, default=40, help="radial bins of the polar field (default 40)")
     p.add_argument("--n-theta", type=int, default=36, help="angular bins of the polar field (default 36)")
-    p.add_argument("--xy-extent", type=float, default=20.0, help="half width of the Cartesian field (default 20)")
+    p.add_argument("--xy-extent", type=float, default=None, help="half width of the Cartesian field (default min(20, r-max))")
     p.add_argument("--n-xy", type=int, default=40, help="bins per side of the Cartesian field (default 40)")
     p.add_argument("--far-offset", type=float, default=6.0, help="far field starts at R_i + this (default 6)")
-    p.add_argument("--far-max", type=float, default=40.0, help="far field ends at this r (default 40)")
+    p.add_argument("--far-max", type=float, default=None, help="far field ends at this r (default min(40, L/2))")
     p.add_argument("--d2min-factor", type=float, default=1.2, help="D2min neighbours within factor*(R_i+R_j) (default 1.2)")
     p.add_argument("--blocks", type=int, default=10, help="jackknife blocks of strain windows (default 10)")
     p.add_argument("--chunk", type=int, default=50, help="windows per dask task (default 50)")
@@ -75,29 +75,28 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from polyshear.analysis import output
+    from polyshear.analysis import keywords, output
     from polyshear.analysis.pipeline import AnalysisOptions, analyze
-    from polyshear.analysis.fields import FieldGrid
     from polyshear.trajectory import open_trajectory
 
     out = output.check_output(args.out, [args.trajectory], overwrite=args.overwrite)
     chunk = max(1, int(args.chunk))
     ds = open_trajectory(args.trajectory, chunks={"frame": chunk}, validate=not args.no_validate)
-    options = AnalysisOptions(
-        window=args.window, stride=args.stride, affine_y=args.affine_y, relative=args.relative,
-        radius_bins=args.radius_bins,
-        reference_ranges=None if args.reference_range is None else tuple(args.reference_range),
-        grid=FieldGrid(r_max=args.r_max, n_r=args.n_r, n_theta=args.n_theta, xy_extent=args.xy_extent, n_xy=args.n_xy),
-        far_offset=args.far_offset, far_max=args.far_max, d2min_factor=args.d2min_factor,
-        n_blocks=args.blocks, chunk_windows=args.chunk)
+    # the flags' own names are analyze()'s keywords (polyshear.analysis.keywords); unset ones keep their defaults
+    names = ("window", "stride", "affine_y", "relative", "radius_bins", "reference_range", "r_max", "n_r", "n_theta",
+             "xy_extent", "n_xy", "far_offset", "far_max", "d2min_factor", "blocks", "chunk")
+    given = {k: getattr(args, k) for k in names if getattr(args, k) is not None}
+    options, _ = keywords.resolve(AnalysisOptions(), float(ds.attrs["box_length"]), given)
     output.check_memory(ds, options)
     with output.results_file(out) as tmp:  # the temporary file exists before the analysis starts
         t0 = time.perf_counter()
         with output.reading(args.trajectory):
-            res = analyze(ds, options, progress=not args.no_progress, num_workers=args.workers,
-                          source=str(Path(args.trajectory).resolve()))
+            res = analyze(ds, progress=not args.no_progress, num_workers=args.workers,
+                          source=str(Path(args.trajectory).resolve()), **given)
         res.attrs["wall_time_seconds"] = round(time.perf_counter() - t0, 3)
         output.write(res, tmp, out)
+    seconds = res.attrs["wall_time_seconds"]
     print(f"wrote {out} ({res.attrs['n_windows']} windows, R* = {float(res['rstar']):.3g}, "
-          f"beta = {float(res['beta']):.3g}, {res.attrs['wall_time_seconds']:.1f} s)", file=sys.stderr)
+          f"beta = {float(res['beta']):.3g}) in {seconds:.1f} s, {ds.sizes['frame'] / max(seconds, 1e-9):.1f} frames/s",
+          file=sys.stderr)
     return 0

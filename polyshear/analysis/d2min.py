@@ -78,22 +78,59 @@ def d2min_reference(pos, disp, radius, box_length: float, shift: float, factor: 
     return out
 
 
+LOAD_BYTES = 256 * 2**20  # frames read per compute: one round trip to a cluster per group, not per window
+
+
 def d2min_windows(ds: xr.Dataset, window: float = nonaffine.DEFAULT_WINDOW, factor: float = DEFAULT_FACTOR,
-          stride: int | None = None) -> xr.DataArray:
-    """D²_min(window, particle) for every window of a trajectory (computed eagerly)."""
+                  stride: int | None = None) -> xr.DataArray:
+    """D²_min(window, particle) for every window of a trajectory (computed eagerly).
+
+    Parameters
+    ----------
+    ds : Dataset
+        A whole trajectory (`polyshear.open_trajectory`); a subset of particles is refused
+        (it would change every neighbourhood).
+    window : float
+        Strain window Δγ, a whole multiple of ``record_every``.
+    factor : float
+        Neighbours within ``factor`` (R_i + R_j) at the window start, in (0, 3].
+    stride : int, optional
+        Frames between window starts (default: the window, no overlap).
+
+    Returns
+    -------
+    DataArray
+        ``d2min`` (window, particle) in ⟨R⟩², NaN for fewer than 3 neighbours, with the
+        coordinates ``start_frame``, ``start_strain`` and ``radius``.
+
+    The frames are read in a few groups of windows (about ``LOAD_BYTES`` each), each in one
+    compute, so a dask.distributed client is asked a few times, not once per window.
+    """
+    from polyshear.trajectory import check_whole
+
     check_factor(factor)
+    check_whole(ds, "D2min")
     starts, ends = nonaffine.window_frames(ds.sizes["frame"], float(ds.attrs["record_every"]), window, stride)
     L = float(ds.attrs["box_length"])
-    radius = ds["radius"].values
-    strain = ds["strain"].values
+    radius = np.asarray(ds["radius"].values)
+    strain = np.asarray(ds["strain"].values)
+    frame_bytes = 2 * 16 * radius.size
+    per_group = max(1, LOAD_BYTES // (2 * frame_bytes))
+    data = ds[["position", "image", "le_offset"]].drop_vars(["strain", "time", "step"], errors="ignore")
     out = np.empty((starts.size, radius.size))
-    for w, (a, b) in enumerate(zip(starts, ends)):
-        f = ds.isel(frame=[a, b]).load()
-        u = box.unwrap(f["position"].values, f["image"].values, L, f["le_offset"].values)
-        na = nonaffine.nonaffine_from_unwrapped(u[:1], u[1:], [strain[b] - strain[a]], "start")[0]
-        out[w] = d2min_frame(f["position"].values[0], na, radius, L, float(f["le_offset"].values[0]), factor)[0]
+    for g0 in range(0, starts.size, per_group):
+        s, e = starts[g0:g0 + per_group], ends[g0:g0 + per_group]
+        frames = np.unique(np.concatenate([s, e]))
+        f = data.isel(frame=frames).load()  # one compute for the whole group
+        pos, img, off = f["position"].values, f["image"].values, f["le_offset"].values
+        u = box.unwrap(pos, img, L, off)
+        ia, ib = np.searchsorted(frames, s), np.searchsorted(frames, e)
+        na = nonaffine.nonaffine_from_unwrapped(u[ia], u[ib], strain[e] - strain[s], "start")
+        for k in range(s.size):
+            out[g0 + k] = d2min_frame(pos[ia[k]], na[k], radius, L, float(off[ia[k]]), factor)[0]
     return xr.DataArray(out, dims=("window", "particle"), name="d2min",
                         coords=dict(window=np.arange(starts.size), particle=ds["particle"].values,
+                                    radius=("particle", radius),
                                     start_frame=("window", starts), start_strain=("window", strain[starts])),
-                        attrs=dict(units="1", long_name="D2min per neighbour, in units of <R>^2",
+                        attrs=dict(units="1", long_name="D²_min / ⟨R⟩²", description="D2min per neighbour, in units of <R>^2",
                                    neighbour_factor=float(factor), window_strain=float(window)))

@@ -181,7 +181,7 @@ def _compute(tasks, progress: bool, num_workers: int | None):
             client = None
     if client is not None:
         from distributed import as_completed
-        from tqdm import tqdm
+        from tqdm.auto import tqdm  # a widget in notebooks
 
         futures = client.compute(tasks)
         if progress:
@@ -215,7 +215,7 @@ class _progress_bar:
         if not self.enabled:
             return self
         from dask.callbacks import Callback
-        from tqdm import tqdm
+        from tqdm.auto import tqdm  # a widget in notebooks
 
         bar = tqdm(total=self.total, desc="analyze", unit="chunk")
 
@@ -339,17 +339,22 @@ def results_dataset(acc: dict, options: AnalysisOptions, attrs: dict, source: st
 
 def analyze(ds: xr.Dataset, options: AnalysisOptions | None = None, progress: bool = False,
             num_workers: int | None = None, source: str = "", **changes) -> xr.Dataset:
-    """All analyses of a trajectory as one results Dataset. Keyword arguments override options."""
-    options = AnalysisOptions() if options is None else options
-    if changes:
-        import dataclasses
+    """All analyses of a trajectory as one results Dataset.
 
-        unknown = set(changes) - {f.name for f in dataclasses.fields(AnalysisOptions)}
-        if unknown:
-            raise InputError(f"unknown analysis option(s): {', '.join(sorted(unknown))}")
-        options = dataclasses.replace(options, **changes)
+    Keyword arguments override ``options`` under the command line's names (``r_max=``,
+    ``blocks=``, ``chunk=``, ``reference_range=``, ...) or the option fields'
+    (`polyshear.analysis.keywords`); r_max/far_max left at their defaults follow the box.
+    """
+    from polyshear.analysis import keywords
+    from polyshear.trajectory import check_whole
+
+    check_whole(ds, "analyze")
+    options = AnalysisOptions() if options is None else options
+    options, box_note = keywords.resolve(options, float(ds.attrs["box_length"]), changes)
     acc = accumulate(ds, options, progress=progress, num_workers=num_workers)
     res = results_dataset(acc, options, dict(ds.attrs), source=source)
+    if box_note:
+        res.attrs["box_defaults_note"] = box_note
     schema.validate(res, "results", source="analysis results")
     return res
 

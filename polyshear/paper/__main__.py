@@ -2,6 +2,7 @@
 
     python -m polyshear.paper [--preset quick|paper] [--figure NAME ...] [--out DIR]
                               [--set KEY=VALUE ...] [--scheduler ADDRESS] [--list]
+    polyshear paper ...       (the same, as a subcommand of the polyshear command)
 
 Simulations and analyses run on a dask.distributed cluster (``--scheduler ADDRESS``) or
 on a local one (2 worker processes, 1 thread each); every step is cached under
@@ -18,7 +19,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from polyshear.cli import run_guarded
+from polyshear.cli import add_common, run_guarded
 from polyshear.errors import InputError
 
 PROG = "python -m polyshear.paper"
@@ -31,6 +32,13 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog=PROG, description=__doc__.splitlines()[0].strip("` :"))
+    add_arguments(p)
+    add_common(p)  # --version, --quiet as an alias of --no-progress
+    return p
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The flags of ``python -m polyshear.paper`` (and of ``polyshear paper``)."""
     p.add_argument("--preset", default="quick", help="quick (default, minutes) or paper (the paper's parameters)")
     p.add_argument("--figure", nargs="+", metavar="NAME", help="only these figures/tables (see --list)")
     p.add_argument("--out", type=Path, default=None, help="output folder (default paper/out)")
@@ -39,7 +47,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="address of a running dask scheduler")
     p.add_argument("--list", action="store_true", help="print figures, their requirements and the settings, then exit")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    return p
 
 
 def check_folder(out: Path) -> Path:
