@@ -149,9 +149,13 @@ def run_simulation(spec: SimulationSpec, out, overwrite: bool = False, progress:
                           nonaffine_velocity=checkpoint["velocities"], step=int(checkpoint["step"]))
             _say(progress, f"resuming {out} at strain {state.step * spec.strain_per_step:.6g}")
         partial.discard_uncommitted(first)
+        if progress and kernels_cold():
+            _say(progress, "compiling kernels (first run only)")
+        t_start, steps_start = time.perf_counter(), state.step
         integrator = Integrator(spec, radii, box_length)
         pending, last_commit = {}, time.monotonic()
-        with _progress_bar(spec, state.step, progress) as bar:
+        with contextlib.ExitStack() as stack:
+            bar = None
             for index in range(first, len(samples)):
                 step, frame = samples[index]
                 integrator.advance(state, step - state.step)
@@ -165,7 +169,12 @@ def run_simulation(spec: SimulationSpec, out, overwrite: bool = False, progress:
                                                  velocities=state.nonaffine_velocity, step=np.int64(state.step)))
                     pending, last_commit = {}, time.monotonic()
                 # the last step's strain can round one ulp past the total
-                bar.update(min(state.step * spec.strain_per_step, spec.strain) - bar.n)
+                strain_now = min(state.step * spec.strain_per_step, spec.strain)
+                if bar is None:  # the first step taken holds any compilation: the bar (and its ETA) starts after it
+                    if state.step > steps_start or index == len(samples) - 1:
+                        bar = stack.enter_context(_progress_bar(spec, strain_now, progress))
+                else:
+                    bar.update(strain_now - bar.n)
         frames = [i for i, (_, frame) in enumerate(samples) if frame >= 0]
         try:
             partial.finish(spec, frames, list(range(len(samples))))
@@ -178,7 +187,9 @@ def run_simulation(spec: SimulationSpec, out, overwrite: bool = False, progress:
         raise
     finally:
         partial.unlock()
-    _say(progress, f"wrote {out} ({spec.n_frames} frames)")
+    seconds = time.perf_counter() - t_start
+    _say(progress, f"wrote {out} ({spec.n_frames} frames) in {seconds:.1f} s, "
+                   f"{(state.step - steps_start) / max(seconds, 1e-9):.3g} steps/s")
     return out
 
 
@@ -209,10 +220,26 @@ def _say(enabled: bool, message: str) -> None:
         print(f"polyshear: {message}", file=sys.stderr)
 
 
-def _progress_bar(spec: SimulationSpec, step: int, enabled: bool):
-    from tqdm import tqdm
+def kernels_cold() -> bool:
+    """True when Numba's on-disk cache holds no compiled step loop (the first run compiles
+    for several seconds); False when it does, or when that cannot be told."""
+    try:
+        from polyshear import dynamics, forces
 
-    return tqdm(total=spec.strain, initial=step * spec.strain_per_step, disable=not enabled, file=sys.stderr,
+        for kernel in (dynamics._advance_kernel, forces.system_forces_jit):
+            cache = getattr(kernel, "_cache", None)
+            index = cache._cache_file._load_index()  # {} when absent or stale (the source changed)
+            if not index:
+                return True
+    except Exception:  # Numba internals, or NUMBA_DISABLE_JIT: say nothing rather than something wrong
+        return False
+    return False
+
+
+def _progress_bar(spec: SimulationSpec, strain: float, enabled: bool):
+    from tqdm.auto import tqdm  # a widget in notebooks
+
+    return tqdm(total=spec.strain, initial=strain, disable=not enabled, file=sys.stderr,
                 desc="strain", bar_format="{desc} {n:.3f}/{total:.3f} |{bar}| [{elapsed}<{remaining}]",
                 dynamic_ncols=True)
 
@@ -225,7 +252,7 @@ _FLAGS = [
     ("--alpha", "alpha", float, "R_max / R_min of the truncated exponential (>= 1)"),
     ("--n", "n", int, "number of disks"),
     ("--phi", "phi", float, "area fraction, in (0, 1); the box side follows from n and phi"),
-    ("--strain-rate", "strain_rate", float, "strain rate in units of 1/tau (alias --rate)"),
+    ("--strain-rate", "strain_rate", float, "strain rate in units of 1/tau"),
     ("--strain", "strain", float, "total strain of the run"),
     ("--record-every", "record_every", float, "strain between frames"),
     ("--transient", "transient", float, "strain before the first frame (discarded as transient)"),
