@@ -49,3 +49,28 @@ def test_a_factor_out_of_range_is_refused():
     pos, radius = _cluster(0, 5)
     with pytest.raises(InputError, match="factor"):
         d2.d2min_frame(pos, pos * 0, radius, L, 0.0, factor=0.0)
+
+
+def test_d2min_reads_the_frames_in_one_compute(tmp_path):
+    """One round trip per group of windows, not one per window (a dask.distributed client
+    pays for every round trip)."""
+    from dask.callbacks import Callback
+
+    from polyshear.synthetic import synthetic_trajectory
+    from polyshear.trajectory import open_trajectory
+
+    path = tmp_path / "t.nc"
+    synthetic_trajectory(n=200, n_frames=9, noise=0.01, seed=2).to_netcdf(path)
+
+    class Count(Callback):
+        n = 0
+
+        def _start(self, dsk):
+            Count.n += 1
+
+    with open_trajectory(path, chunks={"frame": 2}) as ds:
+        eager = ds.load()
+        with Count():
+            lazy = ds.polyshear.d2min()
+    assert lazy.sizes["window"] == 8 and Count.n == 1
+    np.testing.assert_array_equal(lazy.values, eager.polyshear.d2min().values)
