@@ -69,7 +69,7 @@ def test_d2min_reads_the_frames_in_one_compute(tmp_path):
             Count.n += 1
 
     with open_trajectory(path, chunks={"frame": 2}) as ds:
-        eager = ds.load()
+        eager = ds.compute()  # a loaded copy; ds stays lazy
         with Count():
             lazy = ds.polyshear.d2min()
     assert lazy.sizes["window"] == 8 and Count.n == 1
