@@ -208,7 +208,7 @@ def _compute(tasks, progress: bool, num_workers: int | None):
             client = None
     if client is not None:
         from distributed import as_completed
-        from tqdm import tqdm
+        from tqdm.auto import tqdm  # a widget in notebooks
 
         futures = client.compute(tasks)
         if progress:
@@ -242,7 +242,7 @@ class _progress_bar:
         if not self.enabled:
             return self
         from dask.callbacks import Callback
-        from tqdm import tqdm
+        from tqdm.auto import tqdm  # a widget in notebooks
 
         bar = tqdm(total=self.total, desc="analyze", unit="chunk")
 
@@ -387,7 +387,11 @@ def results_dataset(acc: dict, options: AnalysisOptions, attrs: dict, source: st
 
 def analyze(ds, options: AnalysisOptions | None = None, progress: bool = False,
             num_workers: int | None = None, source: str = "", **changes) -> xr.Dataset:
-    """All analyses of a trajectory as one results Dataset. Keyword arguments override options.
+    """All analyses of a trajectory as one results Dataset.
+
+    Keyword arguments override ``options`` under the command line's names (``r_max=``,
+    ``blocks=``, ``chunk=``, ``reference_range=``, ...) or the option fields'
+    (`polyshear.analysis.keywords`); r_max/far_max left at their defaults follow the box.
 
     ``ds`` may be a list of trajectories: independent runs (distinct seeds) of one system,
     pooled by `polyshear.analysis.ensemble.pool` with between-run errors. A count of radius
@@ -395,18 +399,25 @@ def analyze(ds, options: AnalysisOptions | None = None, progress: bool = False,
     (`shared_radius_edges`); runs that differ in a physical parameter are refused
     (`InputError`, naming it) before any work.
     """
-    options = AnalysisOptions() if options is None else options
-    if changes:
-        import dataclasses
+    from polyshear.analysis import keywords
+    from polyshear.trajectory import check_whole
 
-        unknown = set(changes) - {f.name for f in dataclasses.fields(AnalysisOptions)}
-        if unknown:
-            raise InputError(f"unknown analysis option(s): {', '.join(sorted(unknown))}")
-        options = dataclasses.replace(options, **changes)
+    runs = list(ds) if isinstance(ds, (list, tuple)) else [ds]
+    if not runs:
+        raise InputError("analyze needs at least one trajectory")
+    for run in runs:
+        check_whole(run, "analyze")
+    options = AnalysisOptions() if options is None else options
+    options, box_note = keywords.resolve(options, min(float(r.attrs["box_length"]) for r in runs), changes)
     if isinstance(ds, (list, tuple)):
-        return _analyze_runs(list(ds), options, progress, num_workers, source)
+        res = _analyze_runs(runs, options, progress, num_workers, source)
+        if box_note:
+            res.attrs["box_defaults_note"] = box_note
+        return res
     acc = accumulate(ds, options, progress=progress, num_workers=num_workers)
     res = results_dataset(acc, options, dict(ds.attrs), source=source)
+    if box_note:
+        res.attrs["box_defaults_note"] = box_note
     schema.validate(res, "results", source="analysis results")
     return res
 
