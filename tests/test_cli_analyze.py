@@ -89,12 +89,12 @@ def test_a_fifo_or_device_node_is_never_replaced(traj, tmp_path, capsys):
 
 
 def test_bad_output_names_are_one_line_before_any_work(traj, tmp_path, capsys, monkeypatch):
-    from polyshear.analysis import pipeline
+    from polyshear.analysis import run
 
     def no_analysis(*a, **k):
         raise AssertionError("the analysis ran before the output was checked")
 
-    monkeypatch.setattr(pipeline, "analyze", no_analysis)
+    monkeypatch.setattr(run, "analyze", no_analysis)
     monkeypatch.chdir(tmp_path)
     (tmp_path / "dir").mkdir()
     for out, word in [(tmp_path / "dir", "is a directory"), ("", "empty"), ("/proc/x.nc", "cannot create"),

@@ -19,7 +19,8 @@ Importing this package registers the ``ds.polyshear`` accessor.
 """
 
 from polyshear.analysis import accessor  # noqa: F401  (registers ds.polyshear)
-from polyshear.analysis.pipeline import AnalysisOptions, accumulate, analyze, results_dataset
+from polyshear.analysis.pipeline import AnalysisOptions, accumulate, results_dataset
+from polyshear.analysis.run import analyze
 from polyshear.analysis.d2min import d2min_frame, d2min_windows
 from polyshear.analysis.fields import FieldGrid, bin_pairs, reference_classes
 from polyshear.analysis.fits import far_field, fit_a2, fraction_above, power_law, rstar_versus_delta, zero_crossing

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import xarray as xr
 
-from polyshear.analysis import pipeline as _pipeline
+from polyshear.analysis import run as _run
 from polyshear.analysis import d2min as _d2min
 from polyshear.analysis import nonaffine as _nonaffine
 from polyshear import export as _export
@@ -35,8 +35,8 @@ class PolyshearAccessor:
         return _d2min.d2min_windows(self._ds, window, factor, stride)
 
     def analyze(self, options=None, progress=False, num_workers=None, **changes) -> xr.Dataset:
-        """`polyshear.analysis.pipeline.analyze`."""
-        return _pipeline.analyze(self._ds, options, progress=progress, num_workers=num_workers, **changes)
+        """`polyshear.analysis.run.analyze`."""
+        return _run.analyze(self._ds, options, progress=progress, num_workers=num_workers, **changes)
 
     def to_gsd(self, path, overwrite=False, source=None):
         """Write this trajectory as a GSD file (HOOMD-blue's schema: 2D, Lees–Edwards offset as the box tilt).

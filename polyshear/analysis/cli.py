@@ -83,7 +83,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from polyshear.analysis import ensemble, keywords, output
-    from polyshear.analysis.pipeline import AnalysisOptions, analyze
+    from polyshear.analysis.pipeline import AnalysisOptions
+    from polyshear.analysis.run import analyze
     from polyshear.trajectory import open_trajectory
 
     paths = list(args.trajectory)

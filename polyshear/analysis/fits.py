@@ -181,7 +181,7 @@ def fraction_above(radius: np.ndarray, rstar: float, distribution: str, alpha: f
 def rstar_versus_delta(results) -> xr.Dataset:
     """R* (with error and reason), δ (sampled and analytic) and fractions above R*, per system.
 
-    ``results``: several analyze result Datasets (see `polyshear.analysis.pipeline.analyze`).
+    ``results``: several analyze result Datasets (see `polyshear.analysis.run.analyze`).
     Returns a Dataset along a ``system`` dimension, sorted by analytic δ.
     """
     results = list(results)
