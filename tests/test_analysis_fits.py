@@ -170,7 +170,7 @@ def test_the_far_field_starts_at_r_i_plus_6_and_ends_at_40_by_default():
     parser = __import__("argparse").ArgumentParser()
     analysis_cli.add_arguments(parser)
     args = parser.parse_args(["t.nc", "--out", "r.nc"])
-    assert (args.far_offset, args.far_max) == (6.0, 40.0)
+    assert (args.far_offset, args.far_max) == (6.0, None)  # None: min(40, L/2), polyshear.analysis.keywords
     # bin centres 0.5 … 39.5: for R_i = 2 the window is 8.5 … 39.5, so a value placed at
     # r = 7.5 (inside R_i + 5) or at 40.5 must not count
     r = np.arange(41) + 0.5
