@@ -31,11 +31,49 @@ class PolyshearAccessor:
         return _nonaffine.nonaffine_displacement(self._ds, window, affine_y, stride)
 
     def d2min(self, window=_nonaffine.DEFAULT_WINDOW, factor=_d2min.DEFAULT_FACTOR, stride=None) -> xr.DataArray:
-        """`polyshear.analysis.d2min.d2min_windows`."""
+        """D²_min(window, particle) of every window (`polyshear.analysis.d2min.d2min_windows`).
+
+        Parameters
+        ----------
+        window : float
+            Strain window Δγ, a whole multiple of ``record_every`` (default 0.005).
+        factor : float
+            Neighbours within ``factor`` (R_i + R_j) at the window start (default 1.2).
+        stride : int, optional
+            Frames between window starts (default: the window).
+
+        Returns
+        -------
+        DataArray
+            ``d2min`` (window, particle) in ⟨R⟩², computed eagerly (frames read in a few
+            computes). The whole trajectory is needed: a subset of particles is refused.
+        """
         return _d2min.d2min_windows(self._ds, window, factor, stride)
 
     def analyze(self, options=None, progress=False, num_workers=None, **changes) -> xr.Dataset:
-        """`polyshear.analysis.pipeline.analyze`."""
+        """Every analysis of this trajectory as one results Dataset (`polyshear.analysis.pipeline.analyze`).
+
+        Parameters
+        ----------
+        options : AnalysisOptions, optional
+            All parameters at once (default: the paper's).
+        progress : bool
+            A progress bar (a widget in notebooks).
+        num_workers : int, optional
+            Local threads (default: the active dask.distributed client, else dask's default).
+        **changes
+            The command line's names: ``window``, ``stride``, ``affine_y``, ``relative``,
+            ``radius_bins``, ``reference_range``, ``r_max``, ``n_r``, ``n_theta``,
+            ``xy_extent``, ``n_xy``, ``far_offset``, ``far_max``, ``d2min_factor``,
+            ``blocks``, ``chunk`` (or the `AnalysisOptions` field names);
+            `polyshear.analysis.keywords`.
+
+        Returns
+        -------
+        Dataset
+            ``data_schema/results.json``. Refused (`polyshear.InputError`) for a subset
+            of the particles; r_max/far_max left at their defaults follow the box.
+        """
         return _pipeline.analyze(self._ds, options, progress=progress, num_workers=num_workers, **changes)
 
     def to_gsd(self, path, overwrite=False, source=None):
