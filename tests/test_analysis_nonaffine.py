@@ -66,3 +66,17 @@ def test_lazy_dask_result_equals_in_memory():
     lazy = nonaffine.nonaffine_displacement(ds.chunk({"frame": 2}))
     assert lazy.chunks is not None
     np.testing.assert_array_equal(lazy.values, nonaffine.nonaffine_displacement(ds).values)
+
+
+def test_nonaffine_of_an_opened_file_with_indexed_strain(tmp_path):
+    """strain, time and step are indexed coordinates of frame in an opened trajectory."""
+    from polyshear.synthetic import synthetic_trajectory
+    from polyshear.trajectory import open_trajectory
+
+    traj = synthetic_trajectory(n=50, n_frames=5, noise=0.01, seed=1)
+    traj.to_netcdf(tmp_path / "t.nc")
+    with open_trajectory(tmp_path / "t.nc") as ds:
+        assert "strain" in ds.indexes
+        na = ds.polyshear.nonaffine(window=0.005)
+        assert na.sizes["window"] == 4
+        np.testing.assert_array_equal(na.values, traj.polyshear.nonaffine(window=0.005).values)

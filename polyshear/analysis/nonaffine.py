@@ -89,6 +89,8 @@ def nonaffine_displacement(ds: xr.Dataset, window: float = DEFAULT_WINDOW, affin
     check_affine_y(affine_y)
     starts, ends = window_frames(ds.sizes["frame"], float(ds.attrs["record_every"]), window, stride)
     u = unwrapped_positions(ds)
+    # strain, time, step are indexed coordinates of frame: start and end would not align
+    u = u.drop_vars([c for c in u.coords if c != "frame" and u[c].dims == ("frame",)])
     u0 = u.isel(frame=starts).rename(frame="window").drop_vars("window", errors="ignore")
     u1 = u.isel(frame=ends).rename(frame="window").drop_vars("window", errors="ignore")
     strain = ds["strain"].values
