@@ -49,7 +49,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from polyshear import box, neighbors, solve
+from polyshear import box, dissipation, neighbors, solve
 from polyshear import forces as forces_module
 from polyshear.errors import InputError
 from polyshear.forces import law_code, system_forces_jit
@@ -70,6 +70,8 @@ _REASONS = {
 # what the step loop needs besides the solve's `solve.Model`: the radius rank order of the
 # neighbour list, its skin, the largest radius, the strain and time per step, the model
 Stepping = namedtuple("Stepping", "rank skin r_max strain_per_step dt contact_model")
+# what a sample records: energy per disk, contact shear stress, and the `dissipation.Power` fields
+Observables = namedtuple("Observables", ("potential_energy", "shear_stress") + dissipation.Power._fields)
 
 
 class UnstableError(InputError):
@@ -180,6 +182,36 @@ class Integrator:
         """Contact part of the Cauchy shear stress σ_xy = -(1/L²) Σ x_ij F_ij,y (> 0 in steady shear)."""
         return self._observe(state)[2]
 
+    def observe(self, state: State, jump: bool = True) -> Observables:
+        """Energy, contact stress and the energy balance (`polyshear.dissipation`) at this state.
+
+        One neighbour build and, in the contact model, one velocity solve warm-started from
+        ``state.nonaffine_velocity``: w is bit for bit the one the next step of `advance`
+        takes, and the energy and stress those of `potential_energy` and `shear_stress`.
+        ``jump=False`` drops the Lees–Edwards velocity jump (only to show that it matters).
+        """
+        energy, stress, power, _ = self._power(state, jump)
+        return Observables(energy, stress, *power)
+
+    def disk_dissipation(self, state: State, jump: bool = True) -> np.ndarray:
+        """Per-disk dissipation (N,) of the step from this state (`polyshear.dissipation`);
+        it sums to N·(dissipation_contact + dissipation_drag) of `observe`."""
+        return self._power(state, jump)[3]
+
+    def _power(self, state: State, jump: bool):
+        self._check(state)
+        s = box.offset(strain(self.spec, state), self.box_length)
+        n = len(self.radii)
+        w, disk = np.zeros_like(state.positions), np.zeros(n)
+        status, energy, virial_xy, contact, drag, viscous_virial, _ = _power_kernel(
+            state.positions, state.nonaffine_velocity, s, self._model, self._stepping, self._settings(), self._space,
+            w, disk, bool(jump))
+        if status:
+            raise UnstableError(f"{_REASONS[status]} at this state with {_dt_text(self.spec)}")
+        stress = -virial_xy / self.box_length**2
+        power = dissipation.power(stress, contact, drag, viscous_virial, n, self.box_length, float(self.spec.strain_rate))
+        return energy / n, stress, power, disk
+
     def nonaffine_velocity(self, state: State) -> tuple[np.ndarray, int]:
         """(w (N, 2), CG iterations) of the step from this state, as `advance` computes it:
         the contact solve warm-started from ``state.nonaffine_velocity``; mean-field w = F/b, 0 iterations."""
@@ -252,6 +284,41 @@ def _velocities_once(positions, warm, shift, model, stepping, settings, space, w
         return 0, 0
     return solve.contact_velocities(xy, shift, first, partners, model, buffers, scratch, w, warm, False, settings,
                                     space)
+
+
+@numba.njit(cache=True)
+def _power_kernel(positions, warm, shift, model, stepping, settings, space, w, disk, jump):
+    """Energy, virial, w and the `dissipation.contact_power` sums at these positions (a fresh
+    list; w as the step computes it). Returns (status, energy, Σ x_ij F_ij,y, Σ b|Δv|²,
+    drag Σ|w|², Σ y_ij Δv_ij,x, min |Δv|²); per-disk dissipation into ``disk``."""
+    radii = model.radii
+    box_length = model.box_length
+    row_start, partners = neighbors.build_kernel(positions, radii, stepping.rank, box_length, shift, stepping.skin)
+    first = neighbors.row_of_pairs(row_start)
+    forces = np.empty_like(positions)
+    _, energy, virial_xy, _ = system_forces_jit(positions, radii, box_length, shift, row_start, partners, model.law,
+                                                forces)
+    buffers = solve.pair_buffers(partners.shape[0])
+    xy = np.empty((2, positions.shape[0]))
+    xy[0] = positions[:, 0]
+    xy[1] = positions[:, 1]
+    scratch = np.empty((5, forces_module.BLOCK))
+    m = 0
+    if stepping.contact_model:  # as solve.contact_velocities, keeping the contact count
+        _, m = solve.contact_system(xy[0], xy[1], first, partners, model, shift, scratch, space.diag, space.rhs,
+                                    buffers.contact_i, buffers.contact_j)
+        for i in range(w.shape[0]):
+            w[i, 0] = warm[i, 0] if settings.warm_start else 0.0
+            w[i, 1] = warm[i, 1] if settings.warm_start else 0.0
+        if solve.solve_contacts(xy, box_length, shift, buffers, m, w, settings, space) < 0:
+            return NOT_CONVERGED, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        drag = model.b0
+    else:  # b = 1: w = F, all of it drag toward u
+        forces_module.list_forces(xy[0], xy[1], radii, box_length, shift, first, partners, model.law, w, scratch)
+        drag = 1.0
+    contact, drag_total, viscous, smallest = dissipation.contact_power(
+        xy[0], xy[1], w, buffers.contact_i[:m], buffers.contact_j[:m], box_length, shift, model.rate, drag, jump, disk)
+    return 0, energy, virial_xy, contact, drag_total, viscous, smallest
 
 
 @numba.njit(cache=True, error_model="numpy")

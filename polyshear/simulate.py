@@ -4,10 +4,11 @@ Schedule (all in integration steps from the start of shear, strain = step ×
 ``spec.strain_per_step`` exactly). Shear starts from the relaxed packing at strain 0.
 
 - *Log samples* every ``record_every`` of strain from 0 while the strain is below the
-  transient: potential energy and shear stress only, stored as ``log_*`` so that one
+  transient: potential energy, shear stress and the energy balance only, stored as ``log_*`` so that one
   can see how long the transient lasts.
 - *Frames* at steps ``spec.frame_step(k)``, k = 0 .. ``spec.n_frames`` − 1: positions,
-  image counts, energy and stress. Frames enter the ``log_*`` variables too, so the log
+  image counts, energy and stress, and the energy balance (input power, viscous stress,
+  contact and drag dissipation, `polyshear.dissipation`). Frames enter the ``log_*`` variables too, so the log
   covers the whole run from strain 0.
 
 Samples are committed to the partial run ``PATH.partial`` in groups, each followed by a
@@ -155,8 +156,9 @@ def run_simulation(spec: SimulationSpec, out, overwrite: bool = False, progress:
             for index in range(first, len(samples)):
                 step, frame = samples[index]
                 integrator.advance(state, step - state.step)
-                sample = dict(step=np.int64(state.step), potential_energy=np.float64(integrator.potential_energy(state)),
-                              shear_stress=np.float64(integrator.shear_stress(state)))
+                # one neighbour build and solve per sample: energy, stress and the energy balance
+                observed = integrator.observe(state)._asdict()
+                sample = dict(step=np.int64(state.step), **{k: np.float64(v) for k, v in observed.items()})
                 if frame >= 0:
                     sample.update(position=state.positions.copy(), image=state.images.copy())
                 pending[index] = sample

@@ -54,6 +54,8 @@ LENGTH_UNIT = "mean disk radius <R>"
 TIME_UNIT = "tau = b <R> / k"
 PARTIAL_SUFFIX = ".partial"
 CHUNK_BYTES = 4 * 2**20  # target size of one compressed chunk of position/image
+# optional per-sample scalars (polyshear.dissipation); files and partial runs without them stay valid
+POWER_KEYS = ("input_power", "viscous_shear_stress", "dissipation_contact", "dissipation_drag")
 
 
 def global_attrs(spec: SimulationSpec, box_length: float) -> dict:
@@ -152,9 +154,10 @@ def write_trajectory(path, spec: SimulationSpec, box_length: float, radii, frame
         variable("particle", "i8", ("particle",))[:] = np.arange(n)
         variable("frame", "i8", ("frame",))[:] = np.arange(n_frames)
         variable("radius", "f8", ("particle",))[:] = radii
+        power = [(name, "f8") for name in POWER_KEYS if log is not None and name in log]
         per_frame = {name: variable(name, dtype, ("frame",), (max(n_frames, 1),))
                      for name, dtype in [("step", "i8"), ("strain", "f8"), ("time", "f8"), ("le_offset", "f8"),
-                                         ("potential_energy", "f8"), ("shear_stress", "f8")]}
+                                         ("potential_energy", "f8"), ("shear_stress", "f8"), *power]}
         frame_vars = {name: variable(name, dtype, ("frame", "particle", "spatial"), (per_chunk, n, 2), compress=True)
                       for name, dtype in [("position", "f8"), ("image", "i8")]}
         start = 0
@@ -176,7 +179,7 @@ def write_trajectory(path, spec: SimulationSpec, box_length: float, radii, frame
             nc.createDimension("log", len(log["step"]))
             log_strain = derived_columns(spec, box_length, np.asarray(log["step"], dtype=np.int64))["strain"]
             variable("log_strain", "f8", ("log",))[:] = log_strain
-            for name in ("potential_energy", "shear_stress"):
+            for name in ("potential_energy", "shear_stress", *(name for name, _ in power)):
                 variable(f"log_{name}", "f8", ("log",))[:] = np.asarray(log[name], dtype=np.float64)
     return path
 
@@ -353,7 +356,7 @@ class PartialRun:
         """
         radii, _, box_length = self.packing()
         blocks = self._frame_blocks(frame_samples, frames_per_chunk(radii.shape[0], len(frame_samples)))
-        scalars = ("step", "potential_energy", "shear_stress")
+        scalars = ("step", "potential_energy", "shear_stress") + (POWER_KEYS if self._has_power() else ())
         logs = self.samples(log_samples, scalars)
         log = {k: np.array([s[k] for s in logs]) for k in scalars}
         final = self.dir / "final.nc"
@@ -365,10 +368,18 @@ class PartialRun:
         self.remove()
         return self.target
 
+    def _has_power(self) -> bool:
+        """Whether every committed group holds the energy-balance scalars (not a run begun without them)."""
+        def keys(path):
+            with np.load(path, allow_pickle=False) as data:
+                return set(data.files)
+        return all(f"{first}.{POWER_KEYS[0]}" in keys(path) for first, _, path in self.groups())
+
     def _frame_blocks(self, indices: list[int], size: int):
+        keys = self.FRAME_KEYS + (POWER_KEYS if self._has_power() else ())
         for start in range(0, len(indices), size):
-            samples = self.samples(indices[start:start + size], self.FRAME_KEYS)
-            yield {k: np.stack([s[k] for s in samples]) for k in self.FRAME_KEYS}
+            samples = self.samples(indices[start:start + size], keys)
+            yield {k: np.stack([s[k] for s in samples]) for k in keys}
 
     def remove(self) -> None:
         self.unlock()

@@ -18,7 +18,10 @@ import xarray as xr
 from polyshear.analysis import AnalysisOptions, FieldGrid, analyze
 from polyshear.simulate import run_simulation
 from polyshear.spec import SimulationSpec
-from polyshear.trajectory import open_trajectory
+from polyshear.trajectory import POWER_KEYS, open_trajectory
+
+# observables added after the checksums were recorded: not part of the step's numerics
+ADDED = {*POWER_KEYS, *(f"log_{name}" for name in POWER_KEYS)}
 
 RUNS = {
     "contact": SimulationSpec(n=120, alpha=10.0, strain=0.04, transient=0.01, record_every=0.005,
@@ -52,7 +55,7 @@ EXPECTED = {
 def data_checksum(ds: xr.Dataset) -> str:
     """sha256 of every variable's name, dtype, shape and bytes (attributes left out)."""
     digest = hashlib.sha256()
-    for name in sorted(map(str, ds.variables)):
+    for name in sorted(set(map(str, ds.variables)) - ADDED):
         values = np.ascontiguousarray(ds[name].values)
         if values.dtype.kind in "OUS":
             values = np.array([str(v) for v in values.ravel()])

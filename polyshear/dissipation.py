@@ -1,0 +1,142 @@
+"""Energy balance of the sheared packing: the power the shear puts in and what is dissipated.
+
+Units as in `polyshear.dynamics` (b = k = 1, lengths <R>, time τ); velocities
+v_i = u(y_i) + w_i with u(y) = γ̇ y x̂ and w the nonaffine velocity the step solves for.
+
+For a touching pair with minimum-image separation r_ij = r_i − r_j^img (j's image at
+y_j + nL, which moves faster by n γ̇L x̂) the relative velocity, Lees–Edwards jump included, is
+
+    Δv_ij = v_i − v_j^img = γ̇ y_ij x̂ + w_i − w_j .
+
+Exact kinematics of the elastic energy E = Σ_pairs U(r_ij) gives
+dE/dt = γ̇ L² σ_el − Σ_i F_i·w_i (σ_el the contact stress `forces.shear_stress`), and the
+force balance of each model turns Σ F_i·w_i into dissipation and viscous stress:
+
+- ``mean-field`` (F_i = b w_i): D = b Σ_i |w_i|², no viscous stress;
+- ``contact`` (F_i = b Σ_j Δv_ij + b0 w_i):
+  D = b Σ_contacts |Δv_ij|² + b0 Σ_i |w_i|², and the viscous pair forces −b Δv_ij carry the
+  stress σ_v = (b/L²) Σ_contacts y_ij Δv_ij,x (the yx component: x traction across planes
+  of constant y, which the Lees–Edwards boundary works against; these forces are not central).
+
+So dE/dt = P_in − D with P_in = γ̇ L² (σ_el + σ_v). The background drag toward u only
+dissipates (its force −b0 w_i has no affine work in the balance). Dropping the jump
+(Δv_ij = v_i − v_j with wrapped y) breaks the balance for pairs across the y boundary:
+``jump=False`` computes that, for the tests only.
+
+Per-disk dissipation: each contact's b|Δv_ij|² split half to i and half to j, plus the
+disk's own drag; the per-disk values sum to D. `disk_dissipation_by_radius` is the
+post-pass over a trajectory's frames (why a post-pass, not per-frame storage:
+docs/dissipation.md).
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+
+import numba
+import numpy as np
+
+from polyshear import box
+from polyshear.errors import InputError
+
+# whole-system totals of one configuration, per disk (like the potential energy), in k<R>/τ;
+# viscous_shear_stress in k/<R>
+Power = namedtuple("Power", "input_power viscous_shear_stress dissipation_contact dissipation_drag")
+
+
+@numba.njit(cache=True, error_model="numpy")
+def contact_power(x, y, w, contact_i, contact_j, box_length, shift, rate, drag, jump, disk):
+    """Dissipation of the touching pairs (contact_i[p], contact_j[p]) and of the drag.
+
+    ``x``, ``y`` (N,) wrapped positions, ``w`` (N, 2) nonaffine velocities, ``drag`` the
+    drag coefficient toward u (b0 in the contact model, b = 1 in mean-field), ``jump``
+    whether Δv carries the Lees–Edwards jump (always, except to test that it matters).
+    Adds each disk's share to ``disk`` (N,) (zeroed here). Returns (Σ b|Δv_ij|²,
+    drag Σ|w_i|², Σ y_ij Δv_ij,x, min over contacts of |Δv_ij|²).
+    """
+    n = x.shape[0]
+    half = 0.5 * box_length
+    for i in range(n):
+        disk[i] = drag * (w[i, 0] * w[i, 0] + w[i, 1] * w[i, 1])
+    drag_total = 0.0
+    for i in range(n):
+        drag_total += disk[i]
+    contact_total = 0.0
+    virial = 0.0
+    smallest = np.inf
+    for p in range(contact_i.shape[0]):
+        i = contact_i[p]
+        j = contact_j[p]
+        _, dy = box.minimum_image_wrapped_scalar(x[i] - x[j], y[i] - y[j], box_length, half, shift)
+        ay = dy if jump else y[i] - y[j]
+        dvx = rate * ay + w[i, 0] - w[j, 0]
+        dvy = w[i, 1] - w[j, 1]
+        d = dvx * dvx + dvy * dvy
+        contact_total += d
+        smallest = min(smallest, d)
+        disk[i] += 0.5 * d
+        disk[j] += 0.5 * d
+        virial += dy * dvx
+    return contact_total, drag_total, virial, smallest
+
+
+def power(shear_stress, contact_total, drag_total, virial, n, box_length, rate) -> Power:
+    """`Power` per disk from the whole-system sums of `contact_power` and σ_el."""
+    area = box_length * box_length
+    viscous = virial / area
+    return Power(rate * area * (shear_stress + viscous) / n, viscous, contact_total / n, drag_total / n)
+
+
+# --- the post-pass: which sizes dissipate -------------------------------------------
+
+
+def frame_disk_dissipation(ds, frames=None, integrator=None):
+    """Per-disk dissipation (frames, N) of a trajectory's frames, recomputed from positions.
+
+    The velocity solve at each frame's positions is the integrator's own (cold start, so
+    equal to the recorded totals to the solve's tolerance). ``frames``: indices (default all).
+    """
+    from polyshear.dynamics import Integrator, State
+    from polyshear.trajectory import spec_of
+
+    spec = spec_of(ds)
+    radii = np.asarray(ds.radius.values, dtype=np.float64)
+    if integrator is None:
+        integrator = Integrator(spec, radii, float(ds.attrs["box_length"]))
+    frames = np.arange(ds.sizes["frame"]) if frames is None else np.asarray(frames, dtype=np.int64)
+    out = np.empty((len(frames), len(radii)))
+    for k, f in enumerate(frames):
+        state = State(np.ascontiguousarray(ds.position.values[f], dtype=np.float64),
+                      np.ascontiguousarray(ds.image.values[f], dtype=np.int64), np.zeros((len(radii), 2)),
+                      int(ds.step.values[f]))
+        out[k] = integrator.disk_dissipation(state)
+    return out
+
+
+def disk_dissipation_by_radius(radius, disk_dissipation, bins=10):
+    """Mean dissipation per disk versus R: (radius_mean, mean, error, count) per bin.
+
+    ``radius`` (N,), ``disk_dissipation`` (frames, N) (`frame_disk_dissipation`); bins are
+    log-spaced over the radii (or an int array of edges). The error is the standard error
+    over frames of the bin's frame means (frames treated as independent: a within-run error).
+    """
+    radius = np.asarray(radius, dtype=float)
+    per = np.asarray(disk_dissipation, dtype=float)
+    if per.ndim != 2 or per.shape[1] != radius.shape[0]:
+        raise InputError(f"disk_dissipation must have shape (frames, {radius.shape[0]}) (got {per.shape})")
+    if per.shape[0] < 2:
+        raise InputError("disk_dissipation needs at least 2 frames for an error")
+    if np.isscalar(bins):
+        if int(bins) < 1:
+            raise InputError(f"bins must be >= 1 (got {bins})")
+        edges = np.geomspace(radius.min(), radius.max() * (1 + 1e-12), int(bins) + 1)
+    else:
+        edges = np.asarray(bins, dtype=float)
+    which = np.clip(np.searchsorted(edges, radius, side="right") - 1, 0, len(edges) - 2)
+    count = np.bincount(which, minlength=len(edges) - 1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        radius_mean = np.bincount(which, radius, minlength=len(count)) / count
+        frame_means = np.stack([np.bincount(which, row, minlength=len(count)) for row in per]) / count
+    mean = frame_means.mean(axis=0)
+    error = frame_means.std(axis=0, ddof=1) / np.sqrt(per.shape[0])
+    return radius_mean, mean, error, count
