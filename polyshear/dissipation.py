@@ -36,8 +36,11 @@ from collections import namedtuple
 import numba
 import numpy as np
 
-from polyshear import box
+from polyshear import box, neighbors, solve
+from polyshear import forces as forces_module
 from polyshear.errors import InputError
+from polyshear.forces import system_forces_jit
+from polyshear.solve.dispatch import NOT_CONVERGED
 
 # whole-system totals of one configuration, per disk (like the potential energy), in k<R>/τ;
 # viscous_shear_stress in k/<R>
@@ -78,6 +81,42 @@ def contact_power(x, y, w, contact_i, contact_j, box_length, shift, rate, drag, 
         disk[j] += 0.5 * d
         virial += dy * dvx
     return contact_total, drag_total, virial, smallest
+
+
+@numba.njit(cache=True)
+def observe_kernel(positions, warm, shift, model, stepping, settings, space, w, disk, jump):
+    """Energy, virial, w and the `contact_power` sums at these positions, for
+    `polyshear.dynamics.Integrator.observe` (its model, stepping, settings and workspace):
+    a fresh list and w as the step computes it, warm-started from ``warm``. Returns (status, energy, Σ x_ij F_ij,y, Σ b|Δv|²,
+    drag Σ|w|², Σ y_ij Δv_ij,x, min |Δv|²); per-disk dissipation into ``disk``."""
+    radii = model.radii
+    box_length = model.box_length
+    row_start, partners = neighbors.build_kernel(positions, radii, stepping.rank, box_length, shift, stepping.skin)
+    first = neighbors.row_of_pairs(row_start)
+    forces = np.empty_like(positions)
+    _, energy, virial_xy, _ = system_forces_jit(positions, radii, box_length, shift, row_start, partners, model.law,
+                                                forces)
+    buffers = solve.pair_buffers(partners.shape[0])
+    xy = np.empty((2, positions.shape[0]))
+    xy[0] = positions[:, 0]
+    xy[1] = positions[:, 1]
+    scratch = np.empty((5, forces_module.BLOCK))
+    m = 0
+    if stepping.contact_model:  # as solve.contact_velocities, keeping the contact count
+        _, m = solve.contact_system(xy[0], xy[1], first, partners, model, shift, scratch, space.diag, space.rhs,
+                                    buffers.contact_i, buffers.contact_j)
+        for i in range(w.shape[0]):
+            w[i, 0] = warm[i, 0] if settings.warm_start else 0.0
+            w[i, 1] = warm[i, 1] if settings.warm_start else 0.0
+        if solve.solve_contacts(xy, box_length, shift, buffers, m, w, settings, space) < 0:
+            return NOT_CONVERGED, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        drag = model.b0
+    else:  # b = 1: w = F, all of it drag toward u
+        forces_module.list_forces(xy[0], xy[1], radii, box_length, shift, first, partners, model.law, w, scratch)
+        drag = 1.0
+    contact, drag_total, viscous, smallest = contact_power(
+        xy[0], xy[1], w, buffers.contact_i[:m], buffers.contact_j[:m], box_length, shift, model.rate, drag, jump, disk)
+    return 0, energy, virial_xy, contact, drag_total, viscous, smallest
 
 
 def power(shear_stress, contact_total, drag_total, virial, n, box_length, rate) -> Power:

@@ -203,7 +203,7 @@ class Integrator:
         s = box.offset(strain(self.spec, state), self.box_length)
         n = len(self.radii)
         w, disk = np.zeros_like(state.positions), np.zeros(n)
-        status, energy, virial_xy, contact, drag, viscous_virial, _ = _power_kernel(
+        status, energy, virial_xy, contact, drag, viscous_virial, _ = dissipation.observe_kernel(
             state.positions, state.nonaffine_velocity, s, self._model, self._stepping, self._settings(), self._space,
             w, disk, bool(jump))
         if status:
@@ -284,41 +284,6 @@ def _velocities_once(positions, warm, shift, model, stepping, settings, space, w
         return 0, 0
     return solve.contact_velocities(xy, shift, first, partners, model, buffers, scratch, w, warm, False, settings,
                                     space)
-
-
-@numba.njit(cache=True)
-def _power_kernel(positions, warm, shift, model, stepping, settings, space, w, disk, jump):
-    """Energy, virial, w and the `dissipation.contact_power` sums at these positions (a fresh
-    list; w as the step computes it). Returns (status, energy, Σ x_ij F_ij,y, Σ b|Δv|²,
-    drag Σ|w|², Σ y_ij Δv_ij,x, min |Δv|²); per-disk dissipation into ``disk``."""
-    radii = model.radii
-    box_length = model.box_length
-    row_start, partners = neighbors.build_kernel(positions, radii, stepping.rank, box_length, shift, stepping.skin)
-    first = neighbors.row_of_pairs(row_start)
-    forces = np.empty_like(positions)
-    _, energy, virial_xy, _ = system_forces_jit(positions, radii, box_length, shift, row_start, partners, model.law,
-                                                forces)
-    buffers = solve.pair_buffers(partners.shape[0])
-    xy = np.empty((2, positions.shape[0]))
-    xy[0] = positions[:, 0]
-    xy[1] = positions[:, 1]
-    scratch = np.empty((5, forces_module.BLOCK))
-    m = 0
-    if stepping.contact_model:  # as solve.contact_velocities, keeping the contact count
-        _, m = solve.contact_system(xy[0], xy[1], first, partners, model, shift, scratch, space.diag, space.rhs,
-                                    buffers.contact_i, buffers.contact_j)
-        for i in range(w.shape[0]):
-            w[i, 0] = warm[i, 0] if settings.warm_start else 0.0
-            w[i, 1] = warm[i, 1] if settings.warm_start else 0.0
-        if solve.solve_contacts(xy, box_length, shift, buffers, m, w, settings, space) < 0:
-            return NOT_CONVERGED, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-        drag = model.b0
-    else:  # b = 1: w = F, all of it drag toward u
-        forces_module.list_forces(xy[0], xy[1], radii, box_length, shift, first, partners, model.law, w, scratch)
-        drag = 1.0
-    contact, drag_total, viscous, smallest = dissipation.contact_power(
-        xy[0], xy[1], w, buffers.contact_i[:m], buffers.contact_j[:m], box_length, shift, model.rate, drag, jump, disk)
-    return 0, energy, virial_xy, contact, drag_total, viscous, smallest
 
 
 @numba.njit(cache=True, error_model="numpy")

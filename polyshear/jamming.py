@@ -26,7 +26,6 @@ prints φ_c per seed and its mean; bad parameters give one line and exit status 
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 from dataclasses import asdict, dataclass

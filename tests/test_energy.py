@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-
 import reference
+
 from polyshear import box, dissipation, dynamics
 from polyshear.dynamics import Integrator, State
 from polyshear.errors import InputError
@@ -67,7 +67,7 @@ def test_power_and_dissipation_agree_with_the_dense_reference(model):
 
 @pytest.mark.parametrize("model", MODELS)
 def test_observe_leaves_the_trajectory_alone(model):
-    spec, integ, state = sheared_state(model)
+    _, integ, state = sheared_state(model)
     twin = state.copy()
     o = integ.observe(state)
     assert o.potential_energy == integ.potential_energy(state) and o.shear_stress == integ.shear_stress(state)
@@ -87,6 +87,10 @@ def test_one_step_obeys_the_balance(model):
     rate = (integ.potential_energy(state) - e0) / spec.dt_used
     balance = o.input_power - o.dissipation_contact - o.dissipation_drag
     assert abs(rate - balance) < 0.01 * o.input_power
+    # the viscous contact forces carry a share of the stress the shear works against
+    viscous_power = spec.strain_rate * integ.box_length**2 * o.viscous_shear_stress / spec.n
+    if model == "contact":
+        assert abs(rate - (balance - viscous_power)) > 0.02 * o.input_power
     if model == "contact":
         broken = no_jump.input_power - no_jump.dissipation_contact - no_jump.dissipation_drag
         assert abs(rate - broken) > 0.2 * o.input_power
@@ -134,7 +138,7 @@ def test_disk_dissipation_post_pass_matches_the_recorded_totals(tmp_path):
         per = dissipation.frame_disk_dissipation(ds)
         total = ds.dissipation_contact.values + ds.dissipation_drag.values
         np.testing.assert_allclose(per.sum(axis=1) / spec.n, total, rtol=1e-6)
-        radius_mean, mean, error, count = dissipation.disk_dissipation_by_radius(ds.radius.values, per, bins=4)
+        _, mean, error, count = dissipation.disk_dissipation_by_radius(ds.radius.values, per, bins=4)
     assert count.sum() == spec.n and np.all(np.isfinite(error[count > 0]))
     np.testing.assert_allclose(np.nansum(mean * count), per.mean(axis=0).sum(), rtol=1e-12)
 
