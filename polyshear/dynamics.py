@@ -36,6 +36,10 @@ Failure: on non-finite velocities, a step that moves a disk more than
 not converge, `advance` stops *before* that step (the state stays finite, at the last
 good step) and raises `UnstableError` naming dt.
 
+Observables (`Integrator.observe`, what each sample of a run records): energy, contact
+stress and the energy balance of `polyshear.dissipation`, from a fresh list and the w the
+next step takes (the same solve, warm start and bits), so recording leaves the trajectory alone.
+
 Arrays: positions (N, 2) float64 in [0, L)², images (N, 2) int64, nonaffine_velocity
 (N, 2) float64 (w of the last step; ``velocities`` is its old name).
 """
