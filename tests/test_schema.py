@@ -19,8 +19,9 @@ S = schema.load("trajectory")
 def valid(tmp_path_factory):
     path = tmp_path_factory.mktemp("schema") / "t.nc"
     columns = dict(step=np.array([10, 20]), position=np.full((2, 4, 2), 0.5), image=np.zeros((2, 4, 2), dtype=np.int64),
-                   potential_energy=np.ones(2), shear_stress=np.ones(2))
-    log = dict(step=np.arange(3), potential_energy=np.ones(3), shear_stress=np.ones(3))
+                   potential_energy=np.ones(2), shear_stress=np.ones(2), **{k: np.ones(2) for k in trajectory.POWER_KEYS})
+    log = dict(step=np.arange(3), potential_energy=np.ones(3), shear_stress=np.ones(3),
+               **{k: np.ones(3) for k in trajectory.POWER_KEYS})
     trajectory.write_trajectory(path, SPEC, 5.0, np.ones(4), [columns], 2, log=log)
     with xr.open_dataset(path) as ds:
         return ds.load()
