@@ -36,6 +36,10 @@ Failure: on non-finite velocities, a step that moves a disk more than
 not converge, `advance` stops *before* that step (the state stays finite, at the last
 good step) and raises `UnstableError` naming dt.
 
+Observables (`Integrator.observe`, what each sample of a run records): energy, contact
+stress and the energy balance of `polyshear.dissipation`, from a fresh list and the w the
+next step takes (the same solve, warm start and bits), so recording leaves the trajectory alone.
+
 Arrays: positions (N, 2) float64 in [0, L)², images (N, 2) int64, nonaffine_velocity
 (N, 2) float64 (w of the last step; ``velocities`` is its old name).
 """
@@ -49,7 +53,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from polyshear import box, neighbors, solve
+from polyshear import box, dissipation, neighbors, solve
 from polyshear import forces as forces_module
 from polyshear.errors import InputError
 from polyshear.forces import law_code, system_forces_jit
@@ -70,6 +74,8 @@ _REASONS = {
 # what the step loop needs besides the solve's `solve.Model`: the radius rank order of the
 # neighbour list, its skin, the largest radius, the strain and time per step, the model
 Stepping = namedtuple("Stepping", "rank skin r_max strain_per_step dt contact_model")
+# what a sample records: energy per disk, contact shear stress, and the `dissipation.Power` fields
+Observables = namedtuple("Observables", ("potential_energy", "shear_stress") + dissipation.Power._fields)
 
 
 class UnstableError(InputError):
@@ -179,6 +185,36 @@ class Integrator:
     def shear_stress(self, state: State) -> float:
         """Contact part of the Cauchy shear stress σ_xy = -(1/L²) Σ x_ij F_ij,y (> 0 in steady shear)."""
         return self._observe(state)[2]
+
+    def observe(self, state: State, jump: bool = True) -> Observables:
+        """Energy, contact stress and the energy balance (`polyshear.dissipation`) at this state.
+
+        One neighbour build and, in the contact model, one velocity solve warm-started from
+        ``state.nonaffine_velocity``: w is bit for bit the one the next step of `advance`
+        takes, and the energy and stress those of `potential_energy` and `shear_stress`.
+        ``jump=False`` drops the Lees–Edwards velocity jump (only to show that it matters).
+        """
+        energy, stress, power, _ = self._power(state, jump)
+        return Observables(energy, stress, *power)
+
+    def disk_dissipation(self, state: State, jump: bool = True) -> np.ndarray:
+        """Per-disk dissipation (N,) of the step from this state (`polyshear.dissipation`);
+        it sums to N·(dissipation_contact + dissipation_drag) of `observe`."""
+        return self._power(state, jump)[3]
+
+    def _power(self, state: State, jump: bool):
+        self._check(state)
+        s = box.offset(strain(self.spec, state), self.box_length)
+        n = len(self.radii)
+        w, disk = np.zeros_like(state.positions), np.zeros(n)
+        status, energy, virial_xy, contact, drag, viscous_virial, _ = dissipation.observe_kernel(
+            state.positions, state.nonaffine_velocity, s, self._model, self._stepping, self._settings(), self._space,
+            w, disk, bool(jump))
+        if status:
+            raise UnstableError(f"{_REASONS[status]} at this state with {_dt_text(self.spec)}")
+        stress = -virial_xy / self.box_length**2
+        power = dissipation.power(stress, contact, drag, viscous_virial, n, self.box_length, float(self.spec.strain_rate))
+        return energy / n, stress, power, disk
 
     def nonaffine_velocity(self, state: State) -> tuple[np.ndarray, int]:
         """(w (N, 2), CG iterations) of the step from this state, as `advance` computes it:
