@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import reference
 
-from polyshear import box, dissipation, dynamics
+from polyshear import box, disk_dissipation, dynamics
 from polyshear.dynamics import Integrator, State
 from polyshear.errors import InputError
 from polyshear.simulate import run_simulation
@@ -135,16 +135,16 @@ def test_disk_dissipation_post_pass_matches_the_recorded_totals(tmp_path):
                           seed=6)
     with open_trajectory(run_simulation(spec, tmp_path / "t.nc", progress=False)) as ds:
         ds = ds.load()
-        per = dissipation.frame_disk_dissipation(ds)
+        per = disk_dissipation.frame_disk_dissipation(ds)
         total = ds.dissipation_contact.values + ds.dissipation_drag.values
         np.testing.assert_allclose(per.sum(axis=1) / spec.n, total, rtol=1e-6)
-        _, mean, error, count = dissipation.disk_dissipation_by_radius(ds.radius.values, per, bins=4)
+        _, mean, error, count = disk_dissipation.disk_dissipation_by_radius(ds.radius.values, per, bins=4)
     assert count.sum() == spec.n and np.all(np.isfinite(error[count > 0]))
     np.testing.assert_allclose(np.nansum(mean * count), per.mean(axis=0).sum(), rtol=1e-12)
 
 
 def test_by_radius_refuses_bad_shapes():
     with pytest.raises(InputError, match="shape"):
-        dissipation.disk_dissipation_by_radius(np.ones(3), np.ones((2, 4)))
+        disk_dissipation.disk_dissipation_by_radius(np.ones(3), np.ones((2, 4)))
     with pytest.raises(InputError, match="2 frames"):
-        dissipation.disk_dissipation_by_radius(np.ones(3), np.ones((1, 3)))
+        disk_dissipation.disk_dissipation_by_radius(np.ones(3), np.ones((1, 3)))
