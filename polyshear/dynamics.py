@@ -53,7 +53,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from polyshear import box, dissipation, neighbors, solve
+from polyshear import box, dissipation, motion, neighbors, solve
 from polyshear import forces as forces_module
 from polyshear.errors import InputError
 from polyshear.forces import law_code, system_forces_jit
@@ -338,7 +338,7 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, model, steppi
         sheared = (step - build_step) * strain_per_step
         if k == 0 or sheared * (2.0 * r_max + 2.0 * max_drift) + 2.0 * max_drift >= skin:
             if k > 0:
-                _store_rows(xy, positions)
+                motion.store_rows(xy, positions)
             row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length, shift, skin)
             first = neighbors.row_of_pairs(row_start)
             if partners.shape[0] > buffers.contact_i.shape[0]:
@@ -359,7 +359,7 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, model, steppi
             break
         iterations += it
         # the whole step is checked before it is taken: xy stays as it was on failure
-        outside, status = _move_checked(xy, xy_next, spare, dt, rate, box_length, max_step2 / (dt * dt), squares)
+        outside, status = motion.move_checked(xy, xy_next, spare, dt, rate, box_length, max_step2 / (dt * dt), squares)
         if status:
             done = k
             break
@@ -380,64 +380,7 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, model, steppi
                                                                     new_shift)
                     xy[0, i] = x
                     xy[1, i] = y
-        max_drift += dt * math.sqrt(_largest(squares, largest_bits))
-    _store_rows(xy, positions)
+        max_drift += dt * math.sqrt(motion.largest(squares, largest_bits))
+    motion.store_rows(xy, positions)
     velocities[:, :] = last  # w of the last good step, whichever buffer holds it (a no-op if the state's)
     return status, done, iterations, builds
-
-
-@numba.njit(cache=True)
-def _store_rows(xy, positions):
-    for i in range(positions.shape[0]):
-        positions[i, 0] = xy[0, i]
-        positions[i, 1] = xy[1, i]
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _largest(squares, scratch):
-    """max of ``squares`` (N,) (finite, >= 0), for the rebuild bound: the largest bit
-    pattern read as int64, which orders non-negative doubles as their values do, because an
-    integer maximum vectorises and a float one does not (docs/performance.md, "Step cost").
-    ``scratch`` (1,) int64."""
-    bits = squares.view(np.int64)
-    best = 0
-    for i in range(bits.shape[0]):
-        best = max(best, bits[i])
-    scratch[0] = best
-    return scratch.view(np.float64)[0]
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _move_checked(xy, xy_next, w, dt, rate, box_length, limit2, squares):
-    """xy_next = xy + dt (u(y) + w) on x, y rows, |w_i|² into ``squares`` (N,); returns
-    (whether a disk left [0, L)², status): status 0 if every |w_i|² <= limit2, else 1 (some
-    w non-finite) or 2 (too fast), and then xy_next is to be ignored.
-
-    One pass over flat views, with the check (a count, no running maximum): cheaper than
-    the three passes it replaced (docs/performance.md, "Step cost").
-    """
-    n = xy.shape[1]
-    flat_w = w.reshape(2 * n)
-    x = xy[0]
-    y = xy[1]
-    x_next = xy_next[0]
-    y_next = xy_next[1]
-    outside = 0
-    bad = 0
-    for i in range(n):
-        wx = flat_w[2 * i]
-        wy = flat_w[2 * i + 1]
-        square = wx * wx + wy * wy
-        squares[i] = square
-        bad += not square <= limit2  # NaN counts
-        new_x = x[i] + dt * (rate * y[i] + wx)
-        new_y = y[i] + dt * wy
-        outside += (new_x < 0.0) | (new_x >= box_length) | (new_y < 0.0) | (new_y >= box_length)
-        x_next[i] = new_x
-        y_next[i] = new_y
-    if bad:
-        for k in range(2 * n):
-            if not math.isfinite(flat_w[k]):
-                return False, 1
-        return False, 2
-    return outside > 0, 0

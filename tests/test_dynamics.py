@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given
 
 import reference
-from polyshear import box, dynamics
+from polyshear import box, dynamics, motion
 from polyshear.dynamics import Integrator, State, UnstableError
 from polyshear.errors import InputError
 from polyshear.spec import SimulationSpec
@@ -239,7 +239,7 @@ def test_unknown_preconditioner_is_refused():
 @given(hnp.arrays(np.float64, st.integers(1, 300), elements=st.floats(0.0, 1e300, allow_subnormal=True)))
 def test_largest_square_read_as_integers_is_the_float_maximum(squares):
     # the rebuild bound reads non-negative doubles as int64 bit patterns
-    assert dynamics._largest(squares, np.empty(1, dtype=np.int64)) == squares.max()
+    assert motion.largest(squares, np.empty(1, dtype=np.int64)) == squares.max()
 
 
 def test_move_check_refuses_a_step_and_leaves_the_positions():
@@ -247,10 +247,10 @@ def test_move_check_refuses_a_step_and_leaves_the_positions():
     before = xy.copy()
     xy_next, squares = np.empty_like(xy), np.empty(3)
     for w, status in (([[0.0, 0.0], [np.nan, 0.0], [0.0, 0.0]], 1), ([[0.0, 0.0], [0.0, 3.0], [0.0, 0.0]], 2)):
-        outside, got = dynamics._move_checked(xy, xy_next, np.array(w), 0.1, 1e-4, 10.0, 4.0, squares)
+        outside, got = motion.move_checked(xy, xy_next, np.array(w), 0.1, 1e-4, 10.0, 4.0, squares)
         assert got == status and not outside
         np.testing.assert_array_equal(xy, before)
-    outside, got = dynamics._move_checked(xy, xy_next, np.array([[0.0, -1.0], [0.0, 0.0], [0.0, 0.0]]), 20.0, 0.0,
+    outside, got = motion.move_checked(xy, xy_next, np.array([[0.0, -1.0], [0.0, 0.0], [0.0, 0.0]]), 20.0, 0.0,
                                           10.0, 4.0, squares)
     assert got == 0 and outside and xy_next[1, 0] == -19.0
     np.testing.assert_array_equal(squares, [1.0, 0.0, 0.0])
