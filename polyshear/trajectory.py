@@ -1,5 +1,7 @@
 """Trajectory files: global attributes, opening with validation, writing, and the
-crash-safe partial run that a simulation appends to and resumes from.
+crash-safe partial run that a simulation appends to and resumes from. (About 430 lines:
+the partial run is the finished file's writer and reader in pieces, and moving it to a
+module of its own is the next split, as `io/` in the design sketch.)
 
 The finished file's layout is ``data_schema/trajectory.json`` (described in
 ``data_schema/README.md``); the variables' ``units``/``long_name`` attributes are taken

@@ -39,13 +39,13 @@ class Killer(threading.Thread):
                 self.kills.append((time.monotonic(), pid))
 
 
-@pytest.mark.slow
 # the seeds=3 case has not yet been seen to finish (stopped after 35 min on a loaded
 # machine); it runs only when asked for, until it is measured (issue 16, item 6)
 ENSEMBLE_SOAK = pytest.mark.skipif(not os.environ.get("POLYSHEAR_SOAK_ENSEMBLE"),
                                    reason="set POLYSHEAR_SOAK_ENSEMBLE=1 to run the seeds=3 soak")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("extra", [[], pytest.param(["seeds=3"], marks=ENSEMBLE_SOAK)], ids=["one-run", "seeds=3"])
 def test_worker_kills_change_nothing(tmp_path, extra):
     """With ``seeds=3`` every system is an ensemble of three simulations pooled with
