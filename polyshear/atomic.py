@@ -25,16 +25,8 @@ from pathlib import Path
 TEMPORARY = re.compile(r"^\..+\.[a-z0-9_]{8}\.tmp(\.[^./]+)?$")
 
 
-def fsync_folder(path) -> None:
-    """Flush a folder's entries (a rename is durable only once its folder is synced)."""
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def _fsync_file(path: Path) -> None:
+def fsync(path) -> None:
+    """Flush a file's data, or a folder's entries (a rename is durable only once its folder is synced)."""
     fd = os.open(path, os.O_RDONLY)
     try:
         os.fsync(fd)
@@ -63,9 +55,9 @@ def atomic_path(path):
     tmp = _create_temporary(path)
     try:
         yield tmp
-        _fsync_file(tmp)
+        fsync(tmp)
         os.replace(tmp, path)
-        fsync_folder(path.parent)
+        fsync(path.parent)
     finally:
         tmp.unlink(missing_ok=True)
 

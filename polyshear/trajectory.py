@@ -47,7 +47,7 @@ import numpy as np
 import xarray as xr
 
 from polyshear import box, schema
-from polyshear.atomic import atomic_write, fsync_folder
+from polyshear.atomic import atomic_write, fsync
 from polyshear.version import __version__
 from polyshear.errors import InputError
 from polyshear.spec import SimulationSpec
@@ -402,7 +402,7 @@ class PartialRun:
         with open(final, "rb+") as f:
             os.fsync(f.fileno())
         os.replace(final, self.target)
-        fsync_folder(self.target.parent)
+        fsync(self.target.parent)
         self.remove()
         return self.target
 
