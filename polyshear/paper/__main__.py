@@ -1,10 +1,11 @@
 """``python -m polyshear.paper``: regenerate every figure and quoted number of the paper.
 
     python -m polyshear.paper [--preset quick|paper|ensemble] [--figure NAME ...] [--out DIR]
-                              [--set KEY=VALUE ...] [--scheduler ADDRESS] [--list]
+                              [--set KEY=VALUE ...] [--scheduler ADDRESS | --cluster KIND --jobs N] [--list]
     polyshear paper ...       (the same, as a subcommand of the polyshear command)
 
-Simulations and analyses run on a dask.distributed cluster (``--scheduler ADDRESS``) or
+Simulations and analyses run on a dask.distributed cluster (``--scheduler ADDRESS``), on
+batch jobs of an HPC system (``--cluster slurm --jobs N``, `polyshear.paper.jobqueue`) or
 on a local one (2 worker processes, 1 thread each); every step is cached under
 ``<out>/cache`` by its parameters, so a second run recomputes nothing. Bad input (an
 unknown figure, preset or key, a bad value, an unwritable folder) is one line on stderr,
@@ -45,6 +46,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override one preset parameter (repeatable; see --list for the keys)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="address of a running dask scheduler")
+    p.add_argument("--cluster", default=None, metavar="KIND",
+                   help="run on an HPC batch system through dask-jobqueue: slurm, pbs, sge, lsf, htcondor, oar, moab "
+                        "(local: the same machinery with local processes); needs polyshear[cluster]")
+    p.add_argument("--jobs", type=int, default=2, help="batch jobs (one single-threaded worker each) for --cluster "
+                                                       "(default 2)")
+    p.add_argument("--cluster-option", dest="cluster_options", action="append", default=[], metavar="KEY=VALUE",
+                   help="a dask-jobqueue cluster argument for --cluster, e.g. memory=8GiB, walltime=04:00:00, "
+                        "account=NAME, queue=NAME (repeatable)")
     p.add_argument("--list", action="store_true", help="print figures, their requirements and the settings, then exit")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -77,16 +86,24 @@ def writable_folder(out: Path) -> Path:
 
 
 def run(args) -> int:
-    from polyshear.paper import catalog, make, paths, presets, scheduler, steps
+    from polyshear.paper import catalog, jobqueue, make, paths, presets, scheduler, steps
 
     settings = presets.resolve(args.preset, args.overrides)
     selected = catalog.select(args.figure)
     plans = make.plan(selected, settings)  # builds and validates every step before anything runs
+    if args.scheduler and args.cluster:
+        raise InputError("--scheduler and --cluster exclude each other: give one")
+    cluster_options = jobqueue.parse_options(args.cluster_options) if args.cluster else None
     if args.list:
         print(steps.describe(selected, plans, settings))
+        if args.cluster:
+            print(f"\none batch job of --cluster {args.cluster} (x {args.jobs}):\n"
+                  + jobqueue.job_script(args.cluster, cluster_options))
         return 0
     out = check_folder(args.out or paths.default_out())
-    with scheduler.open_client(args.scheduler) as client:
+    opened = jobqueue.open_client(args.cluster, args.jobs, cluster_options) if args.cluster else \
+        scheduler.open_client(args.scheduler)
+    with opened as client:
         layout = paths.Layout(writable_folder(out))
         summary = make.make(settings, selected, layout, client=client, progress=not args.no_progress)
     r = summary.report
