@@ -18,8 +18,8 @@ TINY = ["n=150", "strain=0.3", "strain_rate=1e-2", "transient=0.1", "r_max=8", "
 
 
 def paper(*args):
-    return subprocess.run([sys.executable, "-m", "polyshear.paper", *args], capture_output=True, text=True,
-                          timeout=300)
+    return subprocess.run([sys.executable, "-m", "polyshear.paper", *args], check=False, capture_output=True,
+                          text=True, timeout=300)
 
 
 def test_parse_options_defaults_lists_and_numbers():

@@ -86,7 +86,15 @@ def writable_folder(out: Path) -> Path:
 
 
 def run(args) -> int:
-    from polyshear.paper import catalog, jobqueue, make, paths, presets, scheduler, steps
+    from polyshear.paper import (
+        catalog,
+        jobqueue,
+        make,
+        paths,
+        presets,
+        scheduler,
+        steps,
+    )
 
     settings = presets.resolve(args.preset, args.overrides)
     selected = catalog.select(args.figure)
