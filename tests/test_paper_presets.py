@@ -65,3 +65,21 @@ def test_every_key_is_overridable():
         value = getattr(s, f.name)
         text = ",".join(map(str, value)) if isinstance(value, tuple) else str(value)
         assert getattr(presets.resolve("quick", [f"{f.name}={text}"]), f.name) == value
+
+
+@pytest.mark.parametrize("box", [90.0, 100.0, 150.0])
+def test_box_length_gives_every_system_that_box(box):
+    """The paper's "L/⟨R⟩ = 100 constant": N follows per system, the expected box is L."""
+    s = presets.resolve("paper", [f"box_length={box:g}"])
+    ns = set()
+    for name in presets.SYSTEMS:
+        spec = s.spec(name)
+        ns.add(spec.n)
+        assert abs(presets.expected_box(spec) / box - 1) < 1.0 / spec.n  # one disk's rounding at most
+    assert len(ns) == len(presets.SYSTEMS)  # N differs between the distributions
+    assert s.spec("alpha10", n=5000).n == 5000  # an explicit n (the trade study's) still wins
+
+
+def test_box_length_negative_refused():
+    with pytest.raises(InputError, match="box_length"):
+        presets.resolve("paper", ["box_length=-1"])

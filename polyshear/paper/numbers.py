@@ -229,6 +229,16 @@ def needs(settings):
     return need_results(*ALL_SYSTEMS)
 
 
+
+def runs_size(s) -> str:
+    """How the systems' sizes were chosen: fixed N, or one box side L with N per system."""
+    if getattr(s, "box_length", 0) > 0:
+        from polyshear.paper import presets
+
+        ns = ", ".join(f"{presets.SYSTEMS[k].label} {s.spec(k).n}" for k in presets.SYSTEMS)
+        return f"L = {s.box_length:g} ⟨R⟩ for every system (N: {ns})"
+    return f"N = {s.n} (bidisperse {s.n_bidisperse})"
+
 def draw(results, settings, layout, provenance) -> list:
     """Write numbers.json and numbers.md (the paper's quoted numbers beside ours)."""
     from polyshear.paper import cache
@@ -257,7 +267,7 @@ def draw(results, settings, layout, provenance) -> list:
             fmt(f["distribution"], 2, percent=True), paper_value("fraction_above", name, percent=True)]) + " |")
     s = settings
     header = (f"# Quoted numbers, preset `{s.preset}`\n\n"
-              f"Runs: N = {s.n} (bidisperse {s.n_bidisperse}), φ = {s.phi}, γ̇ = {s.strain_rate:g}, strain "
+              f"Runs: {runs_size(s)}, φ = {s.phi}, γ̇ = {s.strain_rate:g}, strain "
               f"{s.transient:g}–{s.strain:g}, dt = {s.dt:g}, {s.dissipation} dissipation, {s.contact_law} law, "
               f"seeds {s.seed}… ({s.seeds} per system, {s.seeds_broadest or s.seeds} at α = 10), source {s.source}; "
               f"windows Δγ = {s.window:g}, far field R_i + {s.far_offset:g} ≤ r ≤ {s.r_max:g}. Errors: between runs "

@@ -7,6 +7,8 @@ parses each value with the type of its default, refuses unknown keys and bad val
 
 Setting ``n`` without ``n_bidisperse`` scales the bidisperse system with it
 (N_bi = round(N × 3098 / 2500), the paper's ratio, which keeps the two boxes the same size).
+``box_length=100`` instead gives every system the same box side, as the paper does
+("we keep L/⟨R⟩ = 100 constant"), and N follows from φ and each distribution's ⟨R²⟩.
 """
 
 from __future__ import annotations
@@ -62,6 +64,9 @@ class Settings:
     # simulation (defaults: SimulationSpec's, which are the paper's)
     n: int = _SPEC_DEFAULTS.n
     n_bidisperse: int = 3098
+    # > 0: every system gets this box side (in ⟨R⟩) and N follows from φ and its ⟨R²⟩, the
+    # paper's "we keep L/⟨R⟩ = 100 constant"; 0: N fixed (n, n_bidisperse) and L follows
+    box_length: float = 0.0
     phi: float = _SPEC_DEFAULTS.phi
     strain_rate: float = _SPEC_DEFAULTS.strain_rate
     strain: float = _SPEC_DEFAULTS.strain
@@ -103,6 +108,8 @@ class Settings:
         kwargs = {k: getattr(self, k) for k in _SPEC_KEYS}
         if system.distribution == "bidisperse":
             kwargs["n"] = self.n_bidisperse
+        if self.box_length > 0:
+            kwargs["n"] = n_for_box(system.distribution, system.alpha, self.box_length, self.phi)
         kwargs.update(changes)
         return SimulationSpec(distribution=system.distribution, alpha=system.alpha, **kwargs)
 
@@ -194,6 +201,8 @@ def validate(s: Settings) -> None:
     for name in ("window", "r_max", "far_offset", "field_extent", "field_bin", "radial_bin"):
         if getattr(s, name) <= 0:
             raise InputError(f"{name} must be > 0 (got {getattr(s, name)})")
+    if s.box_length < 0:
+        raise InputError(f"box_length must be >= 0 (0: N fixed) (got {s.box_length})")
     if s.seeds_broadest < 0:
         raise InputError(f"seeds_broadest must be >= 0 (got {s.seeds_broadest})")
     for name in ("angular_bins", "size_bins", "trade_seeds", "n_blocks", "paired_windows", "seeds"):
@@ -220,6 +229,13 @@ def validate(s: Settings) -> None:
         s.spec(BROADEST, dt=dt)
     if s.paired_windows < 2:
         raise InputError(f"paired_windows must be >= 2 (got {s.paired_windows})")
+
+
+def n_for_box(distribution: str, alpha: float, box_length: float, phi: float) -> int:
+    """Disks that fill a box of side ``box_length`` (⟨R⟩) to ``phi`` at the distribution's ⟨R²⟩
+    (the inverse of `expected_box`; a sample's box differs by its own ⟨R²⟩, a few per cent at most)."""
+    mean_r2 = sizes.moments(distribution, alpha)["mean_r2"]
+    return max(1, round(phi * box_length**2 / (math.pi * mean_r2)))
 
 
 def expected_box(spec: SimulationSpec) -> float:
