@@ -8,11 +8,11 @@ from __future__ import annotations
 
 from polyshear.errors import InputError
 from polyshear.paper import numbers, trade
-from polyshear.paper.figures import d2min, fig1a, fig1b, fig2a, fig2b, fig3, fig4a, fig4b
+from polyshear.paper.figures import d2min, fig1a, fig1b, fig2a, fig2b, fig3, fig4a, fig4b, fig5
 from polyshear.paper.scenes import Scene
 
 ALL: tuple[Scene, ...] = (fig1a.SCENE, fig1b.SCENE, fig2a.SCENE, fig2b.SCENE, fig3.SCENE, fig4a.SCENE, fig4b.SCENE,
-                          d2min.SCENE, numbers.SCENE, trade.SCENE)
+                          fig5.SCENE, d2min.SCENE, numbers.SCENE, trade.SCENE)
 
 
 def registry() -> dict[str, Scene]:

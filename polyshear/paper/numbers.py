@@ -208,6 +208,8 @@ def claims(systems: dict) -> list[dict]:
         _against("R* = 1.7 at alpha = 10", PAPER["r_star"]["alpha10"], get("alpha10", "r_star")),
         _against("39 % of disks above R* for the narrowest distribution (alpha = 2)",
                  PAPER["fraction_above"]["alpha2"], get("alpha2", "fraction_above_r_star", "sampled")),
+        _against("39 % of disks above R* for the narrowest distribution, read as alpha = 3",
+                 PAPER["fraction_above"]["alpha2"], get("alpha3", "fraction_above_r_star", "sampled")),
         _against("9 % of disks above R* for the broadest distribution (alpha = 10)",
                  PAPER["fraction_above"]["alpha10"], get("alpha10", "fraction_above_r_star", "sampled")),
         _growth(systems),
@@ -215,7 +217,7 @@ def claims(systems: dict) -> list[dict]:
 
 
 def _claim_row(c: dict) -> str:
-    ours = "—" if c["ours"] is None else value_error(c["ours"], c["uncertainty"])
+    ours = "—" if c["ours"] is None else c["ours"] if isinstance(c["ours"], str) else value_error(c["ours"], c["uncertainty"])
     kind = c["error"] or "—"
     if kind.startswith(WITHIN_ONLY):
         kind = WITHIN_ONLY
@@ -224,9 +226,11 @@ def _claim_row(c: dict) -> str:
 
 
 def needs(settings):
+    from polyshear.paper import energy, steps
     from polyshear.paper.figures.common import ALL_SYSTEMS, need_results
 
-    return need_results(*ALL_SYSTEMS)
+    return {**{n.name: steps.request(n, settings) for n in need_results(*ALL_SYSTEMS)},
+            **energy.needs(settings, ALL_SYSTEMS)}
 
 
 
@@ -241,17 +245,21 @@ def runs_size(s) -> str:
 
 def draw(results, settings, layout, provenance) -> list:
     """Write numbers.json and numbers.md (the paper's quoted numbers beside ours)."""
-    from polyshear.paper import cache
+    from polyshear.paper import cache, energy_numbers
     from polyshear.paper.presets import SYSTEMS
 
     systems = {}
     for name, result in results.items():
+        if name not in SYSTEMS:
+            continue  # the energy steps (energy_numbers)
         entry = system_numbers(result.data)
         entry["paper"] = {q: PAPER[q].get(name) for q in PAPER}
         sim = [s for s in _closure(result.step) if s.kind in ("simulate", "synthetic")][0]
         entry["run"] = dict(sim.params, source=sim.kind, step=result.step.key)
         systems[name] = entry
-    verdicts = claims(systems)
+    for name, entry in systems.items():
+        entry["energy"] = energy_numbers.system_energy(results, name)
+    verdicts = claims(systems) + energy_numbers.claims(systems)
     doc = dict(provenance, systems=systems, claims=verdicts,
                paper_notes=__doc__.split("The paper's values: ")[1].split("``claims``")[0].strip())
     cache.write_json(layout.numbers_json, doc)
@@ -275,8 +283,8 @@ def draw(results, settings, layout, provenance) -> list:
               f"{s.n_blocks} strain blocks, marked \"within-run error only\" (δ: bootstrap over disks).\n\n")
     claim_rows = ["| claim of the paper | paper | ours | error | (ours − paper)/σ | verdict |", "|---|---|---|---|---|---|",
                   *map(_claim_row, verdicts)]
-    cache.write_text(layout.numbers_md, header + "\n".join(rows) + "\n\n## The paper's claims\n\n"
-                     + "\n".join(claim_rows) + "\n")
+    cache.write_text(layout.numbers_md, header + "\n".join(rows) + "\n\n" + energy_numbers.table(systems, settings)
+                     + "\n\n## The paper's claims\n\n" + "\n".join(claim_rows) + "\n")
     return [layout.numbers_json, layout.numbers_md]
 
 

@@ -91,6 +91,13 @@ class Settings:
     angular_bins: int = 36          # angular bins of the polar fields
     size_bins: int = 12             # radius bins of the per-size curves (log-spaced)
     n_blocks: int = 10              # strain blocks of the jackknife errors
+    # energy (polyshear.paper.energy, Fig. 5): φ_c from jamming_seeds packings of jamming_n
+    # disks; the second set of runs at φ = φ_c + jamming_distance (0.075: the paper's 0.93
+    # minus the middle of its quoted φ_c = 0.84-0.86); per-disk dissipation on disk_frames frames
+    jamming_n: int = 1024
+    jamming_seeds: int = 4
+    jamming_distance: float = 0.075
+    disk_frames: int = 20
     # trade study (α = 10): one knob at a time around the preset's own setting
     trade_dt: tuple = (0.05, 0.1, 0.2, 0.4)
     trade_n: tuple = (1700, 2500, 5000)
@@ -136,7 +143,7 @@ PRESETS = {
     # all figures in a few minutes on 2 cores: small boxes, a faster (still slow) rate,
     # short runs; r_max limited by the half box side
     "quick": Settings(
-        preset="quick", n=800, n_bidisperse=991, strain_rate=1e-3, strain=2.2, transient=0.2,
+        preset="quick", n=800, n_bidisperse=991, jamming_n=256, strain_rate=1e-3, strain=2.2, transient=0.2,
         r_max=20.0, far_offset=6.0, field_extent=8.0, size_bins=10,
         trade_dt=(0.05, 0.1, 0.2, 0.4), trade_n=(450, 800, 1600), trade_strain=(1.2, 2.2, 4.2),
         trade_tolerance=(1e-8, 1e-6, 1e-4, 1e-3), trade_seeds=3,
@@ -201,6 +208,11 @@ def validate(s: Settings) -> None:
     for name in ("window", "r_max", "far_offset", "field_extent", "field_bin", "radial_bin"):
         if getattr(s, name) <= 0:
             raise InputError(f"{name} must be > 0 (got {getattr(s, name)})")
+    if not 0 < s.jamming_distance < 0.12:
+        raise InputError(f"jamming_distance must be in (0, 0.12) (φ_c + it stays below 1; got {s.jamming_distance})")
+    for name, low in (("jamming_n", 16), ("jamming_seeds", 1), ("disk_frames", 2)):
+        if getattr(s, name) < low:
+            raise InputError(f"{name} must be >= {low} (got {getattr(s, name)})")
     if s.box_length < 0:
         raise InputError(f"box_length must be >= 0 (0: N fixed) (got {s.box_length})")
     if s.seeds_broadest < 0:
