@@ -11,6 +11,7 @@ every other, `polyshear.paper.pipeline`):
   ``jamming_seeds`` packings of ``jamming_n`` disks; φ_c per seed, mean and between-run error.
 - ``simulate_above_jamming`` (NetCDF) → a run of the system's spec with φ = mean φ_c of
   its ``jamming`` input + ``distance``; every other parameter as the figures' runs.
+  With ``source=synthetic`` (no physics) neither this nor ``jamming`` is built.
 - ``dissipation`` (JSON) → one trajectory's mean input power and dissipation (contact and
   background drag) per disk and per unit area, with block-jackknife within-run errors
   over ``n_blocks`` strain blocks of frames, and the dissipation per disk versus R
@@ -55,7 +56,6 @@ def above_jamming(settings, system: str, seed: int) -> Step:
     params = settings.spec(system, seed=int(seed)).to_attrs()
     params.pop("phi")
     params["distance"] = float(settings.jamming_distance)
-    params["source"] = settings.source
     label = f"{system} phi=phi_c+{settings.jamming_distance:g} seed={seed}"
     return Step.make("simulate_above_jamming", params, (jamming(settings, system),), label=label)
 
@@ -71,11 +71,14 @@ def needs(settings, systems) -> dict[str, Step]:
     """Named steps: ``SYSTEM/phi_c``, and ``SYSTEM/fixed_phi/SEED`` and
     ``SYSTEM/fixed_distance/SEED`` (dissipation records) for every seed of the system."""
     out = {}
+    physics = settings.source != "synthetic"  # synthetic runs have no energy: no φ_c, no second runs
     for system in systems:
-        out[f"{system}/phi_c"] = jamming(settings, system)
+        if physics:
+            out[f"{system}/phi_c"] = jamming(settings, system)
         for seed in settings.run_seeds(system):
             out[f"{system}/fixed_phi/{seed}"] = dissipation(settings, simulation(settings, system, seed=seed))
-            out[f"{system}/fixed_distance/{seed}"] = dissipation(settings, above_jamming(settings, system, seed))
+            if physics:
+                out[f"{system}/fixed_distance/{seed}"] = dissipation(settings, above_jamming(settings, system, seed))
     return out
 
 
@@ -103,12 +106,7 @@ def above_jamming_step(params, inputs, out):
 
     phi_c = float(cache.read_json(inputs[0])["mean"])
     spec = dict(params, phi=round(phi_c + float(params["distance"]), 6))
-    source = spec.pop("source")
     spec.pop("distance")
-    if source == "synthetic":
-        from polyshear.paper.steps import synthetic
-
-        return synthetic(SimulationSpec(**spec).to_attrs(), [], out) | dict(phi=spec["phi"])
     from polyshear.paper.steps import simulate
 
     return simulate(SimulationSpec(**spec).to_attrs(), [], out) | dict(phi=spec["phi"])

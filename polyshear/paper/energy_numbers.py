@@ -27,6 +27,10 @@ def _records(results, system: str, which: str) -> list[dict]:
 
 def system_energy(results, system: str) -> dict:
     """φ_c and the dissipation rates of one system from the energy steps' records."""
+    if f"{system}/phi_c" not in results:  # a synthetic source: no physics, nothing measured
+        none = dict(value=None, uncertainty=None, error="not measured", n_runs=0, reason="synthetic source")
+        return dict(phi_c=none, **{w: dict(per_area=none, per_disk=none, drag_share=None, by_radius=None)
+                                   for w in ("fixed_phi", "fixed_distance")})
     jam = results[f"{system}/phi_c"].data
     phi_c = dict(value=jam["mean"], uncertainty=jam["error"], error=jam["error_kind"] + f" ({len(jam['seeds'])})",
                  n_disks=jam["n"], per_seed=jam["phi_c"], paper=list(PAPER_PHI_C))
@@ -76,7 +80,8 @@ def claims(systems: dict) -> list[dict]:
         verdict = (f"lower: {-z:.1f} standard errors below ({100 * rel:+.1f} %)" if z < -CONFIRM_SIGMAS else
                    f"not lower: {z:+.1f} standard errors ({100 * rel:+.1f} %)")
         out.append(dict(row, sigmas=z, verdict=verdict))
-    inside = [(name, e["energy"]["phi_c"]) for name, e in systems.items() if e.get("energy")]
+    inside = [(name, e["energy"]["phi_c"]) for name, e in systems.items()
+              if e.get("energy") and e["energy"]["phi_c"]["value"] is not None]
     outside = [n for n, p in inside if not (PAPER_PHI_C[0] - CONFIRM_SIGMAS * (p["uncertainty"] or 0) <= p["value"]
                                             <= PAPER_PHI_C[1] + CONFIRM_SIGMAS * (p["uncertainty"] or 0))]
     values = [p["value"] for _, p in inside]

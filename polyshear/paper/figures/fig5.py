@@ -57,11 +57,16 @@ def draw(results, settings):
     if kinds:
         ax.set_title("errors: " + " / ".join(sorted(kinds)), fontsize=7)
     bx.set_xscale("log")
-    bx.set_yscale("log")
+    if bx.get_legend_handles_labels()[0]:
+        bx.set_yscale("log")
     common.log_radius_axis(bx)
     bx.set_xlabel("R / ⟨R⟩")
     bx.set_ylabel("dissipation per disk [k⟨R⟩/τ]")
-    bx.legend(loc="lower left", fontsize=6, ncol=2)
+    if bx.get_legend_handles_labels()[0]:
+        bx.legend(loc="lower left", fontsize=6, ncol=2)
+    else:  # a synthetic source has no energy variables
+        for a in (ax, bx):
+            a.text(0.5, 0.5, "no energy data in these runs", transform=a.transAxes, ha="center", fontsize=7)
     return fig
 
 
