@@ -129,7 +129,10 @@ def dissipation_step(params, inputs, out):
         cache.write_json(out, dict(unstable=reason, note=f"unstable run: {reason}"))
         return dict(unstable=reason)
     from polyshear.analysis.pipeline import shared_radius_edges
-    from polyshear.disk_dissipation import disk_dissipation_by_radius, frame_disk_dissipation
+    from polyshear.disk_dissipation import (
+        disk_dissipation_by_radius,
+        frame_disk_dissipation,
+    )
 
     with _open(inputs[0]) as ds:
         a = ds.attrs

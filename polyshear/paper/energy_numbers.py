@@ -63,8 +63,8 @@ def claims(systems: dict) -> list[dict]:
     """The energy claims (module docstring), in the rows of `polyshear.paper.numbers.claims`."""
     out = []
     broad, narrow = systems.get("alpha10", {}).get("energy"), systems.get("alpha2", {}).get("energy")
-    for which, text in (("fixed_phi", "broadest (alpha = 10) dissipates less per area than the narrowest "
-                                      "(alpha = 2) at the paper's phi"),
+    for which, text in (("fixed_phi", ("broadest (alpha = 10) dissipates less per area than the narrowest "
+                                       "(alpha = 2) at the paper's phi")),
                         ("fixed_distance", "... and at equal phi - phi_c (what the distance to jamming leaves)")):
         if broad is None or narrow is None:
             out.append(dict(claim=text, paper="lower", ours=None, uncertainty=None, error=None, sigmas=None,
@@ -106,9 +106,10 @@ def _fmt(m: dict | None, scale: float = 1.0, digits: int = 3) -> str:
 def table(systems: dict, settings) -> str:
     """The Markdown section of the energy numbers."""
     rows = ["## Jamming point and dissipation rate\n",
-            f"φ_c: {settings.jamming_seeds} packings of N = {settings.jamming_n} per system (`polyshear.jamming`; "
-            f"paper: 0.84–0.86). Dissipation rate per unit area (contact + background drag, k/τ, ×10⁻⁶) at the runs' "
-            f"φ and at φ = φ_c + {settings.jamming_distance:g}; drag share of the dissipation at the runs' φ.\n",
+            (f"φ_c: {settings.jamming_seeds} packings of N = {settings.jamming_n} per system (`polyshear.jamming`; "
+             f"paper: 0.84–0.86). Dissipation rate per unit area (contact + background drag, k/τ, ×10⁻⁶) at the runs' "
+             f"φ and at φ = φ_c + {settings.jamming_distance:g}; drag share of the dissipation at the runs' φ "
+             f"(mean-field: all of it is the drag against the affine flow).\n"),
             "| system | φ_c | D per area, φ = " + f"{settings.phi:g}" + " | D per area, φ_c + "
             + f"{settings.jamming_distance:g}" + " | drag share |", "|---|---|---|---|---|"]
     from polyshear.paper.presets import SYSTEMS

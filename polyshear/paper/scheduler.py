@@ -20,6 +20,7 @@ import contextlib
 import logging
 import socket
 import struct
+import sys
 import threading
 import time
 from urllib.parse import urlsplit
@@ -27,6 +28,7 @@ from urllib.parse import urlsplit
 from polyshear.errors import InputError
 
 DEADLINE = 15.0  # seconds, from the first probe to a connected client
+LOCAL_WORKERS = 2  # worker processes of the local cluster, one thread each
 CONNECT = 3.0
 ANSWER = 5.0
 _GREETING_LIMIT = 1 << 20  # a dask handshake is ~100 bytes
@@ -117,6 +119,59 @@ def open_client(scheduler: str | None):
         with connect(scheduler, deadline) as client:
             yield client
         return
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
+    with LocalCluster(n_workers=LOCAL_WORKERS, threads_per_worker=1, processes=True, dashboard_address=":0",
                       silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
-        yield client
+        keeper = WorkerKeeper(cluster, LOCAL_WORKERS)
+        keeper.start()
+        try:
+            yield client
+        finally:
+            keeper.halt()
+
+
+class WorkerKeeper(threading.Thread):
+    """Keeps a local cluster at ``n`` workers: replaces a worker whose nanny gave up.
+
+    A nanny restarts its worker process when the process dies, but if the new process
+    dies too while it starts (killed right after it connected; measured: the nanny closes
+    and the cluster stays one worker short for good), the nanny closes, and with every
+    nanny closed a run waits for ever. Every ``every`` seconds a closed or failed nanny's
+    slot is given to a new worker (`SpecCluster.scale`), with one line on stderr.
+    """
+
+    def __init__(self, cluster, n: int, every: float = 2.0, grace: float = 60.0):
+        super().__init__(name="polyshear-worker-keeper", daemon=True)
+        self.cluster, self.n, self.every, self.grace = cluster, int(n), float(every), float(grace)
+        self.done, self.replaced = threading.Event(), 0
+
+    def run(self):
+        from distributed.core import Status
+
+        gone = (Status.closed, Status.failed, Status.closing)
+        missing_before: set = set()
+        while not self.done.wait(self.every):
+            workers = dict(self.cluster.workers)
+            # a nanny that gave up is closed, then dropped from ``workers`` while its slot
+            # stays in ``worker_spec``; a slot missing at two checks in a row is not starting
+            missing = (set(self.cluster.worker_spec) - set(workers)) | {n for n, w in workers.items() if w.status in gone}
+            lost, missing_before = missing & missing_before, missing
+            if not lost or self.done.is_set():
+                continue
+            self.replaced += len(lost)
+            print(f"polyshear.paper: {len(lost)} dask worker(s) could not be restarted after their process died; "
+                  f"starting new ones", file=sys.stderr, flush=True)
+            self.cluster.loop.add_callback(self._replace, sorted(lost, key=str))
+            # a new worker takes seconds to start (~10 s on a loaded machine): leave it that long
+            self.done.wait(self.grace)
+            missing_before = set()
+
+    def _replace(self, lost):
+        if self.done.is_set():
+            return
+        for name in lost:
+            self.cluster.worker_spec.pop(name, None)
+        self.cluster.scale(self.n)  # new slots for the dropped ones; SpecCluster starts them
+
+    def halt(self):
+        self.done.set()
+        self.join(timeout=self.every + 1.0)  # it wakes at once: every wait is on ``done``
