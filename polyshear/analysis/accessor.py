@@ -5,6 +5,10 @@
     na = ds.polyshear.nonaffine(window=0.01)
     res = ds.polyshear.analyze(reference_ranges=((2.0, 2.8),))
     ds.polyshear.to_gsd("run.gsd")
+    res.polyshear.plot_msd()          # on a results Dataset: the paper's panels (polyshear.plots)
+
+The trajectory methods need a trajectory, the ``plot_*`` methods a results Dataset (its
+``schema`` attribute says which); the other kind is refused with `polyshear.InputError`.
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ from polyshear.analysis import run as _run
 from polyshear.analysis import d2min as _d2min
 from polyshear.analysis import nonaffine as _nonaffine
 from polyshear import export as _export
+from polyshear import plots as _plots
 
 
 @xr.register_dataset_accessor("polyshear")
@@ -121,3 +126,78 @@ class PolyshearAccessor:
             "angstrom" and "picosecond" (docs/export.md, `polyshear.export.amber_format`).
         """
         return _export.to_amber(self._ds, path, overwrite=overwrite, unwrapped=unwrapped, source=source)
+
+    def plot_msd(self, ax=None, var="msd", log=True, label=None, **kwargs):
+        """⟨Δr²_NA⟩ versus the bins' mean radius with error bars (paper Fig. 2a; `polyshear.plots.plot_msd`).
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Where to draw (default: a new figure).
+        var : str
+            ``"msd"`` or ``"d2min"`` (any radius-bin variable with an ``_error``).
+        log : bool
+            Logarithmic axes, as in the paper.
+        label : str, optional
+            Legend entry (default: the number of runs and the kind of error bars).
+        **kwargs
+            Passed to `matplotlib.axes.Axes.errorbar`.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            ``ax``. Between-run error bars where the results hold finite
+            ``{var}_error_between_runs`` (3 or more runs pooled), else within-run ones.
+            A trajectory is refused (`polyshear.InputError`).
+        """
+        return _plots.plot_msd(self._ds, ax=ax, var=var, log=log, label=label, **kwargs)
+
+    def plot_flow(self, reference=None, ax=None, kind="arrows", max_arrows=_plots.MAX_ARROWS, shown_r=None,
+                  colorbar=True):
+        """The mean nonaffine flow around one reference range (paper Figs. 2b, 3; `polyshear.plots.plot_flow`).
+
+        Parameters
+        ----------
+        reference : str, float, (float, float) or None
+            The range's label (``"2-2.8"``), lower edge, (lower, upper), or None for the first.
+        ax : matplotlib.axes.Axes, optional
+            Where to draw (default: a new figure).
+        kind : {"arrows", "radial"}
+            The vector field ⟨Δr_NA⟩(x, y) as arrows, or its radial component ⟨Δr_NA·r̂⟩(r, θ)
+            as a colour map.
+        max_arrows : int or None
+            Arrows per side at most (bins merged 2×2, count-weighted); None keeps every bin.
+        shown_r : float, optional
+            Radial map: the largest distance drawn (default: all).
+        colorbar : bool
+            Add a colour bar.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            ``ax``, the mean reference disk drawn at the origin. A trajectory is refused.
+        """
+        return _plots.plot_flow(self._ds, reference=reference, ax=ax, kind=kind, max_arrows=max_arrows,
+                                shown_r=shown_r, colorbar=colorbar)
+
+    def plot_a2(self, ax=None, fit=True, label=None, **kwargs):
+        """Far-field ⟨A₂⟩ versus R with the quadratic fit and R* (paper Fig. 4b; `polyshear.plots.plot_a2`).
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Where to draw (default: a new figure).
+        fit : bool
+            Draw the fit and mark R* where it exists.
+        label : str, optional
+            Legend entry (default: the number of runs and the kind of error bars).
+        **kwargs
+            Passed to `matplotlib.axes.Axes.errorbar`.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            ``ax``. Error bars between runs where the results hold them, else within runs.
+            A trajectory is refused (`polyshear.InputError`).
+        """
+        return _plots.plot_a2(self._ds, ax=ax, fit=fit, label=label, **kwargs)

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-from matplotlib.patches import Circle
 
+from polyshear import plots
 from polyshear.paper import style
 from polyshear.paper.presets import SYSTEMS
 from polyshear.paper.scenes import Need
@@ -27,26 +27,23 @@ def reference_index(res, lower: float | None = None, which: int | None = None) -
 
 
 def error_bars(res, var: str) -> tuple[np.ndarray, str]:
-    """(error of ``var``, "between-run" or "within-run"): the between-run error of a pool of
-    3 or more runs where it exists, else the block-jackknife error ``{var}_error``."""
-    between = res.get(f"{var}_error_between_runs")
-    if between is not None and np.isfinite(between.values).any():
-        return np.asarray(between.values, dtype=float), "between-run"
-    return np.asarray(res[f"{var}_error"].values, dtype=float), "within-run"
+    """(error of ``var``, "between-run" or "within-run"): `polyshear.plots.error_bars`."""
+    return plots.error_bars(res, var)
 
 
-def errorbar_curve(ax, res, var: str, system: str, **kwargs):
-    """``var`` versus the bins' mean radius with its error (`error_bars`), in the system's colour."""
-    x = res["radius_mean"].values
-    y = res[var].values
-    err = error_bars(res, var)[0]
-    ok = np.isfinite(x) & np.isfinite(y)
+def system_style(system: str, **kwargs) -> dict:
+    """Colour, marker and legend label of ``system`` (Fig. 2a's), updated by ``kwargs``."""
     kw = dict(color=style.COLORS[system], marker=style.MARKERS[system], linestyle="-",
               label=SYSTEMS[system].label)
     if system == "bidisperse":
         kw.update(linestyle="none", markerfacecolor="none", markersize=5)
     kw.update(kwargs)
-    return ax.errorbar(x[ok], y[ok], yerr=np.where(np.isfinite(err[ok]), err[ok], 0.0), **kw)
+    return kw
+
+
+def errorbar_curve(ax, res, var: str, system: str, **kwargs):
+    """``var`` versus the bins' mean radius with its error (`polyshear.plots.plot_msd`), in the system's colour."""
+    return plots.plot_msd(res, ax=ax, var=var, **system_style(system, **kwargs))
 
 
 def log_radius_axis(ax):
@@ -59,15 +56,9 @@ def log_radius_axis(ax):
     ax.set_xticks([t for t in (0.5, 1, 2, 3, 5) if ax.get_xlim()[0] <= t <= ax.get_xlim()[1]])
 
 
-def reference_disk(ax, radius: float, **kwargs):
-    kw = dict(facecolor="0.85", edgecolor="0.3", linewidth=0.6, zorder=3)
-    kw.update(kwargs)
-    ax.add_patch(Circle((0.0, 0.0), radius, **kw))
-
-
 def around_reference(ax, radius: float, lower: float, upper: float):
     """Square axes centred on a reference disk of ``radius`` drawn at the origin."""
-    reference_disk(ax, radius)
+    plots.reference_disk(ax, radius)
     ax.set_aspect("equal")
     ax.set_xlim(lower, upper)
     ax.set_ylim(lower, upper)

@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-import numpy as np
-
+from polyshear import plots
 from polyshear.paper import style
 from polyshear.paper.figures import common
 from polyshear.paper.presets import BROADEST
@@ -35,23 +34,8 @@ def draw(results, settings):
         if k is None:
             common.no_data(ax, f"{title}: no reference disks in this run")
             continue
-        r_e = np.concatenate([res["r_lower"].values, res["r_upper"].values[-1:]])
-        t_e = np.concatenate([res["theta_lower"].values, res["theta_upper"].values[-1:]])
-        keep = r_e <= SHOWN_R + 1e-9
-        r_e = r_e[keep]
-        field = res["radial_flow"].values[k][: r_e.size - 1]
-        R, T = np.meshgrid(r_e, t_e, indexing="ij")
-        lim = np.nanpercentile(np.abs(field), 98) if np.isfinite(field).any() else 1.0
-        mesh = ax.pcolormesh(R * np.cos(T), R * np.sin(T), np.ma.masked_invalid(field), cmap=style.DIVERGING,
-                             vmin=-lim, vmax=lim, shading="flat", rasterized=True)
-        fig.colorbar(mesh, ax=ax, shrink=0.85, label="⟨Δr_NA·r̂⟩ / ⟨R⟩", format="%.1e")
-        common.reference_disk(ax, float(res["reference_radius_mean"].values[k]), facecolor="none")
-        ax.set_aspect("equal")
-        ax.set_xlim(-r_e[-1], r_e[-1])
-        ax.set_ylim(-r_e[-1], r_e[-1])
+        plots.plot_flow(res, str(res["reference"].values[k]), ax=ax, kind="radial", shown_r=SHOWN_R)
         ax.set_title(f"{title}\n({int(res['reference_disk_count'][k])} reference disks)")
-        ax.set_xlabel("x / ⟨R⟩")
-        ax.set_ylabel("y / ⟨R⟩")
     fig.tight_layout()
     return fig
 

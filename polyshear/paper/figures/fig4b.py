@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from polyshear import plots
 from polyshear.paper import style
 from polyshear.paper.figures import common
 from polyshear.paper.presets import SYSTEMS
@@ -28,19 +29,14 @@ def draw(results, settings):
     drawn = []  # points, error bars and fit curves, sampled: what the inset must not hide
     for system in MAIN:
         res = results[system].data
-        common.errorbar_curve(ax, res, "a2_far", system, linestyle="none")
+        plots.plot_a2(res, ax=ax, **common.system_style(system, linestyle="none"))
         r, a2 = res["radius_mean"].values, res["a2_far"].values
         err = np.nan_to_num(common.error_bars(res, "a2_far")[0])
         drawn += [(x, y + s) for x, y, e in zip(r, a2, err) for s in np.linspace(-e, e, 9) if np.isfinite(x + y)]
         coef = res["rstar_fit_coefficients"].values
         if np.all(np.isfinite(coef)) and np.isfinite(r).sum() >= 2:
             grid = np.linspace(np.nanmin(r), np.nanmax(r), 100)
-            ax.plot(grid, np.polyval(coef, grid), color=style.COLORS[system], linewidth=0.8)
             drawn += list(zip(grid, np.polyval(coef, grid)))
-        rstar = float(res["rstar"])
-        if np.isfinite(rstar):
-            ax.plot([rstar], [0.0], marker="|", markersize=9, color=style.COLORS[system])
-    ax.axhline(0, color="0.5", linewidth=0.5)
     common.log_radius_axis(ax)
     ax.set_xlabel("R / ⟨R⟩")
     ax.set_ylabel("⟨A₂,far⟩ / ⟨R⟩")
