@@ -86,6 +86,16 @@ def _label(res, var: str) -> str:
     return f"{_runs(res)}, {error_bars(res, var)[1]} errors"
 
 
+def _log_radius_axis(ax):
+    """Log x axis of radii with plain labels at 0.5, 1, 2, 3, 5, 10 (those inside the limits show)."""
+    from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
+
+    ax.set_xscale("log")
+    ax.xaxis.set_major_locator(FixedLocator([0.5, 1, 2, 3, 5, 10]))
+    ax.xaxis.set_major_formatter(ScalarFormatter())
+    ax.xaxis.set_minor_formatter(NullFormatter())
+
+
 def _radius_curve(res, var: str, ax, label, kwargs):
     check_results(res, var, f"{var}_error", "radius_mean")
     ax = _axes(ax)
@@ -126,7 +136,7 @@ def plot_msd(res, ax=None, var: str = "msd", log: bool = True, label: str | None
     """
     ax = _radius_curve(res, var, ax, label, kwargs)
     if log:
-        ax.set_xscale("log")
+        _log_radius_axis(ax)
         ax.set_yscale("log")
     return ax
 
@@ -167,7 +177,7 @@ def plot_a2(res, ax=None, fit: bool = True, label: str | None = None, **kwargs):
             ax.plot([rstar], [0.0], marker="|", markersize=9, color=color)
     if not any(line.get_gid() == "polyshear-zero" for line in ax.lines):
         ax.axhline(0, color="0.5", linewidth=0.5, gid="polyshear-zero")
-    ax.set_xscale("log")
+    _log_radius_axis(ax)
     return ax
 
 
