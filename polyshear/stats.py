@@ -26,7 +26,18 @@ FEWER_THAN_MIN = "fewer than 3 runs: no between-run error"
 
 def jackknife_error(leave_outs) -> np.ndarray:
     """√((n−1)/n Σ (θ_(k) − θ̄)²) over axis 0 of the leave-one-out values; NaN where any is
-    not finite, and everywhere for n < 2."""
+    not finite, and everywhere for n < 2.
+
+    Parameters
+    ----------
+    leave_outs : numpy.ndarray
+        θ_(k), the estimate with group k left out, on axis 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        The jackknife standard error (the shape of one θ).
+    """
     loo = np.asarray(leave_outs, dtype=float)
     n = loo.shape[0]
     if n < 2:
@@ -38,7 +49,22 @@ def jackknife_error(leave_outs) -> np.ndarray:
 
 
 def leave_one_out(stat, total, groups) -> np.ndarray:
-    """θ(total − group_k) for every group k, stacked on axis 0."""
+    """θ(total − group_k) for every group k, stacked on axis 0.
+
+    Parameters
+    ----------
+    stat : callable
+        θ of a sum.
+    total : numpy.ndarray
+        The sum over all groups.
+    groups : numpy.ndarray
+        Per-group sums (K, ...).
+
+    Returns
+    -------
+    numpy.ndarray
+        θ(total − group_k) for k = 0 … K−1 on axis 0.
+    """
     total = np.asarray(total)
     return np.stack([np.asarray(stat(total - groups[k]), dtype=float) for k in range(len(groups))])
 
@@ -48,6 +74,22 @@ def block_jackknife(stat, total, blocks) -> tuple[np.ndarray, np.ndarray]:
 
     The blocks are contiguous stretches of strain, so the error keeps the correlation
     between windows shorter than a block. NaN error for fewer than 2 blocks.
+
+    Parameters
+    ----------
+    stat : callable
+        θ of a sum of blocks (the sums' layout in, the estimate out).
+    total : numpy.ndarray
+        The sum over all blocks.
+    blocks : numpy.ndarray
+        Per-block sums (B, ...).
+
+    Returns
+    -------
+    value : numpy.ndarray
+        θ(total).
+    error : numpy.ndarray
+        Its block-jackknife standard error.
     """
     value = stat(total)
     if len(blocks) < 2:
@@ -60,6 +102,20 @@ def between_runs(leave_outs, n_runs: int | None = None) -> tuple[np.ndarray, str
 
     With fewer than `MIN_RUNS` runs the scatter of two runs says little about the spread of
     the ensemble, so the error is NaN and the note says so; the note is "" otherwise.
+
+    Parameters
+    ----------
+    leave_outs : numpy.ndarray
+        θ with each run left out (K, ...).
+    n_runs : int, optional
+        K (default: the length of ``leave_outs``).
+
+    Returns
+    -------
+    error : numpy.ndarray
+        The between-run standard error (...), NaN below `MIN_RUNS` runs.
+    note : str
+        Why it is NaN, else "".
     """
     loo = np.asarray(leave_outs, dtype=float)
     k = loo.shape[0] if n_runs is None else int(n_runs)
@@ -69,7 +125,24 @@ def between_runs(leave_outs, n_runs: int | None = None) -> tuple[np.ndarray, str
 
 
 def run_jackknife(stat, runs) -> tuple[np.ndarray, np.ndarray, str]:
-    """(θ of all runs pooled, between-run error, note) for per-run sums ``runs`` (K, ...)."""
+    """(θ of all runs pooled, between-run error, note) for per-run sums ``runs`` (K, ...).
+
+    Parameters
+    ----------
+    stat : callable
+        θ of a sum.
+    runs : numpy.ndarray
+        Per-run sums (K, ...).
+
+    Returns
+    -------
+    value : numpy.ndarray
+        θ of all runs pooled.
+    error : numpy.ndarray
+        The between-run standard error.
+    note : str
+        Why the error is NaN, else "".
+    """
     runs = np.asarray(runs)
     total = runs.sum(axis=0)
     err, note = between_runs(leave_one_out(stat, total, runs) if len(runs) else np.empty((0,)), len(runs))

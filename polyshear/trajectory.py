@@ -89,6 +89,22 @@ def open_trajectory(path, chunks: dict | None = None, validate: bool = True) -> 
     not follow the schema, or values that contradict each other (`polyshear.validate`).
     ``validate=False`` skips only the pass over every frame's positions and image counts,
     for trusted files; the header checks still run.
+
+    Parameters
+    ----------
+    path : str or Path
+        A trajectory file written by ``polyshear simulate`` (or `polyshear.synthetic`).
+    chunks : dict, optional
+        dask chunks (default ``{}``: the file's own).
+    validate : bool
+        Also check every frame's positions and image counts (default True).
+
+    Returns
+    -------
+    xarray.Dataset
+        The trajectory (``data_schema/trajectory.json``), dask-backed, with ``strain``,
+        ``time``, ``step`` and ``radius`` as indexed coordinates and the ``ds.polyshear``
+        accessor.
     """
     from polyshear import validate as values
 

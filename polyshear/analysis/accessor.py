@@ -28,11 +28,37 @@ class PolyshearAccessor:
         self._ds = ds
 
     def unwrapped(self) -> xr.DataArray:
-        """`polyshear.analysis.nonaffine.unwrapped_positions`."""
+        """`polyshear.analysis.nonaffine.unwrapped_positions`.
+
+        Unwrapped (continuous) positions of a trajectory.
+
+        Returns
+        -------
+        xarray.DataArray
+            u (frame, particle, spatial) in ⟨R⟩, lazy for a dask-backed trajectory.
+        """
         return _nonaffine.unwrapped_positions(self._ds)
 
     def nonaffine(self, window=_nonaffine.DEFAULT_WINDOW, affine_y="start", stride=None) -> xr.DataArray:
-        """`polyshear.analysis.nonaffine.nonaffine_displacement`."""
+        """`polyshear.analysis.nonaffine.nonaffine_displacement`.
+
+        The nonaffine displacement of every window (paper eq. 1).
+
+        Parameters
+        ----------
+        window : float
+            Strain window Δγ, a whole multiple of ``record_every`` (default 0.005).
+        affine_y : {"start", "mid"}
+            The y of the affine term Δγ·y·x̂: window-start unwrapped (the paper's) or window-mid.
+        stride : int, optional
+            Frames between window starts (default: the window).
+
+        Returns
+        -------
+        xarray.DataArray
+            Δr_NA (window, particle, spatial) in ⟨R⟩, lazy for a dask-backed trajectory, with
+            ``start_frame``, ``end_frame``, ``start_strain``, ``dstrain`` per window.
+        """
         return _nonaffine.nonaffine_displacement(self._ds, window, affine_y, stride)
 
     def d2min(self, window=_nonaffine.DEFAULT_WINDOW, factor=_d2min.DEFAULT_FACTOR, stride=None) -> xr.DataArray:

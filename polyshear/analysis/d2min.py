@@ -41,7 +41,30 @@ def check_factor(factor: float) -> None:
 
 def d2min_frame(pos, disp, radius, box_length: float, shift: float,
                 factor: float = DEFAULT_FACTOR) -> tuple[np.ndarray, np.ndarray]:
-    """(D²_min (N,), neighbour count (N,)) for one window. See the module docstring."""
+    """(D²_min (N,), neighbour count (N,)) for one window. See the module docstring.
+
+    Parameters
+    ----------
+    pos : numpy.ndarray
+        Window-start positions (N, 2), wrapped (⟨R⟩).
+    disp : numpy.ndarray
+        True displacements over the window (N, 2).
+    radius : numpy.ndarray
+        Radii (N,).
+    box_length : float
+        Box side L.
+    shift : float
+        Lees–Edwards offset at the window start.
+    factor : float
+        Neighbours within factor (R_i + R_j).
+
+    Returns
+    -------
+    d2min : numpy.ndarray
+        D²_min per neighbour (N,) in ⟨R⟩², NaN with fewer than 2 neighbours.
+    neighbours : numpy.ndarray
+        Neighbour count (N,).
+    """
     check_factor(factor)
     pos = np.ascontiguousarray(pos, dtype=float)
     disp = np.ascontiguousarray(disp, dtype=float)

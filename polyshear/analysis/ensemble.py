@@ -68,7 +68,13 @@ def _windows(acc: dict) -> dict:
 
 def check_attrs(attrs_list) -> None:
     """Raise `InputError` unless the trajectory attributes are distinct seeds of one system
-    (cheap: run before any accumulation)."""
+    (cheap: run before any accumulation).
+
+    Parameters
+    ----------
+    attrs_list : sequence of dict
+        The runs' global attributes.
+    """
     if not attrs_list:
         raise InputError("pooling needs at least one run")
     attrs0 = attrs_list[0]
@@ -84,7 +90,13 @@ def check_attrs(attrs_list) -> None:
 
 
 def check_runs(runs) -> None:
-    """Raise `InputError` unless the (acc, attrs) ``runs`` are distinct seeds of one system."""
+    """Raise `InputError` unless the (acc, attrs) ``runs`` are distinct seeds of one system.
+
+    Parameters
+    ----------
+    runs : sequence of (dict, dict)
+        (accumulation, attributes) of each run; their analysis options must agree too.
+    """
     if not runs:
         raise InputError("pooling needs at least one run")
     check_attrs([attrs for _, attrs in runs])
@@ -116,7 +128,20 @@ def check_runs(runs) -> None:
 
 
 def concatenate(runs) -> tuple[dict, dict]:
-    """One accumulation holding every run's blocks in the given order (``runs`` checked by the caller)."""
+    """One accumulation holding every run's blocks in the given order (``runs`` checked by the caller).
+
+    Parameters
+    ----------
+    runs : sequence of (dict, dict)
+        (accumulation, attributes) of each run.
+
+    Returns
+    -------
+    acc : dict
+        One accumulation with every run's blocks.
+    attrs : dict
+        The first run's attributes, ``seed`` listing every run's.
+    """
     acc0, attrs0 = runs[0]
     bw = [np.asarray(acc["block_windows"]) for acc, _ in runs]
     acc = dict(sums={key: np.concatenate([a["sums"][key] for a, _ in runs]) for key in acc0["sums"]},
@@ -144,7 +169,28 @@ def results(acc: dict, options: pipeline.AnalysisOptions, attrs: dict, weights: 
             source: str = "", errors: bool = True) -> xr.Dataset:
     """The results Dataset of one accumulation with the chosen fit weights of R* and β
     (`WEIGHTS`: "counts", the default and `analyze`'s, or "jackknife-errors").
-    ``errors=False`` skips the within-run errors (the estimates are the same)."""
+    ``errors=False`` skips the within-run errors (the estimates are the same).
+
+    Parameters
+    ----------
+    acc : dict
+        An accumulation.
+    options : AnalysisOptions
+        Its options.
+    attrs : dict
+        The trajectory's attributes.
+    weights : {"counts", "jackknife-errors"}
+        Fit weights of β and R*.
+    source : str
+        The files named in the provenance.
+    errors : bool
+        Compute the within-run errors.
+
+    Returns
+    -------
+    xarray.Dataset
+        The results.
+    """
     acc = acc if errors or weights != "counts" else _one_block(acc)  # jackknife-error weights need the blocks
     return pipeline.results_dataset(acc, options, attrs, source=source, weights=weights)
 
@@ -158,6 +204,23 @@ def pool(runs, options: pipeline.AnalysisOptions | None = None, weights: str = "
     ``X_error_between_runs`` and (where the schema has a block-jackknife error)
     ``X_error_within_run``, and ``n_runs`` / ``run_seeds``. ``weights``: how R* and β
     are fitted (see `results`); one run alone gives `analyze`'s results with them.
+
+    Parameters
+    ----------
+    runs : sequence of (dict, dict)
+        (`polyshear.analysis.accumulate` output, trajectory attributes) of each run, on
+        shared radius bins.
+    options : AnalysisOptions, optional
+        The options of the accumulation (default: the paper's).
+    weights : {"counts", "jackknife-errors"}
+        Fit weights of β and R*.
+    source : str
+        The files named in the provenance.
+
+    Returns
+    -------
+    xarray.Dataset
+        The pooled results with between-run and within-run errors.
     """
     options = pipeline.AnalysisOptions() if options is None else options
     runs = [(acc, dict(attrs)) for acc, attrs in runs]

@@ -34,7 +34,23 @@ from polyshear.errors import InputError
 
 @dataclass(frozen=True)
 class FieldGrid:
-    """Binning of the flow field: polar r < r_max (n_r × n_theta), Cartesian |x|,|y| < xy_extent."""
+    """Binning of the flow field: polar r < r_max (n_r × n_theta), Cartesian |x|,|y| < xy_extent.
+
+    Parameters
+    ----------
+    r_max : float
+        Largest distance of the polar grid, ≤ L/2 (⟨R⟩). Default 40: the paper's.
+    n_r : int
+        Radial bins. Default 40 (width 1 ⟨R⟩).
+    n_theta : int
+        Angular bins, ≤ 360. Default 36 (10°).
+    xy_extent : float
+        Half side of the Cartesian grid, ≤ r_max (⟨R⟩). Default 20.
+    n_xy : int
+        Cartesian bins per side. Default 40.
+    polar : bool
+        Fill the polar grid too (default True; False leaves its sums zero, for speed).
+    """
 
     r_max: float = 40.0
     n_r: int = 40
@@ -44,6 +60,15 @@ class FieldGrid:
     polar: bool = True  # False: only the Cartesian grid (polar sums stay zero)
 
     def check(self, box_length: float) -> None:
+        """Raise `InputError` unless the grid is valid and fits a box of side ``box_length``.
+
+        Parameters
+        ----------
+        box_length : float
+            Box side L (⟨R⟩): r_max must not exceed L/2.
+
+        Raises `InputError` naming the first bad field.
+        """
         for name in ("n_r", "n_theta", "n_xy"):
             v = getattr(self, name)
             if isinstance(v, bool) or int(v) != v or v < 1:
@@ -86,6 +111,20 @@ def reference_classes(radius: np.ndarray, ranges=(), bin_edges=()) -> ReferenceC
     """Classes from named ranges [lo, hi] (inclusive; must hold disks) then radius bins [lo, hi).
 
     The last radius bin is closed on the right so that the largest disk is in it.
+
+    Parameters
+    ----------
+    radius : numpy.ndarray
+        Radii (N,).
+    ranges : sequence of (float, float)
+        Named reference ranges.
+    bin_edges : sequence of float
+        Radius bin edges.
+
+    Returns
+    -------
+    ReferenceClasses
+        Class membership (CSR) of every disk, named ranges first.
     """
     radius = np.asarray(radius, dtype=float)
     member = []
@@ -132,6 +171,31 @@ def bin_pairs(pos, disp, box_length: float, shifts, classes: ReferenceClasses, g
     """Pair-bin the windows pos, disp (W, N, 2) with offsets shifts (W,) into ``sums`` (new if None).
 
     ``pos`` must be wrapped into [0, L)² (window-start positions); returns the sums.
+
+    Parameters
+    ----------
+    pos : numpy.ndarray
+        Window-start positions (W, N, 2) or (N, 2), wrapped into [0, L)² (⟨R⟩).
+    disp : numpy.ndarray
+        Nonaffine displacements, the shape of ``pos``.
+    box_length : float
+        Box side L.
+    shifts : array_like
+        Lees–Edwards offset of each window start (W,).
+    classes : ReferenceClasses
+        Which classes each disk belongs to (`reference_classes`).
+    grid : FieldGrid
+        The binning.
+    relative : bool
+        Bin v_j − v_i instead of v_j.
+    sums : dict, optional
+        Sums to add to in place (default: new ones).
+
+    Returns
+    -------
+    dict
+        ``polar`` (C, n_r, n_theta, 3) = [count, Σ v·r̂, Σ sin 2θ] and ``xy`` (named
+        classes, n_xy, n_xy, 3) = [count, Σ v_x, Σ v_y].
     """
     pos = np.ascontiguousarray(pos, dtype=float)
     disp = np.ascontiguousarray(disp, dtype=float)

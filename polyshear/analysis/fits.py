@@ -32,6 +32,20 @@ def fit_a2(polar: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     (bins weighted equally, as for a fit to the field map) to A₂ x_k, where
     x_k = ⟨sin 2θ⟩ over the bin's pairs (= cos 2θ_p; exact for any bin width).
     Returns (A₂, standard error from the residuals, number of θ bins used).
+
+    Parameters
+    ----------
+    polar : numpy.ndarray
+        Polar sums (…, n_r, n_theta, 3).
+
+    Returns
+    -------
+    a2 : numpy.ndarray
+        A₂ (…, n_r), NaN where fewer than 2 θ bins hold pairs.
+    error : numpy.ndarray
+        Least-squares standard error (…, n_r).
+    used : numpy.ndarray
+        θ bins used (…, n_r).
     """
     means = bin_means(polar)
     m, x = means[..., 0], means[..., 1]
@@ -49,7 +63,28 @@ def fit_a2(polar: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def far_field(a2: np.ndarray, r_centres: np.ndarray, reference_radius: np.ndarray,
               offset: float = 6.0, r_far: float = 40.0) -> tuple[np.ndarray, np.ndarray]:
-    """⟨A₂⟩_r over R_i + offset <= r <= r_far (bin centres), per class (…, n_r) → (mean, bins used)."""
+    """⟨A₂⟩_r over R_i + offset <= r <= r_far (bin centres), per class (…, n_r) → (mean, bins used).
+
+    Parameters
+    ----------
+    a2 : numpy.ndarray
+        A₂ profiles (…, n_r).
+    r_centres : numpy.ndarray
+        The r bin centres (n_r,).
+    reference_radius : numpy.ndarray
+        Mean reference radius R_i of each profile (…).
+    offset : float
+        The far field starts at R_i + offset.
+    r_far : float
+        The far field ends at r_far.
+
+    Returns
+    -------
+    mean : numpy.ndarray
+        ⟨A₂⟩ over the far-field bins (…), NaN where none is finite.
+    bins : numpy.ndarray
+        Number of r bins averaged (…).
+    """
     rr = np.asarray(reference_radius, dtype=float)[..., None]
     inside = (r_centres >= rr + offset) & (r_centres <= r_far) & np.isfinite(a2)
     n = inside.sum(axis=-1)
@@ -66,6 +101,26 @@ def power_law(radius, value, error=None, *, weights=None) -> tuple[float, float,
     error or weight) are ignored; fewer than 2 give NaN. With 3 or more, σ_β is scaled by
     the scatter about the line; with 2 (a bidisperse system) it is the propagated error
     of the two points, and NaN without errors.
+
+    Parameters
+    ----------
+    radius : array_like
+        R of each point.
+    value : array_like
+        The values (e.g. ⟨Δr²_NA⟩ per radius bin).
+    error : array_like, optional
+        Their standard errors.
+    weights : array_like, optional
+        Weights on the log axes instead of errors.
+
+    Returns
+    -------
+    beta : float
+        The exponent β.
+    beta_error : float
+        Its standard error.
+    prefactor : float
+        a.
     """
     radius, value = np.asarray(radius, float), np.asarray(value, float)
     if error is not None and weights is not None:
@@ -110,6 +165,28 @@ def zero_crossing(radius, value, error=None, degree: int = 2, *, weights=None) -
     several crossings in range, the one where the fit falls from positive to negative
     (small disks weak, large strong) nearest the data's own sign change is taken. R* is
     NaN and ``reason`` says why when there is none; ``reason`` is "" otherwise.
+
+    Parameters
+    ----------
+    radius : array_like
+        R of each point (radius bins' mean radius).
+    value : array_like
+        ⟨A₂,far⟩ per bin.
+    error : array_like, optional
+        Standard errors (weights 1/error).
+    degree : int
+        Polynomial degree (at most points − 1 is used).
+    weights : array_like, optional
+        Weights instead of errors.
+
+    Returns
+    -------
+    rstar : float
+        R*, NaN if the fit does not cross zero inside the data.
+    coefficients : numpy.ndarray
+        The fit, highest power first.
+    reason : str
+        Why R* is NaN, else "".
     """
     radius, value = np.asarray(radius, float), np.asarray(value, float)
     if error is not None and weights is not None:
@@ -172,7 +249,26 @@ def rstar_count_weighted(radius, a2_far, disk_count, degree: int = 2) -> tuple[f
 
 
 def fraction_above(radius: np.ndarray, rstar: float, distribution: str, alpha: float) -> tuple[float, float]:
-    """(sampled fraction of disks with R > R*, the distribution's P(R > R*)); NaN for NaN R*."""
+    """(sampled fraction of disks with R > R*, the distribution's P(R > R*)); NaN for NaN R*.
+
+    Parameters
+    ----------
+    radius : numpy.ndarray
+        The disks' radii (⟨R⟩).
+    rstar : float
+        R*.
+    distribution : str
+        The radius distribution (`polyshear.sizes`).
+    alpha : float
+        Its size ratio.
+
+    Returns
+    -------
+    sampled : float
+        Fraction of ``radius`` above R*.
+    analytic : float
+        P(R > R*) of the distribution.
+    """
     if not np.isfinite(rstar):
         return np.nan, np.nan
     return float(np.mean(np.asarray(radius) > rstar)), float(1.0 - sizes.cdf(rstar, distribution, alpha))
@@ -183,6 +279,16 @@ def rstar_versus_delta(results) -> xr.Dataset:
 
     ``results``: several analyze result Datasets (see `polyshear.analysis.run.analyze`).
     Returns a Dataset along a ``system`` dimension, sorted by analytic δ.
+
+    Parameters
+    ----------
+    results : iterable of xarray.Dataset
+        Results of several systems.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``rstar``, ``rstar_error``, ``delta_*`` and ``fraction_above_rstar_*`` along ``system``.
     """
     results = list(results)
     if not results:

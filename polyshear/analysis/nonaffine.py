@@ -39,6 +39,22 @@ def window_frames(n_frames: int, record_every: float, window: float = DEFAULT_WI
 
     Raises `InputError` unless ``window`` is a positive whole multiple of the frame
     spacing ``record_every`` (to 1e-6 relative) and at least one window fits.
+
+    Parameters
+    ----------
+    n_frames : int
+        Frames in the trajectory.
+    record_every : float
+        Strain between frames.
+    window : float
+        Strain window Δγ.
+    stride : int, optional
+        Frames between window starts (default: the window's frames).
+
+    Returns
+    -------
+    starts, ends : numpy.ndarray
+        Frame indices of every window's start and end.
     """
     if not (isinstance(window, (int, float, np.floating)) and math.isfinite(window) and window > 0):
         raise InputError(f"window must be a positive strain (got {window!r})")
@@ -70,7 +86,18 @@ def nonaffine_from_unwrapped(u_start, u_end, dstrain, affine_y: str = "start") -
 
 
 def unwrapped_positions(ds: xr.Dataset) -> xr.DataArray:
-    """Unwrapped positions u(frame, particle, spatial), lazy if ``ds`` is dask-backed."""
+    """Unwrapped positions u(frame, particle, spatial), lazy if ``ds`` is dask-backed.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A trajectory.
+
+    Returns
+    -------
+    xarray.DataArray
+        Continuous positions (frame, particle, spatial) in ⟨R⟩.
+    """
     core = ["particle", "spatial"]
     L = float(ds.attrs["box_length"])
     u = xr.apply_ufunc(lambda pos, img, s: box.unwrap(pos, img, L, s), ds["position"], ds["image"], ds["le_offset"],
@@ -85,6 +112,22 @@ def nonaffine_displacement(ds: xr.Dataset, window: float = DEFAULT_WINDOW, affin
     """Δr_NA(window, particle, spatial) for every window (lazy for dask-backed input).
 
     Coordinates: ``start_frame``, ``end_frame``, ``start_strain``, ``dstrain`` per window.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A trajectory (`polyshear.open_trajectory`).
+    window : float
+        Strain window Δγ, a whole multiple of ``record_every``.
+    affine_y : {"start", "mid"}
+        The y of the affine term: window-start (paper eq. 1) or window-mid.
+    stride : int, optional
+        Frames between window starts (default: the window).
+
+    Returns
+    -------
+    xarray.DataArray
+        ``nonaffine_displacement`` (window, particle, spatial) in ⟨R⟩.
     """
     check_affine_y(affine_y)
     starts, ends = window_frames(ds.sizes["frame"], float(ds.attrs["record_every"]), window, stride)

@@ -40,7 +40,43 @@ ESTIMATORS = {"counts": ("fit weighted by sqrt(disks in the bin)", "log-log fit 
 
 @dataclass(frozen=True)
 class AnalysisOptions:
-    """Parameters of `analyze` (defaults: the paper's)."""
+    """Parameters of `analyze` (defaults: the paper's).
+
+    Parameters
+    ----------
+    window : float
+        Strain window Δγ of the nonaffine displacement, a whole multiple of the frame
+        spacing (unit 1). Default 0.005: the paper's.
+    stride : int, optional
+        Frames between window starts (default: one window, non-overlapping windows).
+    affine_y : {"start", "mid"}
+        The y of the affine term Δγ·y·x̂: window-start (paper eq. 1, the default) or
+        window-mid unwrapped position.
+    relative : bool
+        Flow fields of v_j − v_i (relative to the reference) instead of v_j (default False,
+        the paper's).
+    radius_bins : int or tuple of float
+        Number of log-spaced radius bins over the sample (default 10), or their edges in ⟨R⟩.
+    reference_ranges : tuple of (float, float), optional
+        Reference radius ranges [lo, hi] of the flow fields (default: the paper's
+        0.80–0.84 and 2.0–2.8, those that hold disks).
+    grid : FieldGrid
+        Binning of the flow fields (default: the paper's, r < 40, |x|, |y| < 20).
+    far_offset : float
+        The far field starts at r = R_i + far_offset (⟨R⟩). Default 6: the paper's.
+    far_max : float
+        The far field ends at r = far_max (⟨R⟩). Default 40: the paper's (reduced to L/2
+        by `analyze` in a smaller box).
+    d2min_factor : float
+        D²_min neighbours: |d| < factor (R_i + R_j) at the window start. Default 1.2.
+    n_blocks : int
+        Contiguous strain blocks of the block-jackknife errors. Default 10.
+    chunk_windows : int
+        Windows per dask task (memory, not results). Default 50.
+    rstar_degree : int
+        Degree of the polynomial fitted to ⟨A₂,far⟩(R) for R*. Default 2: the paper's
+        quadratic.
+    """
 
     window: float = nonaffine.DEFAULT_WINDOW
     stride: int | None = None
@@ -127,7 +163,26 @@ def _chunk_sums(position, image, le_offset, strain, starts, ends, radius, bin_of
 
 def accumulate(ds: xr.Dataset, options: AnalysisOptions = AnalysisOptions(), progress: bool = False,
                num_workers: int | None = None) -> dict:
-    """Per-block sums of every analysis (see the module docstring), computed with dask."""
+    """Per-block sums of every analysis (see the module docstring), computed with dask.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A whole trajectory (`polyshear.open_trajectory`).
+    options : AnalysisOptions
+        The analysis parameters.
+    progress : bool
+        A progress bar over the chunks.
+    num_workers : int, optional
+        Local threads (default: the active dask.distributed client, else dask's default).
+
+    Returns
+    -------
+    dict
+        ``sums`` (per-block arrays), ``edges`` (radius bin edges), ``ranges`` (reference
+        ranges), ``radius``, ``n_windows`` and ``block_windows``: the input of
+        `results_dataset` and `polyshear.analysis.ensemble.pool`.
+    """
     import dask
 
     options.check()
@@ -176,7 +231,18 @@ def accumulate(ds: xr.Dataset, options: AnalysisOptions = AnalysisOptions(), pro
 
 def recorded_options(options: AnalysisOptions) -> dict:
     """The options that shape the sums, as plain values (`ensemble.check_runs` refuses runs
-    whose options differ; the chunking and the blocking change no sum's meaning)."""
+    whose options differ; the chunking and the blocking change no sum's meaning).
+
+    Parameters
+    ----------
+    options : AnalysisOptions
+        The options.
+
+    Returns
+    -------
+    dict
+        Option name → plain value, without ``chunk_windows``, ``n_blocks``, ``radius_bins``.
+    """
     out = {k: v for k, v in asdict(options).items() if k not in ("chunk_windows", "n_blocks", "radius_bins")}
     out["grid"] = str(out["grid"])
     out["reference_ranges"] = str(out["reference_ranges"])
@@ -186,7 +252,22 @@ def recorded_options(options: AnalysisOptions) -> dict:
 def shared_radius_edges(distribution: str, alpha: float, n_bins: int) -> np.ndarray:
     """Radius edges that every run of a system shares, from the distribution alone (a
     sample's radii, rescaled to mean 1, differ from run to run): ``n_bins`` log-spaced
-    over the analytic range padded 10 %; bidisperse: one bin per size, split halfway."""
+    over the analytic range padded 10 %; bidisperse: one bin per size, split halfway.
+
+    Parameters
+    ----------
+    distribution : str
+        The radius distribution.
+    alpha : float
+        Its size ratio.
+    n_bins : int
+        Number of bins (exponential).
+
+    Returns
+    -------
+    numpy.ndarray
+        The bin edges in ⟨R⟩.
+    """
     m = sizes.moments(distribution, float(alpha))
     if distribution == "bidisperse":
         return np.array([m["r_min"] / 1.1, 0.5 * (m["r_min"] + m["r_max"]), m["r_max"] * 1.1])
@@ -284,6 +365,24 @@ def results_dataset(acc: dict, options: AnalysisOptions, attrs: dict, source: st
     default): √(disks in the bin), which does not move with the blocking
     (`fits.power_law_count_weighted`, `fits.rstar_count_weighted`; docs/statistics.md);
     "jackknife-errors": 1/(the bin's block-jackknife error), polyshear ≤ 0.3's estimator.
+
+    Parameters
+    ----------
+    acc : dict
+        `accumulate`'s output.
+    options : AnalysisOptions
+        The options it was accumulated with.
+    attrs : dict
+        The trajectory's global attributes (kept as ``trajectory_*``).
+    source : str
+        The trajectory file named in the provenance.
+    weights : {"counts", "jackknife-errors"}
+        Fit weights of β and R*.
+
+    Returns
+    -------
+    xarray.Dataset
+        The results (``data_schema/results.json``).
     """
     if weights not in WEIGHTS:
         raise InputError(f"weights must be one of {', '.join(WEIGHTS)} (got {weights!r})")

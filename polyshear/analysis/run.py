@@ -29,6 +29,31 @@ def analyze(ds, options: AnalysisOptions | None = None, progress: bool = False,
     bins then gives edges shared by every run, from the distribution
     (`shared_radius_edges`); runs that differ in a physical parameter are refused
     (`InputError`, naming it) before any work.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset or list of xarray.Dataset
+        A whole trajectory, or several runs of one system.
+    options : AnalysisOptions, optional
+        All parameters at once (default: the paper's).
+    progress : bool
+        Progress bars (widgets in a notebook).
+    num_workers : int, optional
+        Local threads (default: the active dask.distributed client, else dask's default).
+    source : str
+        The file(s) named in the results' ``source`` attribute.
+    **changes
+        Options by name: ``window``, ``stride``, ``affine_y``, ``relative``,
+        ``radius_bins``, ``reference_range``, ``r_max``, ``n_r``, ``n_theta``,
+        ``xy_extent``, ``n_xy``, ``far_offset``, ``far_max``, ``d2min_factor``,
+        ``blocks``, ``chunk`` (or the `AnalysisOptions` field names).
+
+    Returns
+    -------
+    xarray.Dataset
+        The results (``data_schema/results.json``): values, counts and block-jackknife
+        errors; for a list, also ``*_error_between_runs``, ``*_error_within_run``,
+        ``n_runs`` and ``run_seeds``.
     """
     from polyshear.analysis import keywords
     from polyshear.trajectory import check_whole

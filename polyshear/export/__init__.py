@@ -86,6 +86,24 @@ def export_file(trajectory, fmt: str, out, overwrite: bool = False, unwrapped: b
     Every check (format, output path, input file) happens before anything is written.
     Raises `InputError` for an unknown format, a missing or invalid trajectory, or an
     existing ``out`` without ``overwrite``.
+
+    Parameters
+    ----------
+    trajectory : str or Path
+        The trajectory file.
+    fmt : {"gsd", "amber"}
+        The format.
+    out : str or Path
+        The file to write.
+    overwrite : bool
+        Replace ``out`` if it exists.
+    unwrapped : bool
+        AMBER only: continuous positions instead of wrapped ones.
+
+    Returns
+    -------
+    Path
+        ``out``.
     """
     from polyshear.export.common import check_target
     from polyshear.trajectory import open_trajectory
