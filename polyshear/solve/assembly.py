@@ -22,11 +22,45 @@ from polyshear import forces as forces_module
 # radii (N,), box side L, law code (forces.LAWS), background drag b0 (units of b), strain rate γ̇
 Model = namedtuple("Model", "radii box_length law b0 rate")
 PairBuffers = namedtuple("PairBuffers", "contact_i contact_j by_j_i by_j_j")
+Model.__doc__ = """The contact model's constants.
+
+Parameters
+----------
+radii : numpy.ndarray
+    Radii (N,) in ⟨R⟩.
+box_length : float
+    Box side L.
+law : int
+    Contact law code (`polyshear.forces.LAWS`).
+b0 : float
+    Background drag in units of b.
+rate : float
+    Strain rate γ̇ (1/τ).
+"""
+PairBuffers.__doc__ = """The contacts of one step (uint32 arrays, one slot per listed pair).
+
+Parameters
+----------
+contact_i, contact_j : numpy.ndarray
+    The touching pairs in list order.
+by_j_i, by_j_j : numpy.ndarray
+    The same pairs grouped by j (Gauss–Seidel's transpose).
+"""
 
 
 @numba.njit(cache=True)
 def pair_buffers(count):
-    """`PairBuffers` for ``count`` pairs (allocated only when a list is built)."""
+    """`PairBuffers` for ``count`` pairs (allocated only when a list is built).
+
+    Parameters
+    ----------
+    count : int
+        Pairs in the list.
+
+    Returns
+    -------
+    PairBuffers
+    """
     m = max(count, 1)
     return PairBuffers(np.empty(m, dtype=np.uint32), np.empty(m, dtype=np.uint32), np.empty(m, dtype=np.uint32),
                        np.empty(m, dtype=np.uint32))
@@ -43,6 +77,30 @@ def contact_system(x, y, first, partners, model, shift, scratch, diag, rhs, cont
     force and the shear term enter the right-hand side together, F_ij - γ̇ (y_i - y_j) x̂ on
     i and its opposite on j; a pair that does not touch adds exact zeros and is not kept.
     (Why in the force pass: docs/performance.md, "Step cost".)
+
+    Parameters
+    ----------
+    x, y : numpy.ndarray
+        Wrapped positions (N,).
+    first, partners : numpy.ndarray
+        The pair list.
+    model : Model
+        Radii, box, law, b0, γ̇.
+    shift : float
+        Lees–Edwards offset.
+    scratch : numpy.ndarray
+        (5, forces.BLOCK) scratch.
+    diag, rhs : numpy.ndarray
+        Outputs (N,) and (N, 2).
+    contact_i, contact_j : numpy.ndarray
+        Outputs: the touching pairs.
+
+    Returns
+    -------
+    deep : int
+        Pairs overlapping by more than half σ.
+    m : int
+        Contacts written.
     """
     radii = model.radii
     box_length = model.box_length

@@ -29,7 +29,30 @@ def solve_contacts(xy, box_length, shift, buffers, m, w, settings, space):
     """Solve D w - adjacency w = rhs from w in place, D = ``space.diag``, rhs = ``space.rhs``,
     the m contacts in ``buffers`` (`PairBuffers`; positions as x, y rows ``xy`` and the
     offset ``shift`` only for the two-level aggregates). Returns the CG iterations, or -1 if
-    the solve did not converge."""
+    the solve did not converge.
+
+    Parameters
+    ----------
+    xy : numpy.ndarray
+        Positions as x, y rows (2, N).
+    box_length, shift : float
+        Box side and offset (two-level aggregates only).
+    buffers : PairBuffers
+        The contacts.
+    m : int
+        Number of contacts.
+    w : numpy.ndarray
+        Start and solution (N, 2), in place.
+    settings : Settings
+        The solver settings.
+    space : Workspace
+        System and scratch.
+
+    Returns
+    -------
+    int
+        CG iterations, or -1.
+    """
     contact_i = buffers.contact_i[:m]
     contact_j = buffers.contact_j[:m]
     if settings.preconditioner == GAUSS_SEIDEL:
@@ -55,6 +78,28 @@ def contact_velocities(xy, shift, first, partners, model, buffers, scratch, w, w
     ``scratch`` (5, forces.BLOCK); ``warm`` the warm start (used if ``settings.warm_start``).
     The system goes to ``space.diag`` and ``space.rhs``. Returns (status, iterations):
     status 0, or ``DEEP_OVERLAP`` (only if ``check_deep``) or ``NOT_CONVERGED``.
+
+    Parameters
+    ----------
+    xy, shift, first, partners, model, buffers, scratch
+        The configuration and pair list, as above.
+    w : numpy.ndarray
+        Output velocities (N, 2).
+    warm : numpy.ndarray
+        Warm start (N, 2).
+    check_deep : bool
+        Report deep overlaps.
+    settings : Settings
+        Preconditioner, tolerance, iteration cap.
+    space : Workspace
+        Scratch.
+
+    Returns
+    -------
+    status : int
+        0, ``DEEP_OVERLAP`` or ``NOT_CONVERGED``.
+    iterations : int
+        CG iterations.
     """
     deep, m = contact_system(xy[0], xy[1], first, partners, model, shift, scratch, space.diag, space.rhs,
                              buffers.contact_i, buffers.contact_j)
@@ -77,6 +122,31 @@ def solve_system(diag, rhs, contacts, warm, preconditioner: str, tol: float, *, 
     pair list sorts them. The two-level preconditioner also needs the wrapped ``positions``
     (N, 2), the box side and the offset (its blocks); without them it is refused.
     Raises `InputError` if the solve does not converge in ``max_iter`` iterations.
+
+    Parameters
+    ----------
+    diag : numpy.ndarray
+        D (N,).
+    rhs, warm : numpy.ndarray
+        Right-hand side and start (N, 2).
+    contacts : numpy.ndarray
+        Pairs (m, 2).
+    preconditioner : str
+        A name of `PRECONDITIONERS`.
+    tol : float
+        Relative tolerance.
+    max_iter : int
+        Iteration cap.
+    positions : numpy.ndarray, optional
+        Wrapped positions (two-level only).
+    box_length, shift : float
+        Box side and offset (two-level only).
+
+    Returns
+    -------
+    w : numpy.ndarray
+        The solution (N, 2).
+    iterations : int
     """
     diag = np.ascontiguousarray(diag, dtype=np.float64)
     n = len(diag)

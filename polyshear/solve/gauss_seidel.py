@@ -77,6 +77,30 @@ def solve_gauss_seidel(contact_i, contact_j, by_j_i, by_j_j, diag, rhs, w, space
     ‖r‖ <= tol·‖rhs‖ (r = C r̂ from the recursively updated r̂); returns the iteration
     count, or -1 if it did not converge. ``space`` is a `polyshear.solve.workspace.Workspace`:
     ``space.inverse`` (N,) receives 1 / diag, ``space.gauss_seidel.vectors`` is scratch.
+
+    Parameters
+    ----------
+    contact_i, contact_j : numpy.ndarray
+        The m contacts.
+    by_j_i, by_j_j : numpy.ndarray
+        The contacts grouped by j.
+    diag : numpy.ndarray
+        D (N,).
+    rhs : numpy.ndarray
+        Right-hand side (N, 2).
+    w : numpy.ndarray
+        Start and solution (N, 2), in place.
+    space : Workspace
+        Scratch.
+    tol : float
+        Relative tolerance.
+    max_iter : int
+        Iteration cap.
+
+    Returns
+    -------
+    int
+        Iterations, or -1.
     """
     inverse = space.inverse
     vectors = space.gauss_seidel.vectors

@@ -24,6 +24,30 @@ def solve_jacobi(contact_i, contact_j, diag, rhs, w, space, tol, max_iter, jacob
     ``space`` is a `polyshear.solve.workspace.Workspace` (its residual, direction, product
     and inverse are scratch). ``jacobi=False`` (plain CG) is only there to measure what the
     preconditioner buys.
+
+    Parameters
+    ----------
+    contact_i, contact_j : numpy.ndarray
+        The m contacts.
+    diag : numpy.ndarray
+        D (N,).
+    rhs : numpy.ndarray
+        Right-hand side (N, 2).
+    w : numpy.ndarray
+        Start and solution (N, 2), in place.
+    space : Workspace
+        Scratch.
+    tol : float
+        Relative tolerance.
+    max_iter : int
+        Iteration cap.
+    jacobi : bool
+        Precondition (False: plain CG).
+
+    Returns
+    -------
+    int
+        Iterations, or -1.
     """
     residual = space.residual
     direction = space.direction

@@ -216,7 +216,20 @@ def solve_two_level(contact_i, contact_j, diag, rhs, w, space, sweeps, tol, max_
     """CG for the same system as `polyshear.solve.jacobi.solve_jacobi` under the two-level
     preconditioner, ``space.coarse`` already built for these contacts (`build_coarse`);
     same stopping rule and return value. ``space`` is a `polyshear.solve.workspace.Workspace`.
-    The restriction Pᵀ r is summed in the residual update pass."""
+    The restriction Pᵀ r is summed in the residual update pass.
+
+    Parameters
+    ----------
+    contact_i, contact_j, diag, rhs, w, space, tol, max_iter
+        As in `polyshear.solve.jacobi.solve_jacobi`.
+    sweeps : int
+        Sweeps of the coarse solve.
+
+    Returns
+    -------
+    int
+        Iterations, or -1.
+    """
     residual = space.residual
     direction = space.direction
     product = space.product
