@@ -24,7 +24,8 @@ def coordinates(radius_edges, grid, ranges, rstar_degree: int, n_blocks: int) ->
     coords = {}
     for dim, edges in (("radius_bin", radius_edges), ("r", grid.r_edges), ("theta", grid.theta_edges),
                        ("x", grid.xy_edges), ("y", grid.xy_edges)):
-        coords.update({dim: 0.5 * (edges[1:] + edges[:-1]), f"{dim}_lower": edges[:-1], f"{dim}_upper": edges[1:]})
+        coords.update({dim: 0.5 * (edges[1:] + edges[:-1]), f"{dim}_lower": edges[:-1], f"{dim}_upper": edges[1:],
+                       f"{dim}_bounds": np.stack([edges[:-1], edges[1:]], axis=-1)})  # CF cell bounds (dim, nv)
     coords["reference"] = np.array([f"{lo:g}-{hi:g}" for lo, hi in ranges], dtype=str)
     coords["reference_lower"] = np.array([r[0] for r in ranges], dtype=float)
     coords["reference_upper"] = np.array([r[1] for r in ranges], dtype=float)

@@ -8,8 +8,10 @@ wherever it is passed); `upgrade(ds, name)` brings a file of an older version li
 under the schema's ``upgrades`` to the current layout; `variable_rules(name)` gives the rules to writers that
 do not go through xarray (the NetCDF writer of `polyshear.trajectory`). xarray never
 interprets attributes, so `validate(ds, "trajectory")` checks dimensions, variables (dims,
-dtype kind, required attrs) and global attributes, and raises `InputError` naming the
-first problem.
+dtype kind, required attrs, CF ``bounds``) and global attributes, and raises `InputError`
+naming the first problem. A rule's ``optional_attrs`` that name a variable (``"bounds":
+"radius_bin_bounds"``) are written only when that variable is built, so files from before
+it existed stay valid.
 """
 
 from __future__ import annotations
@@ -85,12 +87,16 @@ def build(name: str, data: dict, coords: dict | None = None, attrs: dict | None 
     rules = variable_rules(name)
     extra_attrs = extra_attrs or {}
 
+    built = {*data, *(coords or {})}
+
     def labelled(values: dict) -> dict:
         out = {}
         for var, value in values.items():
             if var not in rules:
                 raise InputError(f"variable {var!r} is not in schema {load(name)['name']!r} (data_schema/{name}.json)")
-            out[var] = (tuple(rules[var]["dims"]), np.asarray(value), {**rules[var].get("attrs", {}),
+            # an optional attribute that names a variable (CF bounds) only when that variable is built
+            optional = {k: v for k, v in rules[var].get("optional_attrs", {}).items() if v in built}
+            out[var] = (tuple(rules[var]["dims"]), np.asarray(value), {**rules[var].get("attrs", {}), **optional,
                                                                       **extra_attrs.get(var, {})})
         return out
 
@@ -118,11 +124,28 @@ def validate(ds, name: str = "trajectory", source: str = "dataset") -> None:
         if var not in ds.variables:
             raise InputError(f"{where}: missing variable {var!r}")
         _check_variable(ds[var], var, rule, where)
+        _check_bounds(ds, var, where)
     for attr, kind in s.get("attributes", {}).items():
         if attr not in ds.attrs:
             raise InputError(f"{where}: missing global attribute {attr!r}")
         if not isinstance(ds.attrs[attr], _ATTR_TYPES[kind]):
             raise InputError(f"{where}: global attribute {attr!r} should be {kind}, got {ds.attrs[attr]!r}")
+
+
+def _check_bounds(ds, var: str, where: str) -> None:
+    """A CF ``bounds`` attribute names a variable of ``var``'s dims plus one of size 2 holding
+    lower ≤ upper edges."""
+    bounds = ds[var].attrs.get("bounds")
+    if bounds is None:
+        return
+    if bounds not in ds.variables:
+        raise InputError(f"{where}: {var!r} names bounds {bounds!r}, which is missing")
+    b = ds[bounds]
+    if list(b.dims[:-1]) != list(ds[var].dims) or b.shape[-1] != 2:
+        raise InputError(f"{where}: bounds {bounds!r} has dims {b.dims}, expected {(*ds[var].dims, 'nv')} with nv = 2")
+    edges = np.asarray(b.values, dtype=float)
+    if np.any(edges[..., 0] > edges[..., 1]):
+        raise InputError(f"{where}: bounds {bounds!r} has a lower edge above its upper edge")
 
 
 def _check_variable(da, var: str, rule: dict, where: str) -> None:
