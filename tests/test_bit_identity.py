@@ -43,12 +43,13 @@ OPTIONS = AnalysisOptions(grid=FieldGrid(r_max=8.0, n_r=8, n_theta=12, xy_extent
 # results: re-recorded once the pair-binning kernel lost fastmath, whose compiled code (and last
 # bits) differed between a fresh compile and Numba's cache (docs/performance.md, "bit identity"),
 # and again when R* and beta became count-weighted fits (an intended change of the estimator,
-# docs/statistics.md)
+# docs/statistics.md), and when the results gained the CF bounds variables <dim>_bounds (the
+# hash without them is unchanged: contact a84e9b37364d39cc10ae97c9, mean-field ff44a2cbb883d44bdd567071)
 EXPECTED = {
     "contact/trajectory": "b1195f2f6c7df5d8f14b4319",
-    "contact/results": "a84e9b37364d39cc10ae97c9",
+    "contact/results": "1bf92d65ca46638628f3b65c",
     "mean-field/trajectory": "752e0d272ac6c5f15871d99f",
-    "mean-field/results": "ff44a2cbb883d44bdd567071",
+    "mean-field/results": "e126339652b5c767d963d04b",
     "jacobi/trajectory": "d215f95461c911a0065205a9",
     "two-level/trajectory": "b95fb9c6dfab7e8ab557c950",
 }
