@@ -56,6 +56,28 @@ def coordinate_names(name: str) -> list[str]:
     return [var for var, rule in variable_rules(name).items() if rule.get("coordinate")]
 
 
+def label_table(name: str) -> str:
+    """Every variable of schema ``name`` with its dims, ``units`` and ``long_name``, as a
+    Markdown table (written into ``data_schema/README.md``, checked against it by the tests).
+
+    Parameters
+    ----------
+    name : str
+        ``"trajectory"`` or ``"results"``.
+
+    Returns
+    -------
+    str
+        The table, one row per variable (required, then optional), in schema order.
+    """
+    rows = ["| variable | dims | units | long_name (axis label) |", "|---|---|---|---|"]
+    for var, rule in variable_rules(name).items():
+        attrs = rule.get("attrs", {})
+        units = attrs.get("units", "–" if "bounds" not in var else "(coordinate's)")
+        rows.append(f"| `{var}` | {', '.join(rule['dims']) or '–'} | {units} | {attrs.get('long_name', '')} |")
+    return "\n".join(rows)
+
+
 def upgrade(ds, name: str = "trajectory"):
     """``ds`` in the current layout of schema ``name`` if it follows an older version that the
     schema lists under ``upgrades`` (the coordinates set, the attributes of this version);
