@@ -130,3 +130,11 @@ def test_a_trajectory_and_unknown_choices_are_refused_in_one_line(one_run, res):
         res.polyshear.plot_flow(kind="stream")
     with pytest.raises(InputError, match="no d3min"):
         res.polyshear.plot_msd(var="d3min")
+
+
+def test_trajectory_methods_refuse_a_results_dataset_in_one_line(res, tmp_path):
+    for call in (lambda: res.polyshear.nonaffine(), lambda: res.polyshear.analyze(),
+                 lambda: res.polyshear.d2min(), lambda: res.polyshear.to_gsd(tmp_path / "x.gsd")):
+        with pytest.raises(InputError, match="needs a trajectory, got a results Dataset"):
+            call()
+    assert not list(tmp_path.iterdir())

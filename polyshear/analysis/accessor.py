@@ -27,6 +27,14 @@ class PolyshearAccessor:
     def __init__(self, ds: xr.Dataset):
         self._ds = ds
 
+    def _trajectory(self, what: str) -> xr.Dataset:
+        """The Dataset, refused in one line if it is a results Dataset (the plots' kind)."""
+        if str(self._ds.attrs.get("schema", "")).startswith(_plots.RESULTS_TAG):
+            from polyshear.errors import InputError
+
+            raise InputError(f"{what} needs a trajectory, got a results Dataset (its plots: res.polyshear.plot_msd(), ...)")
+        return self._ds
+
     def unwrapped(self) -> xr.DataArray:
         """`polyshear.analysis.nonaffine.unwrapped_positions`.
 
@@ -37,7 +45,7 @@ class PolyshearAccessor:
         xarray.DataArray
             u (frame, particle, spatial) in ⟨R⟩, lazy for a dask-backed trajectory.
         """
-        return _nonaffine.unwrapped_positions(self._ds)
+        return _nonaffine.unwrapped_positions(self._trajectory("unwrapped"))
 
     def nonaffine(self, window=_nonaffine.DEFAULT_WINDOW, affine_y="start", stride=None) -> xr.DataArray:
         """`polyshear.analysis.nonaffine.nonaffine_displacement`.
@@ -59,7 +67,7 @@ class PolyshearAccessor:
             Δr_NA (window, particle, spatial) in ⟨R⟩, lazy for a dask-backed trajectory, with
             ``start_frame``, ``end_frame``, ``start_strain``, ``dstrain`` per window.
         """
-        return _nonaffine.nonaffine_displacement(self._ds, window, affine_y, stride)
+        return _nonaffine.nonaffine_displacement(self._trajectory("nonaffine"), window, affine_y, stride)
 
     def d2min(self, window=_nonaffine.DEFAULT_WINDOW, factor=_d2min.DEFAULT_FACTOR, stride=None) -> xr.DataArray:
         """D²_min(window, particle) of every window (`polyshear.analysis.d2min.d2min_windows`).
@@ -79,7 +87,7 @@ class PolyshearAccessor:
             ``d2min`` (window, particle) in ⟨R⟩², computed eagerly (frames read in a few
             computes). The whole trajectory is needed: a subset of particles is refused.
         """
-        return _d2min.d2min_windows(self._ds, window, factor, stride)
+        return _d2min.d2min_windows(self._trajectory("d2min"), window, factor, stride)
 
     def analyze(self, options=None, progress=False, num_workers=None, **changes) -> xr.Dataset:
         """Every analysis of this trajectory as one results Dataset (`polyshear.analysis.run.analyze`).
@@ -105,7 +113,7 @@ class PolyshearAccessor:
             ``data_schema/results.json``. Refused (`polyshear.InputError`) for a subset
             of the particles; r_max/far_max left at their defaults follow the box.
         """
-        return _run.analyze(self._ds, options, progress=progress, num_workers=num_workers, **changes)
+        return _run.analyze(self._trajectory("analyze"), options, progress=progress, num_workers=num_workers, **changes)
 
     def to_gsd(self, path, overwrite=False, source=None):
         """Write this trajectory as a GSD file (HOOMD-blue's schema: 2D, Lees–Edwards offset as the box tilt).
@@ -127,7 +135,7 @@ class PolyshearAccessor:
             positions centred on the origin, images, diameters 2R (docs/export.md,
             `polyshear.export.gsd_format`). Needs the ``gsd`` package.
         """
-        return _export.to_gsd(self._ds, path, overwrite=overwrite, source=source)
+        return _export.to_gsd(self._trajectory("to_gsd"), path, overwrite=overwrite, source=source)
 
     def to_amber(self, path, overwrite=False, unwrapped=False, source=None):
         """Write this trajectory as an AMBER NetCDF trajectory (MDAnalysis, cpptraj, OVITO).
@@ -151,7 +159,7 @@ class PolyshearAccessor:
             ``radius`` per atom; lengths in ⟨R⟩ and time in τ under the convention's labels
             "angstrom" and "picosecond" (docs/export.md, `polyshear.export.amber_format`).
         """
-        return _export.to_amber(self._ds, path, overwrite=overwrite, unwrapped=unwrapped, source=source)
+        return _export.to_amber(self._trajectory("to_amber"), path, overwrite=overwrite, unwrapped=unwrapped, source=source)
 
     def plot_msd(self, ax=None, var="msd", log=True, label=None, **kwargs):
         """⟨Δr²_NA⟩ versus the bins' mean radius with error bars (paper Fig. 2a; `polyshear.plots.plot_msd`).
