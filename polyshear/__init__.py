@@ -13,7 +13,7 @@ modules) or on first use of `polyshear.open_trajectory`.
 from polyshear.version import __version__
 
 __all__ = ["InputError", "SimulationSpec", "__version__", "open_trajectory"]
-_SUBMODULES = ("analysis", "box", "export", "paired", "schema", "simulate", "sizes", "spec", "trajectory", "validate")
+_SUBMODULES = ("analysis", "box", "export", "paired", "plots", "schema", "simulate", "sizes", "spec", "trajectory", "validate")
 
 
 def __getattr__(name):

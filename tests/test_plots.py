@@ -138,3 +138,12 @@ def test_trajectory_methods_refuse_a_results_dataset_in_one_line(res, tmp_path):
         with pytest.raises(InputError, match="needs a trajectory, got a results Dataset"):
             call()
     assert not list(tmp_path.iterdir())
+
+
+def test_plots_is_reachable_from_the_package_without_loading_matplotlib_on_import():
+    import subprocess
+    import sys
+
+    code = ("import sys, polyshear; import polyshear.analysis; assert 'matplotlib' not in sys.modules; "
+            "assert callable(polyshear.plots.plot_msd); assert 'matplotlib' not in sys.modules")
+    subprocess.run([sys.executable, "-c", code], check=True)

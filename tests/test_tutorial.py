@@ -6,12 +6,15 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 import nbclient  # the [test] extra: nbclient, nbformat, ipykernel (whose "python3" kernel runs it)
 import nbformat
 
 NOTEBOOK = Path(__file__).resolve().parents[1] / "docs" / "tutorial.ipynb"
 
 
+@pytest.mark.slow  # in the default suite; ~25 s once earlier tests have filled the Numba cache (docs/ecosystem.md)
 def test_the_tutorial_notebook_runs(tmp_path, monkeypatch):
     monkeypatch.setenv("MPLBACKEND", "module://matplotlib_inline.backend_inline")  # figures as outputs
     nb = nbformat.read(NOTEBOOK, as_version=4)
