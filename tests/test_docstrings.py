@@ -29,7 +29,7 @@ def modules():
     yield polyshear
     for info in pkgutil.walk_packages(polyshear.__path__, "polyshear."):
         if ".paper" in info.name or info.name.endswith("__main__"):
-            continue  # the paper's figure scripts are an application, not the library's API
+            continue  # the paper (an application, no __all__; importing it sets the Agg backend) and entry points
         yield importlib.import_module(info.name)
 
 
