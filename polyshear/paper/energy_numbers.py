@@ -93,9 +93,7 @@ def claims(systems: dict) -> list[dict]:
     return out
 
 
-def _fmt(m: dict | None, scale: float = 1.0, digits: int = 3) -> str:
-    from polyshear.paper.numbers import value_error
-
+def _fmt(m: dict | None, value_error, scale: float = 1.0, digits: int = 3) -> str:
     if m is None or m.get("value") is None:
         return "—"
     err = None if m.get("uncertainty") is None else m["uncertainty"] * scale
@@ -103,8 +101,9 @@ def _fmt(m: dict | None, scale: float = 1.0, digits: int = 3) -> str:
     return text + (" (within-run error only)" if str(m.get("error", "")).startswith("within-run") else "")
 
 
-def table(systems: dict, settings) -> str:
-    """The Markdown section of the energy numbers."""
+def table(systems: dict, settings, value_error) -> str:
+    """The Markdown section of the energy numbers; ``value_error(value, error, digits)``
+    formats a number (`polyshear.paper.numbers.value_error`, passed in: numbers imports this module)."""
     rows = ["## Jamming point and dissipation rate\n",
             (f"φ_c: {settings.jamming_seeds} packings of N = {settings.jamming_n} per system (`polyshear.jamming`; "
              f"paper: 0.84–0.86). Dissipation rate per unit area (contact + background drag, k/τ, ×10⁻⁶) at the runs' "
@@ -119,8 +118,8 @@ def table(systems: dict, settings) -> str:
         if not en:
             continue
         share = en["fixed_phi"]["drag_share"]
-        rows.append(f"| {SYSTEMS[name].label} | {_fmt(en['phi_c'], digits=4)} | {_fmt(en['fixed_phi']['per_area'], 1e6)} "
-                    f"| {_fmt(en['fixed_distance']['per_area'], 1e6)} | "
+        rows.append(f"| {SYSTEMS[name].label} | {_fmt(en['phi_c'], value_error, digits=4)} | {_fmt(en['fixed_phi']['per_area'], value_error, 1e6)} "
+                    f"| {_fmt(en['fixed_distance']['per_area'], value_error, 1e6)} | "
                     f"{'—' if share is None else f'{100 * share:.2f} %'} |")
     return "\n".join(rows)
 

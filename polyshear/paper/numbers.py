@@ -283,7 +283,7 @@ def draw(results, settings, layout, provenance) -> list:
               f"{s.n_blocks} strain blocks, marked \"within-run error only\" (δ: bootstrap over disks).\n\n")
     claim_rows = ["| claim of the paper | paper | ours | error | (ours − paper)/σ | verdict |", "|---|---|---|---|---|---|",
                   *map(_claim_row, verdicts)]
-    cache.write_text(layout.numbers_md, header + "\n".join(rows) + "\n\n" + energy_numbers.table(systems, settings)
+    cache.write_text(layout.numbers_md, header + "\n".join(rows) + "\n\n" + energy_numbers.table(systems, settings, value_error)
                      + "\n\n## The paper's claims\n\n" + "\n".join(claim_rows) + "\n")
     return [layout.numbers_json, layout.numbers_md]
 
