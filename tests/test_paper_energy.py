@@ -110,3 +110,29 @@ def test_claims_decide_lower_from_the_difference():
     assert rows[2]["verdict"].startswith("not confirmed")  # 0.863 is outside 0.84-0.86 by > 2 errors
     rows = energy_numbers.claims({"alpha2": sys(3.0, 0.5), "alpha10": sys(2.7, 0.5)})
     assert rows[0]["verdict"].startswith("not lower") and rows[2]["verdict"].startswith("confirmed")
+
+
+@pytest.mark.slow
+def test_fig5_and_numbers_from_simulated_runs(tmp_path):
+    """The whole path on tiny mean-field runs: φ_c per system, runs at φ_c + distance, their
+    dissipation in numbers.json and fig5 drawn."""
+    from polyshear.paper import catalog, make, presets
+    from polyshear.paper.paths import Layout
+
+    tiny = ["n=150", "strain=0.3", "strain_rate=1e-2", "transient=0.1", "r_max=8", "far_offset=2", "field_extent=5",
+            "size_bins=6", "n_blocks=4", "dissipation=mean-field", "jamming_n=64", "jamming_seeds=2", "disk_frames=4"]
+    settings = presets.resolve("quick", tiny)
+    layout = Layout(tmp_path)
+    summary = make.make(settings, catalog.select(["fig5", "numbers"]), layout, progress=False)
+    assert {p.name for p in summary.outputs} >= {"fig5.png", "fig5.pdf", "numbers.json", "numbers.md"}
+    doc = json.loads(layout.numbers_json.read_text())
+    for name, entry in doc["systems"].items():
+        e = entry["energy"]
+        assert 0.80 < e["phi_c"]["value"] < 0.90 and len(e["phi_c"]["per_seed"]) == 2, name
+        for which in ("fixed_phi", "fixed_distance"):
+            assert e[which]["per_area"]["value"] > 0 and e[which]["per_area"]["error"].startswith("within-run")
+        assert e["fixed_distance"]["per_area"]["phi"] == [round(e["phi_c"]["value"] + 0.075, 6)]
+        assert e["fixed_phi"]["per_area"]["phi"] == [0.93]
+        assert e["fixed_phi"]["drag_share"] == pytest.approx(1.0)  # mean-field: all of D is the drag
+    claims = {c["claim"]: c for c in doc["claims"]}
+    assert any(k.startswith("broadest (alpha = 10) dissipates less") for k in claims)

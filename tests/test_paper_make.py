@@ -52,8 +52,11 @@ def test_numbers_json_structure(built):
         assert entry["run"]["n"] == (settings.n_bidisperse if name == "bidisperse" else settings.n)
     assert doc["systems"]["alpha10"]["paper"] == {"delta": 0.498, "beta": -0.18, "r_star": 1.7, "fraction_above": 0.09}
     table, claims = layout.numbers_md.read_text().split("## The paper's claims")
-    assert table.count("\n| ") == 7  # header + six systems
-    assert "within-run error only" in table and claims.count("\n| ") == 1 + len(doc["claims"]) == 6
+    table, energy_table = table.split("## Jamming point and dissipation rate")
+    assert table.count("\n| ") == 7 and energy_table.count("\n| ") == 7  # header + six systems, each
+    assert "within-run error only" in table and claims.count("\n| ") == 1 + len(doc["claims"]) == 10
+    assert all("energy" in e and set(e["energy"]) == {"phi_c", "fixed_phi", "fixed_distance"}
+               for e in doc["systems"].values())
     unresolved = [m for e in doc["systems"].values() for m in (e["beta"], e["r_star"]) if not m["resolved"]]
     assert all("unresolved" in table for _ in unresolved)
 

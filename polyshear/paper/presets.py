@@ -46,6 +46,7 @@ SYSTEMS = {
 }
 BROADEST = "alpha10"
 SOURCES = ("simulate", "synthetic")
+FLOW_FRAMES = ("absolute", "relative")
 
 # keys of SimulationSpec that a preset sets for every system (distribution and alpha
 # belong to the system)
@@ -91,6 +92,10 @@ class Settings:
     angular_bins: int = 36          # angular bins of the polar fields
     size_bins: int = 12             # radius bins of the per-size curves (log-spaced)
     n_blocks: int = 10              # strain blocks of the jackknife errors
+    # flow fields (Figs. 1b-4, A2, R*): "absolute" nonaffine displacements of the neighbours
+    # (the paper's text) or "relative" to the reference disk's own (its Fig. 3 caption);
+    # docs/paper.md, "Flow-field frame"
+    flow_frame: str = "absolute"
     # energy (polyshear.paper.energy, Fig. 5): φ_c from jamming_seeds packings of jamming_n
     # disks; the second set of runs at φ = φ_c + jamming_distance (0.075: the paper's 0.93
     # minus the middle of its quoted φ_c = 0.84-0.86); per-disk dissipation on disk_frames frames
@@ -213,6 +218,8 @@ def validate(s: Settings) -> None:
     for name, low in (("jamming_n", 16), ("jamming_seeds", 1), ("disk_frames", 2)):
         if getattr(s, name) < low:
             raise InputError(f"{name} must be >= {low} (got {getattr(s, name)})")
+    if s.flow_frame not in FLOW_FRAMES:
+        raise InputError(f"flow_frame must be one of {', '.join(FLOW_FRAMES)} (got {s.flow_frame!r})")
     if s.box_length < 0:
         raise InputError(f"box_length must be >= 0 (0: N fixed) (got {s.box_length})")
     if s.seeds_broadest < 0:

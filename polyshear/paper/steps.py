@@ -47,7 +47,7 @@ from polyshear.spec import SimulationSpec
 ANALYSIS_KEYS = {
     "snapshot": ("window",),
     "accumulate": ("window", "r_max", "far_offset", "field_extent", "field_bin", "radial_bin", "angular_bins",
-                   "size_bins", "n_blocks"),
+                   "size_bins", "n_blocks", "flow_frame"),
     "results": (),
     "paired": ("window", "r_max", "far_offset", "field_extent", "field_bin", "radial_bin", "angular_bins",
                "size_bins", "n_blocks"),
@@ -108,7 +108,8 @@ def analysis_options(params: dict, distribution: str, alpha: float):
                      xy_extent=extent, n_xy=max(1, round(2 * extent / params["field_bin"])))
     bins = tuple(map(float, shared_radius_edges(distribution, alpha, int(params["size_bins"]))))
     return AnalysisOptions(window=float(params["window"]), radius_bins=bins, grid=grid,
-                           far_offset=float(params["far_offset"]), far_max=r_max, n_blocks=int(params["n_blocks"]))
+                           far_offset=float(params["far_offset"]), far_max=r_max, n_blocks=int(params["n_blocks"]),
+                           relative=params.get("flow_frame", "absolute") == "relative")
 
 
 def steps_for(scene, settings: Settings) -> dict[str, Step]:
