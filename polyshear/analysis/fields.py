@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from polyshear import box
-from polyshear.analysis import kernels
+from polyshear.analysis import binning, kernels
 from polyshear.errors import InputError
 
 
@@ -144,7 +144,7 @@ def bin_pairs(pos, disp, box_length: float, shifts, classes: ReferenceClasses, g
         raise InputError("positions must be wrapped into [0, L)^2")
     grid.check(box_length)
     part = empty_sums(classes.n_classes, classes.n_named, grid)  # C-contiguous, so flat views
-    kernels.bin_pairs_frames(pos, disp, float(box_length), shifts, classes.class_ptr, classes.class_idx,
+    binning.bin_pairs_frames(pos, disp, float(box_length), shifts, classes.class_ptr, classes.class_idx,
                              bool(relative), bool(grid.polar), float(grid.r_max), int(grid.n_r), int(grid.n_theta),
                              float(grid.xy_extent), int(grid.n_xy), int(classes.n_named),
                              cell_count(box_length, grid), part["polar"].reshape(-1), part["xy"].reshape(-1))

@@ -1,0 +1,345 @@
+"""Numba kernel of the pair binning of the flow field (polar and Cartesian grids in one pass).
+
+Arrays and accumulators as in `polyshear.analysis.kernels` (whose docstring states the
+layouts and the Lees–Edwards cell traversal): ``pos``/``disp`` (N, 2) float64, classes
+in CSR form, flat C-order accumulators ``polar`` (C, n_r, n_theta, 3) and ``xy``
+(C_xy, n_xy, n_xy, 3).
+
+Per reference disk a (in cell order) the work is split into three plain loops, so that
+the expensive one runs over long arrays rather than over one row of cells at a time:
+
+1. gather: the separations of every candidate k > a of every visited row of cells
+   (copies only, one short loop per run of cells);
+2. geometry, branch-free over all of a's candidates (SIMD): r bin (−1 outside
+   0 < r < r_max), the exact θ bin of both directions, both Cartesian bins, v·r̂ of both
+   directions and sin 2θ;
+3. adds, over the accepted candidates only.
+
+The order of the adds into every accumulator entry is the pair order of a row-by-row
+traversal (a ascending, rows, images, k ascending), and every value is computed by the
+same expressions, so the sums are those of a single pass over the pairs.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from polyshear.analysis.kernels import build_cells
+from polyshear.errors import InputError
+
+BUFFER = 512  # candidates binned per flush: the buffers stay in the L1 cache
+ANGLE_GUARD = 4e-5  # rad: 4x the polynomial arctangent's error bound
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _add3(acc, base, a, b):
+    """acc[base : base + 3] += (1, a, b); unsigned indices skip the negative-index wrap."""
+    u = np.uint64(base)
+    acc[u] += 1.0
+    acc[u + np.uint64(1)] += a
+    acc[u + np.uint64(2)] += b
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _floor_div(i, inv_n):
+    """i // n for small whole i, n from 1/n: (i + ½)/n lies at least 1/(2n) from a whole
+    number, so the rounded product floors right; a multiply instead of an int64 division."""
+    return int(math.floor((i + 0.5) * inv_n))
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _geometry(cnt, g_dx, g_dy, g_vx, g_vy, vxi, vyi, relative, rmax2, inv_dr, n_r, inv_dth, n_theta,
+              xy_extent, inv_dxy, n_xy, g_ir, g_pf, g_pb, g_vf, g_vb, g_s2, g_cf, g_cb, g_near):
+    """Loop 2 of the module docstring over the first ``cnt`` candidates (no branches, no gathers).
+
+    The θ bin is floor of the polynomial angle's bin coordinate; within ``ANGLE_GUARD`` of
+    an edge (``g_near``) the adds settle it exactly against the edge table instead.
+    """
+    half_turn = n_theta // 2
+    guard = ANGLE_GUARD * inv_dth
+    for g in range(cnt):
+        dx = g_dx[g]
+        dy = g_dy[g]
+        r2 = dx * dx + dy * dy
+        ok = (r2 < rmax2) & (r2 > 0.0)  # r2 == 0: coincident disks (direction undefined)
+        r2 = r2 if ok else 1.0  # keeps the rejected lanes finite
+        r = math.sqrt(r2)
+        inv_r = 1.0 / r
+        ax, ay = abs(dx), abs(dy)
+        # a float32 quotient is far inside the guard and divides twice as fast
+        t = np.float64(np.float32(min(ax, ay)) / np.float32(max(max(ax, ay), 1e-30)))
+        t2 = t * t
+        ang = t * (0.9998660 + t2 * (-0.3302995 + t2 * (0.1801410 + t2 * (-0.0851330 + t2 * 0.0208351))))
+        ang = 0.5 * math.pi - ang if ay > ax else ang
+        ang = math.pi - ang if dx < 0.0 else ang
+        ang = -ang if dy < 0.0 else ang
+        x = (ang + math.pi) * inv_dth
+        it = min(max(int(x), 0), n_theta - 1)
+        frac = x - int(x)
+        g_near[g] = np.int64((frac < guard) | (frac > 1.0 - guard))
+        it_back = it + half_turn if it < half_turn else it - half_turn
+        ir = min(int(r * inv_dr), n_r - 1)
+        g_ir[g] = ir if ok else -1
+        g_pf[g] = (ir * n_theta + it) * 3
+        g_pb[g] = (ir * n_theta + it_back) * 3
+        ux = dx * inv_r
+        uy = dy * inv_r
+        g_s2[g] = 2.0 * ux * uy
+        vxj, vyj = g_vx[g], g_vy[g]
+        vx = vxj - vxi if relative else vxj
+        vy = vyj - vyi if relative else vyj
+        g_vf[g] = vx * ux + vy * uy
+        vx = vxi - vxj if relative else vxi
+        vy = vyi - vyj if relative else vyi
+        g_vb[g] = -(vx * ux + vy * uy)
+        in_xy = (ax < xy_extent) & (ay < xy_extent)
+        ix = min(max(int((dx + xy_extent) * inv_dxy), 0), n_xy - 1)
+        iy = min(max(int((dy + xy_extent) * inv_dxy), 0), n_xy - 1)
+        jx = min(max(int((xy_extent - dx) * inv_dxy), 0), n_xy - 1)
+        jy = min(max(int((xy_extent - dy) * inv_dxy), 0), n_xy - 1)
+        g_cf[g] = (ix * n_xy + iy) * 3 if in_xy else -1
+        g_cb[g] = (jx * n_xy + jy) * 3
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _geometry_xy(cnt, g_dx, g_dy, rmax2, xy_extent, inv_dxy, n_xy, g_ir, g_cf, g_cb):
+    """Loop 2 for the Cartesian grid alone: no r, no angle (g_ir is 0 for a pair, −1 if none)."""
+    for g in range(cnt):
+        dx = g_dx[g]
+        dy = g_dy[g]
+        r2 = dx * dx + dy * dy
+        ok = (r2 < rmax2) & (r2 > 0.0)
+        ax, ay = abs(dx), abs(dy)
+        in_xy = (ax < xy_extent) & (ay < xy_extent)
+        ix = min(max(int((dx + xy_extent) * inv_dxy), 0), n_xy - 1)
+        iy = min(max(int((dy + xy_extent) * inv_dxy), 0), n_xy - 1)
+        jx = min(max(int((xy_extent - dx) * inv_dxy), 0), n_xy - 1)
+        jy = min(max(int((xy_extent - dy) * inv_dxy), 0), n_xy - 1)
+        g_ir[g] = 0 if ok else -1
+        g_cf[g] = (ix * n_xy + iy) * 3 if in_xy else -1
+        g_cb[g] = (jx * n_xy + jy) * 3
+
+
+@numba.njit(cache=True, nogil=True)
+def _near_edge_bin(dx, dy, inv_dth, n_theta, edge_cos, edge_sin):
+    """θ bin of (dx, dy): the edge e nearest the polynomial angle, then the side of e that d is on."""
+    ax, ay = abs(dx), abs(dy)
+    t = min(ax, ay) / max(max(ax, ay), 1e-300)
+    t2 = t * t
+    ang = t * (0.9998660 + t2 * (-0.3302995 + t2 * (0.1801410 + t2 * (-0.0851330 + t2 * 0.0208351))))
+    ang = 0.5 * math.pi - ang if ay > ax else ang
+    ang = math.pi - ang if dx < 0.0 else ang
+    ang = -ang if dy < 0.0 else ang
+    e = min(max(int((ang + math.pi) * inv_dth + 0.5), 0), n_theta)
+    it = e - np.int64(edge_cos[e + 1] * dy - edge_sin[e + 1] * dx < 0.0)
+    return min(max(it, 0), n_theta - 1)
+
+
+@numba.njit(cache=True, nogil=True)
+def _angle_bin_exact(dx, dy, n_theta, edge_cos, edge_sin):
+    """θ bin of (dx, dy) by the polynomial guess and both neighbouring edges (odd n_theta)."""
+    ax, ay = abs(dx), abs(dy)
+    t = min(ax, ay) / max(ax, ay)
+    t2 = t * t
+    a = t * (0.9998660 + t2 * (-0.3302995 + t2 * (0.1801410 + t2 * (-0.0851330 + t2 * 0.0208351))))
+    a = 0.5 * math.pi - a if ay > ax else a
+    a = math.pi - a if dx < 0.0 else a
+    a = -a if dy < 0.0 else a
+    k = int((a + math.pi) * (n_theta / (2.0 * math.pi)))
+    k = min(max(k, 0), n_theta - 1)
+    below = edge_cos[k + 1] * dy - edge_sin[k + 1] * dx < 0.0
+    above = edge_cos[k + 2] * dy - edge_sin[k + 2] * dx >= 0.0
+    k = k - np.int64(below) + np.int64(above)
+    return min(max(k, 0), n_theta - 1)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative, with_polar,
+                  r_max, n_r, n_theta, xy_extent, n_xy, n_xy_classes, nc, edge_cos, edge_sin,
+                  polar, xy):
+    """Each unordered pair once (k after a in cell order), added for a → k and for k → a.
+
+    The reverse separation −d has the same r and sin 2θ and the θ bin shifted by
+    n_theta/2 (the edge table is antisymmetric, so this is exact); odd n_theta computes it
+    apart. Classes: the first class of every disk is precomputed as an offset (−1: none),
+    further ones (a disk in a named range and a radius bin) loop over the CSR list.
+    """
+    n = pos.shape[0]
+    start, order = build_cells(pos, box_length, nc)
+    sx = np.empty(n)
+    sy = np.empty(n)
+    svx = np.empty(n)
+    svy = np.empty(n)
+    sc0 = np.empty(n, dtype=np.int64)
+    sc1 = np.empty(n, dtype=np.int64)
+    sxy = np.zeros(n, dtype=np.bool_)
+    first_polar = np.full(n, -1, dtype=np.int64)
+    n_q = class_idx.shape[0]
+    q_polar = np.empty(n_q, dtype=np.int64)
+    q_xy = np.empty(n_q, dtype=np.int64)
+    for q in range(n_q):
+        q_polar[q] = class_idx[q] * (n_r * n_theta * 3)
+        q_xy[q] = class_idx[q] * (n_xy * n_xy * 3) if class_idx[q] < n_xy_classes else -1
+    # cell-ordered copies, x and y apart: a row of cells is one contiguous run of particles
+    for k in range(n):
+        o = order[k]
+        sx[k], sy[k] = pos[o, 0], pos[o, 1]
+        svx[k], svy[k] = disp[o, 0], disp[o, 1]
+        sc0[k], sc1[k] = class_ptr[o], class_ptr[o + 1]
+        if class_ptr[o + 1] > class_ptr[o]:
+            first_polar[k] = q_polar[class_ptr[o]]
+            # class_idx is sorted per disk: its first class says whether it has a Cartesian grid
+            sxy[k] = class_idx[class_ptr[o]] < n_xy_classes
+    cap = BUFFER
+    g_dx = np.empty(cap)
+    g_dy = np.empty(cap)
+    g_k = np.empty(cap, dtype=np.int64)
+    g = np.empty((7, cap), dtype=np.int64)  # bins, offsets, kept candidates, near-edge flags
+    gv = np.empty((5, cap))  # v·r̂ both ways, sin 2θ, the candidate's displacement
+    cs = box_length / nc
+    inv_nc = 1.0 / nc
+    rv2 = rmax2 = r_max * r_max
+    inv_dr = n_r / r_max
+    inv_dth = n_theta / (2.0 * math.pi)
+    inv_dxy = n_xy / (2.0 * xy_extent)
+    par = np.array([rmax2, inv_dr, inv_dth, xy_extent, inv_dxy, n_r, n_xy])
+    for a in range(n):
+        xi, yi = sx[a], sy[a]
+        row_lo = int(math.floor((yi - r_max) / cs)) - 1
+        row_hi = int(math.floor((yi + r_max) / cs)) + 1
+        cnt = 0
+        for ry_u in range(row_lo, row_hi + 1):
+            cross = _floor_div(ry_u, inv_nc)  # image count in y of this row
+            ry = ry_u - cross * nc
+            # nearest |dy| between disk a and this row, to trim the x range to the circle
+            band_lo = ry_u * cs - yi
+            band_hi = band_lo + cs
+            dymin = 0.0 if band_lo <= 0.0 <= band_hi else min(abs(band_lo), abs(band_hi))
+            if dymin * dymin > rv2:
+                continue
+            half = math.sqrt(rv2 - dymin * dymin)
+            xs = xi - cross * shift
+            col_lo = int(math.floor((xs - half) / cs)) - 1
+            col_hi = int(math.floor((xs + half) / cs)) + 1
+            if col_hi - col_lo + 1 > nc:  # the whole row, once
+                col_hi = col_lo + nc - 1
+            oy = cross * box_length - yi
+            for m in range(_floor_div(col_lo, inv_nc), _floor_div(col_hi, inv_nc) + 1):
+                rx_a = max(col_lo - m * nc, 0)
+                rx_b = min(col_hi - m * nc, nc - 1)
+                ox = m * box_length + cross * shift - xi
+                k0 = max(start[ry * nc + rx_a], a + 1)
+                k1 = start[ry * nc + rx_b + 1]
+                while k0 < k1:  # copied in pieces that fit; a full buffer is binned, in order
+                    take = min(k1 - k0, cap - cnt)
+                    for c in range(take):
+                        k = k0 + c
+                        g_dx[cnt + c] = sx[k] + ox
+                        g_dy[cnt + c] = sy[k] + oy
+                        g_k[cnt + c] = k
+                        gv[3, cnt + c] = svx[k]
+                        gv[4, cnt + c] = svy[k]
+                    cnt += take
+                    k0 += take
+                    if cnt == cap:
+                        _flush(a, cnt, g_dx, g_dy, g_k, g, gv, svx, svy, sc0, sc1, sxy, first_polar, q_polar,
+                               q_xy, relative, with_polar, n_theta, edge_cos, edge_sin, polar, xy, par)
+                        cnt = 0
+        _flush(a, cnt, g_dx, g_dy, g_k, g, gv, svx, svy, sc0, sc1, sxy, first_polar, q_polar,
+               q_xy, relative, with_polar, n_theta, edge_cos, edge_sin, polar, xy, par)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _flush(a, cnt, g_dx, g_dy, g_k, g, gv, svx, svy, sc0, sc1, sxy, first_polar, q_polar, q_xy,
+           relative, with_polar, n_theta, edge_cos, edge_sin, polar, xy, par):
+    """Loops 2 and 3 of the module docstring over the ``cnt`` buffered candidates of disk a."""
+    g_ir, g_pf, g_pb, g_cf, g_cb, keep, g_near = g[0], g[1], g[2], g[3], g[4], g[5], g[6]
+    g_vf, g_vb, g_s2 = gv[0], gv[1], gv[2]
+    rmax2, inv_dr, inv_dth, xy_extent, inv_dxy = par[0], par[1], par[2], par[3], par[4]
+    n_r, n_xy = int(par[5]), int(par[6])
+    vxi, vyi = svx[a], svy[a]
+    if with_polar:
+        _geometry(cnt, g_dx, g_dy, gv[3], gv[4], vxi, vyi, relative, rmax2, inv_dr, n_r, inv_dth, n_theta,
+                  xy_extent, inv_dxy, n_xy, g_ir, g_pf, g_pb, g_vf, g_vb, g_s2, g_cf, g_cb, g_near)
+    else:
+        _geometry_xy(cnt, g_dx, g_dy, rmax2, xy_extent, inv_dxy, n_xy, g_ir, g_cf, g_cb)
+    n_keep = 0
+    for c in range(cnt):
+        keep[n_keep] = c
+        n_keep += np.int64(g_ir[c] >= 0)
+    a0, a1 = sc0[a], sc1[a]
+    a_first = first_polar[a]
+    a_xy = sxy[a]
+    even = n_theta % 2 == 0
+    for h in range(n_keep):
+        c = keep[h]
+        k = g_k[c]
+        s2 = g_s2[c] if with_polar else 0.0
+        pf = g_pf[c] if with_polar else 0
+        pb = g_pb[c] if with_polar else 0
+        if with_polar and g_near[c]:  # within the guard of an edge: the exact test
+            it = _near_edge_bin(g_dx[c], g_dy[c], inv_dth, n_theta, edge_cos, edge_sin)
+            pf = (g_ir[c] * n_theta + it) * 3
+            pb = (g_ir[c] * n_theta + (it + n_theta // 2 if it < n_theta // 2 else it - n_theta // 2)) * 3
+        if not even and with_polar:
+            it_back = _angle_bin_exact(-g_dx[c], -g_dy[c], n_theta, edge_cos, edge_sin)
+            pb = (g_ir[c] * n_theta + it_back) * 3
+        cell = g_cf[c]
+        if a_first >= 0:  # a is the reference, k the neighbour at +d
+            if with_polar:
+                _add3(polar, a_first + pf, g_vf[c], s2)
+                for q in range(a0 + 1, a1):
+                    _add3(polar, q_polar[q] + pf, g_vf[c], s2)
+            if a_xy and cell >= 0:
+                vx = svx[k] - vxi if relative else svx[k]
+                vy = svy[k] - vyi if relative else svy[k]
+                for q in range(a0, a1):
+                    if q_xy[q] >= 0:
+                        _add3(xy, q_xy[q] + cell, vx, vy)
+        b_first = first_polar[k]
+        if b_first >= 0:  # k is the reference, a the neighbour at −d
+            if with_polar:
+                _add3(polar, b_first + pb, g_vb[c], s2)
+                for q in range(sc0[k] + 1, sc1[k]):
+                    _add3(polar, q_polar[q] + pb, g_vb[c], s2)
+            if sxy[k] and cell >= 0:
+                vx = vxi - svx[k] if relative else vxi
+                vy = vyi - svy[k] if relative else vyi
+                back = g_cb[c]
+                for q in range(sc0[k], sc1[k]):
+                    if q_xy[q] >= 0:
+                        _add3(xy, q_xy[q] + back, vx, vy)
+
+
+@numba.njit(cache=True, nogil=True)
+def bin_pairs_frames(pos, disp, box_length, shifts, class_ptr, class_idx, relative, with_polar,
+                     r_max, n_r, n_theta, xy_extent, n_xy, n_xy_classes, nc, polar, xy):
+    """Accumulate the pair binning of every window: pos, disp (W, N, 2), shifts (W,).
+
+    ``with_polar`` False fills only the Cartesian grid (the polar sums stay untouched).
+
+    polar, flat (C · n_r · n_theta · 3,), holds [count, Σ v·r̂, Σ sin 2θ] in C order of
+    (C, n_r, n_theta, 3); xy, flat (C_xy · n_xy · n_xy · 3,), holds [count, Σ v_x, Σ v_y]
+    in C order of (C_xy, n_xy, n_xy, 3) (counts as exact floats).
+    """
+    # edges padded by one on each side; edge k + n/2 is exactly minus edge k (even n)
+    step = 2.0 * math.pi / n_theta
+    edge_cos = np.empty(n_theta + 3)
+    edge_sin = np.empty(n_theta + 3)
+    for k in range(n_theta + 3):
+        edge_cos[k] = math.cos(-math.pi + (k - 1) * step)
+        edge_sin[k] = math.sin(-math.pi + (k - 1) * step)
+    if n_theta % 2 == 0:
+        h = n_theta // 2
+        for k in range(h + 1, n_theta + 3):
+            edge_cos[k] = -edge_cos[k - h]
+            edge_sin[k] = -edge_sin[k - h]
+    for w in range(pos.shape[0]):
+        if not 0.0 <= shifts[w] < box_length:  # a NaN offset would make the cell ranges unbounded
+            raise InputError("Lees-Edwards offsets must be finite and in [0, box_length)")
+        bin_one_frame(pos[w], disp[w], box_length, shifts[w], class_ptr, class_idx, relative, with_polar,
+                      r_max, n_r, n_theta, xy_extent, n_xy, n_xy_classes, nc, edge_cos, edge_sin,
+                      polar, xy)
