@@ -27,7 +27,7 @@ import math
 import numba
 import numpy as np
 
-from polyshear.analysis.kernels import build_cells
+from polyshear.analysis.kernels import build_cells, floor_div
 from polyshear.errors import InputError
 
 BUFFER = 512  # candidates binned per flush: the buffers stay in the L1 cache
@@ -41,13 +41,6 @@ def _add3(acc, base, a, b):
     acc[u] += 1.0
     acc[u + np.uint64(1)] += a
     acc[u + np.uint64(2)] += b
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _floor_div(i, inv_n):
-    """i // n for small whole i, n from 1/n: (i + ½)/n lies at least 1/(2n) from a whole
-    number, so the rounded product floors right; a multiply instead of an int64 division."""
-    return int(math.floor((i + 0.5) * inv_n))
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -212,7 +205,7 @@ def bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative, 
         row_hi = int(math.floor((yi + r_max) / cs)) + 1
         cnt = 0
         for ry_u in range(row_lo, row_hi + 1):
-            cross = _floor_div(ry_u, inv_nc)  # image count in y of this row
+            cross = floor_div(ry_u, inv_nc)  # image count in y of this row
             ry = ry_u - cross * nc
             # nearest |dy| between disk a and this row, to trim the x range to the circle
             band_lo = ry_u * cs - yi
@@ -227,7 +220,7 @@ def bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative, 
             if col_hi - col_lo + 1 > nc:  # the whole row, once
                 col_hi = col_lo + nc - 1
             oy = cross * box_length - yi
-            for m in range(_floor_div(col_lo, inv_nc), _floor_div(col_hi, inv_nc) + 1):
+            for m in range(floor_div(col_lo, inv_nc), floor_div(col_hi, inv_nc) + 1):
                 rx_a = max(col_lo - m * nc, 0)
                 rx_b = min(col_hi - m * nc, nc - 1)
                 ox = m * box_length + cross * shift - xi

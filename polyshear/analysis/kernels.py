@@ -51,6 +51,13 @@ def build_cells(pos, box_length, nc):
     return counting_sort(cell, nc * nc, order), order
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def floor_div(i, inv_n):
+    """i // n for small whole i, n from 1/n: (i + ½)/n lies at least 1/(2n) from a whole
+    number, so the rounded product floors right; a multiply instead of an int64 division."""
+    return int(math.floor((i + 0.5) * inv_n))
+
+
 @numba.njit(cache=True, nogil=True)
 def d2min_frame(pos, disp, radius, box_length, shift, factor, nc, out, n_neigh):
     """Falk–Langer D²_min of every disk, per neighbour; fills out (N,) and n_neigh (N,).
@@ -66,6 +73,7 @@ def d2min_frame(pos, disp, radius, box_length, shift, factor, nc, out, n_neigh):
         raise InputError("Lees-Edwards offset must be finite and in [0, box_length)")
     start, order = build_cells(pos, box_length, nc)
     cs = box_length / nc
+    inv_nc = 1.0 / nc
     r_big = 0.0
     for i in range(n):
         if not 0.0 < radius[i] < box_length:
@@ -81,13 +89,13 @@ def d2min_frame(pos, disp, radius, box_length, shift, factor, nc, out, n_neigh):
         row_lo = int(math.floor((yi - rv) / cs)) - 1
         row_hi = int(math.floor((yi + rv) / cs)) + 1
         for ry_u in range(row_lo, row_hi + 1):
-            cross = ry_u // nc
+            cross = floor_div(ry_u, inv_nc)
             ry = ry_u - cross * nc
             xs = xi - cross * shift
             col_lo = int(math.floor((xs - rv) / cs)) - 1
             col_hi = int(math.floor((xs + rv) / cs)) + 1
             for rx_u in range(col_lo, col_hi + 1):
-                m = rx_u // nc
+                m = floor_div(rx_u, inv_nc)
                 cell = ry * nc + (rx_u - m * nc)
                 for k in range(start[cell], start[cell + 1]):
                     j = order[k]
