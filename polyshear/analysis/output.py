@@ -159,7 +159,8 @@ def check_memory(ds, options) -> None:
     n_named = 2 if options.reference_ranges is None else len(options.reference_ranges)
     starts, _ = nonaffine.window_frames(ds.sizes["frame"], float(ds.attrs["record_every"]), options.window,
                                         options.stride)
-    n_chunks = len(pipeline.plan_chunks(starts.size, options.n_blocks, options.chunk_windows))
+    n_chunks = len(pipeline.plan_chunks(starts.size, options.n_blocks,
+                                        pipeline.windows_per_task(options.chunk_windows, ds.sizes["particle"])))
     cells = (n_named + n_bins) * grid.n_r * grid.n_theta + n_named * grid.n_xy**2
     need = (n_chunks + min(options.n_blocks, starts.size)) * cells * 3 * 8
     if need > MAX_ACCUMULATOR_BYTES:

@@ -1,10 +1,10 @@
 """Every analysis of one trajectory in one streaming pass, as one labelled results Dataset.
 
 The windows are cut into ``n_blocks`` contiguous blocks of strain, and each block into
-chunks of at most ``chunk_windows`` windows. One dask task per chunk reads only its
-frames, computes the nonaffine displacements, and returns sums and counts (⟨Δr²_NA⟩ and
-D²_min per radius bin, the pair binning of the flow field per reference class); sums
-are added per block. Memory therefore stays at a few chunks of frames, whatever the
+chunks of at most ``chunk_windows`` windows (fewer at large N: `windows_per_task`). One
+dask task per chunk reads only its frames, computes the nonaffine displacements, and
+returns sums and counts (⟨Δr²_NA⟩ and D²_min per radius bin, the pair binning of the flow
+field per reference class); sums are added per block. Memory therefore stays at a few chunks of frames, whatever the
 trajectory's length, and tasks run in parallel (the Numba kernels release the GIL).
 
 Every error bar is a block jackknife over the strain blocks (leave one block out,
@@ -95,6 +95,16 @@ def plan_chunks(n_windows: int, n_blocks: int, chunk_windows: int) -> list[tuple
     return out
 
 
+TASK_BYTES = 256 * 2**20  # working arrays of one chunk task: a large N gets shorter chunks
+WINDOW_BYTES = 112  # per disk and window in `_chunk_sums`: frames, images, unwrapped, Δr_NA, copies
+
+
+def windows_per_task(requested: int, n_disks: int) -> int:
+    """Windows per chunk task: ``requested``, fewer when their arrays would pass `TASK_BYTES`
+    (memory then stays bounded at any N; the sums per block are the same sums)."""
+    return int(max(1, min(requested, TASK_BYTES // (WINDOW_BYTES * max(n_disks, 1)))))
+
+
 def _chunk_sums(position, image, le_offset, strain, starts, ends, radius, bin_of, n_bins, box_length,
                 classes, grid, affine_y, relative, d2min_factor):
     """Sums and counts of one chunk; frame arrays start at the chunk's first frame."""
@@ -149,7 +159,7 @@ def accumulate(ds: xr.Dataset, options: AnalysisOptions = AnalysisOptions(), pro
     bin_of[radius == edges[-1]] = edges.size - 2
     bin_of[(bin_of < 0) | (bin_of >= edges.size - 1)] = -1
     n_bins = edges.size - 1
-    plan = plan_chunks(starts.size, options.n_blocks, options.chunk_windows)
+    plan = plan_chunks(starts.size, options.n_blocks, windows_per_task(options.chunk_windows, radius.size))
     n_blocks = plan[-1][0] + 1
     pos_a, img_a, off_a = ds["position"].data, ds["image"].data, ds["le_offset"].data
     token = dask.base.tokenize(str(ds.attrs), ds.sizes["frame"], asdict(options))
