@@ -30,6 +30,21 @@ def test_numba_binning_equals_the_numpy_reference(seed, n, shift, relative, n_th
         np.testing.assert_allclose(fast[key], slow[key], rtol=1e-9, atol=1e-12)
 
 
+@pytest.mark.parametrize("relative, n_theta", [(False, 12), (True, 7)])
+def test_a_dense_frame_that_overflows_the_kernels_buffer_equals_the_reference(relative, n_theta):
+    # ~950 neighbours per disk within r_max: the first disks in cell order have more
+    # candidates than the kernel's buffer holds (binning.BUFFER), so they are binned in
+    # several flushes; and of ~7e5 pairs about a hundred take the exact angle test
+    pos, disp, radius = _frame(7, 1500)
+    grid = fields.FieldGrid(r_max=9.0, n_r=6, n_theta=n_theta, xy_extent=6.0, n_xy=8)
+    classes = fields.reference_classes(radius, [(0.5, 1.0), (0.8, 2.0)], [0.5, 1.2, 2.5])
+    fast = fields.bin_pairs(pos, disp, L, [3.7], classes, grid, relative)
+    slow = fields.bin_pairs_reference(pos, disp, L, 3.7, classes, grid, relative)
+    for key in fast:
+        np.testing.assert_array_equal(fast[key][..., 0], slow[key][..., 0])
+        np.testing.assert_allclose(fast[key], slow[key], rtol=1e-9, atol=1e-12)
+
+
 @given(seed=st.integers(0, 10_000), n=st.integers(2, 80), shift=st.floats(0, L, exclude_max=True))
 def test_counts_sum_to_the_number_of_pairs_inside_r_max(seed, n, shift):
     pos, disp, radius = _frame(seed, n)
