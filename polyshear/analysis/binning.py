@@ -11,9 +11,11 @@ the expensive one runs over long arrays rather than over one row of cells at a t
 1. gather: the separations of every candidate k > a of every visited row of cells
    (copies only, one short loop per run of cells);
 2. geometry, branch-free over all of a's candidates (SIMD): r bin (−1 outside
-   0 < r < r_max), the exact θ bin of both directions, both Cartesian bins, v·r̂ of both
-   directions and sin 2θ;
-3. adds, over the accepted candidates only.
+   0 < r < r_max), the θ bin of both directions from a polynomial arctangent (flagged
+   when within ``ANGLE_GUARD`` of an edge), both Cartesian bins, v·r̂ of both directions
+   and sin 2θ;
+3. adds, over the accepted candidates only; a flagged pair's θ bin is first settled by
+   the exact test against the edge table (which side of the edge d lies on).
 
 The order of the adds into every accumulator entry is the pair order of a row-by-row
 traversal (a ascending, rows, images, k ascending), and every value is computed by the
@@ -30,7 +32,7 @@ import numpy as np
 from polyshear.analysis.kernels import build_cells, floor_div
 from polyshear.errors import InputError
 
-BUFFER = 512  # candidates binned per flush: the buffers stay in the L1 cache
+BUFFER = 512  # candidates binned per flush: the buffers (~60 KB) stay in cache
 ANGLE_GUARD = 4e-5  # rad: 4x the polynomial arctangent's error bound
 
 
