@@ -30,6 +30,19 @@ def test_dask_result_equals_in_memory_for_any_chunking(traj, frame_chunk, chunk_
     xr.testing.assert_allclose(lazy, ref, rtol=1e-10, atol=1e-14)
 
 
+def test_the_task_memory_cap_shortens_chunks_at_large_n_only(traj, monkeypatch):
+    from polyshear.analysis import pipeline
+
+    assert pipeline.windows_per_task(50, 2500) == 50
+    assert 1 <= pipeline.windows_per_task(50, 160_000) < 50
+    assert pipeline.windows_per_task(50, 10**9) == 1
+    assert pipeline.windows_per_task(50, 160_000) * 160_000 * pipeline.WINDOW_BYTES <= pipeline.TASK_BYTES
+    ref = analyze(traj, AnalysisOptions(**OPTS))
+    monkeypatch.setattr(pipeline, "TASK_BYTES", 2 * 300 * pipeline.WINDOW_BYTES)  # two windows per task here
+    capped = analyze(traj, AnalysisOptions(**OPTS))
+    xr.testing.assert_allclose(capped, ref, rtol=1e-10, atol=1e-14)
+
+
 def test_results_are_schema_valid_and_survive_netcdf(traj, tmp_path):
     res = traj.polyshear.analyze(AnalysisOptions(**OPTS))
     schema.validate(res, "results")
