@@ -1,4 +1,4 @@
-"""Numba kernels: Lees–Edwards cell lists, fused pair binning of the flow field, D²_min.
+"""Numba kernels: Lees–Edwards cell lists and D²_min (the pair binning: `polyshear.analysis.binning`).
 
 Plain loops, no Python per pair. Arrays (float64 unless said):
 
@@ -52,232 +52,10 @@ def build_cells(pos, box_length, nc):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _angle_bin(dx, dy, inv_dth, n_theta, edge_cos, edge_sin):
-    """Bin k of θ = atan2(dy, dx) among edges θ_k = −π + k·2π/n_theta, without atan2
-    (one pair at a time: the reverse direction at odd n_theta).
-
-    A polynomial arctangent (error < 1e-5 rad, below any bin width allowed) gives a
-    guess; one cross-product test against each neighbouring edge makes the bin exact.
-    Selects rather than branches (pair directions are random, branches would
-    mispredict), and computed from (dx, dy) so that it does not wait for the sqrt.
-    ``edge_cos/sin`` are padded by one edge on each side (index k + 1 is edge k).
-    """
-    ax, ay = abs(dx), abs(dy)
-    t = min(ax, ay) / max(ax, ay)
-    t2 = t * t
-    a = t * (0.9998660 + t2 * (-0.3302995 + t2 * (0.1801410 + t2 * (-0.0851330 + t2 * 0.0208351))))
-    a = 0.5 * math.pi - a if ay > ax else a
-    a = math.pi - a if dx < 0.0 else a
-    a = -a if dy < 0.0 else a
-    k = int((a + math.pi) * inv_dth)
-    k = min(max(k, 0), n_theta - 1)
-    below = edge_cos[k + 1] * dy - edge_sin[k + 1] * dx < 0.0
-    above = edge_cos[k + 2] * dy - edge_sin[k + 2] * dx >= 0.0
-    k = k - np.int64(below) + np.int64(above)
-    return min(max(k, 0), n_theta - 1)
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _add3(acc, base, a, b):
-    """acc[base : base + 3] += (1, a, b); unsigned indices skip the negative-index wrap."""
-    u = np.uint64(base)
-    acc[u] += 1.0
-    acc[u + np.uint64(1)] += a
-    acc[u + np.uint64(2)] += b
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def _bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative, with_polar,
-                   r_max, n_r, n_theta, xy_extent, n_xy, n_xy_classes, nc, edge_cos, edge_sin,
-                   polar, xy):
-    """Each unordered pair once (j after i in cell order), added for i → j and for j → i.
-
-    For every run of cells in a row, one branch-free loop (which the compiler turns into
-    SIMD; ``error_model="numpy"`` keeps division checks out of it) computes the geometry
-    of every candidate: separation, unit vector, r bin (−1 outside 0 < r < r_max), the
-    nearest angle edge from a polynomial arctangent (error < 1e-5 rad, far below half a
-    bin), both Cartesian bins. A second loop settles the angle bin exactly with one
-    cross-product test against that edge and does the adds.
-
-    The reverse separation −d has the same r and sin 2θ and the angle bin shifted by
-    n_theta/2 (the edge table is antisymmetric, so this is exact); odd n_theta computes it.
-    ``polar`` and ``xy`` are the flat (C-order) accumulators; every class's block starts at
-    a precomputed offset, so a pair's add is one index sum per class.
-    """
-    n = pos.shape[0]
-    start, order = build_cells(pos, box_length, nc)
-    sx = np.empty(n)
-    sy = np.empty(n)
-    svx = np.empty(n)
-    svy = np.empty(n)
-    sc0 = np.empty(n, dtype=np.int64)
-    sc1 = np.empty(n, dtype=np.int64)
-    sxy = np.zeros(n, dtype=np.bool_)
-    # cell-ordered copies, x and y apart: a row of cells is one contiguous run of particles
-    for k in range(n):
-        o = order[k]
-        sx[k], sy[k] = pos[o, 0], pos[o, 1]
-        svx[k], svy[k] = disp[o, 0], disp[o, 1]
-        sc0[k], sc1[k] = class_ptr[o], class_ptr[o + 1]
-        # class_idx is sorted per disk: its first class says whether it has a Cartesian grid
-        sxy[k] = class_ptr[o + 1] > class_ptr[o] and class_idx[class_ptr[o]] < n_xy_classes
-    n_q = class_idx.shape[0]
-    q_polar = np.empty(n_q, dtype=np.int64)
-    q_xy = np.empty(n_q, dtype=np.int64)
-    for q in range(n_q):
-        q_polar[q] = class_idx[q] * (n_r * n_theta * 3)
-        q_xy[q] = class_idx[q] * (n_xy * n_xy * 3) if class_idx[q] < n_xy_classes else -1
-    # per-candidate geometry of one run of cells, computed in a branch-free (SIMD) pass
-    g_dx = np.empty(n)
-    g_dy = np.empty(n)
-    g_ux = np.empty(n)
-    g_uy = np.empty(n)
-    g_ir = np.empty(n, dtype=np.int64)
-    g_edge = np.empty(n, dtype=np.int64)
-    g_fwd = np.empty(n, dtype=np.int64)
-    g_back = np.empty(n, dtype=np.int64)
-    cs = box_length / nc
-    r_visit = r_max
-    rv2 = rmax2 = r_max * r_max
-    inv_dr = n_r / r_max
-    inv_dth = n_theta / (2.0 * math.pi)
-    inv_dxy = n_xy / (2.0 * xy_extent)
-    half_turn = n_theta // 2
-    even = n_theta % 2 == 0
-    for a in range(n):
-        a0, a1 = sc0[a], sc1[a]
-        a_ref = a1 > a0
-        a_xy = sxy[a]
-        xi, yi = sx[a], sy[a]
-        vxi, vyi = svx[a], svy[a]
-        row_lo = int(math.floor((yi - r_visit) / cs)) - 1
-        row_hi = int(math.floor((yi + r_visit) / cs)) + 1
-        for ry_u in range(row_lo, row_hi + 1):
-            cross = ry_u // nc  # image count in y of this row
-            ry = ry_u - cross * nc
-            # nearest |dy| between disk i and this row, to trim the x range to the circle
-            band_lo = ry_u * cs - yi
-            band_hi = band_lo + cs
-            dymin = 0.0 if band_lo <= 0.0 <= band_hi else min(abs(band_lo), abs(band_hi))
-            if dymin * dymin > rv2:
-                continue
-            half = math.sqrt(rv2 - dymin * dymin)
-            xs = xi - cross * shift
-            col_lo = int(math.floor((xs - half) / cs)) - 1
-            col_hi = int(math.floor((xs + half) / cs)) + 1
-            if col_hi - col_lo + 1 > nc:  # the whole row, once
-                col_hi = col_lo + nc - 1
-            oy = cross * box_length - yi
-            for m in range(col_lo // nc, col_hi // nc + 1):
-                rx_a = max(col_lo - m * nc, 0)
-                rx_b = min(col_hi - m * nc, nc - 1)
-                ox = m * box_length + cross * shift - xi
-                k0 = max(start[ry * nc + rx_a], a + 1)
-                k1 = start[ry * nc + rx_b + 1]
-                for k in range(k0, k1):
-                    dx = sx[k] + ox
-                    dy = sy[k] + oy
-                    r2 = dx * dx + dy * dy
-                    ok = r2 < rmax2 and r2 > 0.0  # r2 == 0: coincident disks (direction undefined)
-                    r2 = r2 if ok else 1.0  # keeps the rejected lanes finite
-                    r = math.sqrt(r2)
-                    inv_r = 1.0 / r
-                    ax, ay = abs(dx), abs(dy)
-                    t = min(ax, ay) / max(max(ax, ay), 1e-300)
-                    t2 = t * t
-                    ang = t * (0.9998660 + t2 * (-0.3302995 + t2 * (0.1801410 + t2 * (-0.0851330 + t2 * 0.0208351))))
-                    ang = 0.5 * math.pi - ang if ay > ax else ang
-                    ang = math.pi - ang if dx < 0.0 else ang
-                    ang = -ang if dy < 0.0 else ang
-                    in_xy = ax < xy_extent and ay < xy_extent
-                    ix = min(max(int((dx + xy_extent) * inv_dxy), 0), n_xy - 1)
-                    iy = min(max(int((dy + xy_extent) * inv_dxy), 0), n_xy - 1)
-                    jx = min(max(int((xy_extent - dx) * inv_dxy), 0), n_xy - 1)
-                    jy = min(max(int((xy_extent - dy) * inv_dxy), 0), n_xy - 1)
-                    g = k - k0
-                    g_dx[g] = dx
-                    g_dy[g] = dy
-                    g_ux[g] = dx * inv_r
-                    g_uy[g] = dy * inv_r
-                    g_ir[g] = min(int(r * inv_dr), n_r - 1) if ok else -1
-                    g_edge[g] = min(max(int((ang + math.pi) * inv_dth + 0.5), 0), n_theta)
-                    g_fwd[g] = (ix * n_xy + iy) * 3 if in_xy else -1
-                    g_back[g] = (jx * n_xy + jy) * 3
-                for g in range(k1 - k0):
-                    ir = g_ir[g]
-                    if ir < 0:
-                        continue
-                    k = k0 + g
-                    b0, b1 = sc0[k], sc1[k]
-                    b_ref = b1 > b0
-                    dx, dy, ux, uy = g_dx[g], g_dy[g], g_ux[g], g_uy[g]
-                    s2 = 2.0 * ux * uy
-                    vxj, vyj = svx[k], svy[k]
-                    if with_polar:
-                        e = g_edge[g]  # θ bin is e − 1 or e: which side of edge e is d on?
-                        it = e - np.int64(edge_cos[e + 1] * dy - edge_sin[e + 1] * dx < 0.0)
-                        it = min(max(it, 0), n_theta - 1)
-                        if even:
-                            it_back = it + half_turn if it < half_turn else it - half_turn
-                        else:
-                            it_back = _angle_bin(-dx, -dy, inv_dth, n_theta, edge_cos, edge_sin)
-                        p_fwd = (ir * n_theta + it) * 3
-                        p_back = (ir * n_theta + it_back) * 3
-                    cell = g_fwd[g]
-                    if a_ref:  # a is the reference, k the neighbour at +d
-                        vx = vxj - vxi if relative else vxj
-                        vy = vyj - vyi if relative else vyj
-                        if with_polar:
-                            vr = vx * ux + vy * uy
-                            for q in range(a0, a1):
-                                _add3(polar, q_polar[q] + p_fwd, vr, s2)
-                        if a_xy and cell >= 0:
-                            for q in range(a0, a1):
-                                if q_xy[q] >= 0:
-                                    _add3(xy, q_xy[q] + cell, vx, vy)
-                    if b_ref:  # k is the reference, a the neighbour at −d
-                        vx = vxi - vxj if relative else vxi
-                        vy = vyi - vyj if relative else vyi
-                        if with_polar:
-                            vr = -(vx * ux + vy * uy)
-                            for q in range(b0, b1):
-                                _add3(polar, q_polar[q] + p_back, vr, s2)
-                        if sxy[k] and cell >= 0:
-                            back = g_back[g]
-                            for q in range(b0, b1):
-                                if q_xy[q] >= 0:
-                                    _add3(xy, q_xy[q] + back, vx, vy)
-
-
-@numba.njit(cache=True, nogil=True)
-def bin_pairs_frames(pos, disp, box_length, shifts, class_ptr, class_idx, relative, with_polar,
-                     r_max, n_r, n_theta, xy_extent, n_xy, n_xy_classes, nc, polar, xy):
-    """Accumulate the pair binning of every window: pos, disp (W, N, 2), shifts (W,).
-
-    ``with_polar`` False fills only the Cartesian grid (the polar sums stay untouched).
-
-    polar, flat (C · n_r · n_theta · 3,), holds [count, Σ v·r̂, Σ sin 2θ] in C order of
-    (C, n_r, n_theta, 3); xy, flat (C_xy · n_xy · n_xy · 3,), holds [count, Σ v_x, Σ v_y]
-    in C order of (C_xy, n_xy, n_xy, 3) (counts as exact floats).
-    """
-    # edges padded by one on each side; edge k + n/2 is exactly minus edge k (even n)
-    step = 2.0 * math.pi / n_theta
-    edge_cos = np.empty(n_theta + 3)
-    edge_sin = np.empty(n_theta + 3)
-    for k in range(n_theta + 3):
-        edge_cos[k] = math.cos(-math.pi + (k - 1) * step)
-        edge_sin[k] = math.sin(-math.pi + (k - 1) * step)
-    if n_theta % 2 == 0:
-        h = n_theta // 2
-        for k in range(h + 1, n_theta + 3):
-            edge_cos[k] = -edge_cos[k - h]
-            edge_sin[k] = -edge_sin[k - h]
-    for w in range(pos.shape[0]):
-        if not 0.0 <= shifts[w] < box_length:  # a NaN offset would make the cell ranges unbounded
-            raise InputError("Lees-Edwards offsets must be finite and in [0, box_length)")
-        _bin_one_frame(pos[w], disp[w], box_length, shifts[w], class_ptr, class_idx, relative, with_polar,
-                       r_max, n_r, n_theta, xy_extent, n_xy, n_xy_classes, nc, edge_cos, edge_sin,
-                       polar, xy)
+def floor_div(i, inv_n):
+    """i // n for small whole i, n from 1/n: (i + ½)/n lies at least 1/(2n) from a whole
+    number, so the rounded product floors right; a multiply instead of an int64 division."""
+    return int(math.floor((i + 0.5) * inv_n))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -295,6 +73,7 @@ def d2min_frame(pos, disp, radius, box_length, shift, factor, nc, out, n_neigh):
         raise InputError("Lees-Edwards offset must be finite and in [0, box_length)")
     start, order = build_cells(pos, box_length, nc)
     cs = box_length / nc
+    inv_nc = 1.0 / nc
     r_big = 0.0
     for i in range(n):
         if not 0.0 < radius[i] < box_length:
@@ -310,13 +89,13 @@ def d2min_frame(pos, disp, radius, box_length, shift, factor, nc, out, n_neigh):
         row_lo = int(math.floor((yi - rv) / cs)) - 1
         row_hi = int(math.floor((yi + rv) / cs)) + 1
         for ry_u in range(row_lo, row_hi + 1):
-            cross = ry_u // nc
+            cross = floor_div(ry_u, inv_nc)
             ry = ry_u - cross * nc
             xs = xi - cross * shift
             col_lo = int(math.floor((xs - rv) / cs)) - 1
             col_hi = int(math.floor((xs + rv) / cs)) + 1
             for rx_u in range(col_lo, col_hi + 1):
-                m = rx_u // nc
+                m = floor_div(rx_u, inv_nc)
                 cell = ry * nc + (rx_u - m * nc)
                 for k in range(start[cell], start[cell + 1]):
                     j = order[k]
