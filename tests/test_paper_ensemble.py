@@ -57,10 +57,14 @@ def test_every_system_is_pooled_with_between_run_errors(built):
 def test_each_claim_has_a_verdict_in_standard_errors(built):
     layout, _ = built
     doc = json.loads(layout.numbers_json.read_text())
-    assert len(doc["claims"]) == 5
+    assert len(doc["claims"]) == 9  # six of the arXiv text, three of the published energy result
     for c in doc["claims"]:
-        if c["sigmas"] is None:
+        if c["paper"] == "0.84-0.86":  # φ_c: a range, decided per system
+            assert c["verdict"].split(":")[0] in ("confirmed", "not confirmed", "not decided")
+        elif c["sigmas"] is None:
             assert c["verdict"].startswith("not decided")
+        elif c["paper"] == "lower":
+            assert c["verdict"].startswith("lower" if c["sigmas"] < -2 else "not lower")
         else:
             confirmed = abs(c["sigmas"]) <= 2 if c["paper"] != "grows" else c["sigmas"] > 2
             assert c["verdict"].startswith("confirmed" if confirmed else "not confirmed")
