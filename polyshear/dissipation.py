@@ -36,7 +36,7 @@ from collections import namedtuple
 import numba
 import numpy as np
 
-from polyshear import box, neighbors, solve
+from polyshear import box, solve
 from polyshear import forces as forces_module
 from polyshear.forces import system_forces_jit
 from polyshear.solve.dispatch import NOT_CONVERGED
@@ -83,19 +83,18 @@ def contact_power(x, y, w, contact_i, contact_j, box_length, shift, rate, drag, 
 
 
 @numba.njit(cache=True)
-def observe_kernel(positions, warm, shift, model, stepping, settings, space, w, disk, jump):
+def observe_kernel(positions, warm, shift, model, stepping, pairs, settings, space, w, disk, jump):
     """Energy, virial, w and the `contact_power` sums at these positions, for
-    `polyshear.dynamics.Integrator.observe` (its model, stepping, settings and workspace):
-    a fresh list and w as the step computes it, warm-started from ``warm``. Returns (status, energy, Σ x_ij F_ij,y, Σ b|Δv|²,
+    `polyshear.dynamics.Integrator.observe` (its model, stepping, pair list (row_start,
+    partners, first, buffers) holding every contact, settings and workspace): w as the step
+    computes it, warm-started from ``warm``. Returns (status, energy, Σ x_ij F_ij,y, Σ b|Δv|²,
     drag Σ|w|², Σ y_ij Δv_ij,x, min |Δv|²); per-disk dissipation into ``disk``."""
     radii = model.radii
     box_length = model.box_length
-    row_start, partners = neighbors.build_kernel(positions, radii, stepping.rank, box_length, shift, stepping.skin)
-    first = neighbors.row_of_pairs(row_start)
+    row_start, partners, first, buffers = pairs
     forces = np.empty_like(positions)
     _, energy, virial_xy, _ = system_forces_jit(positions, radii, box_length, shift, row_start, partners, model.law,
                                                 forces)
-    buffers = solve.pair_buffers(partners.shape[0])
     xy = np.empty((2, positions.shape[0]))
     xy[0] = positions[:, 0]
     xy[1] = positions[:, 1]

@@ -76,6 +76,9 @@ _REASONS = {
 Stepping = namedtuple("Stepping", "rank skin r_max strain_per_step dt contact_model")
 # what a sample records: energy per disk, contact shear stress, and the `dissipation.Power` fields
 Observables = namedtuple("Observables", ("potential_energy", "shear_stress") + dissipation.Power._fields)
+# the pair list kept between calls: ``pairs`` (row_start, partners, first, `solve.PairBuffers`),
+# the step it was built at, the bound's Σ dt max|w| since, and the state it is valid for
+_Kept = namedtuple("_Kept", "pairs build_step drift step positions")
 
 
 class UnstableError(InputError):
@@ -149,6 +152,9 @@ class Integrator:
         self.warm_start = True
         self.jacobi = True
         self.rebuilds = 0  # neighbour-list builds in the last advance call
+        self._kept = None  # the list of the last call, reused while it stays valid (`_kept_for`)
+        self._no_pairs = (np.zeros(1, dtype=np.int64), np.empty(0, dtype=np.uint32), np.empty(0, dtype=np.uint32),
+                          solve.pair_buffers(0))
 
     # -- the step loop -------------------------------------------------------------------
     def advance(self, state: State, n_steps: int) -> None:
@@ -160,13 +166,17 @@ class Integrator:
         if n_steps == 0:
             return
         spec = self.spec
-        status, done, iterations, rebuilds = _advance_kernel(
+        kept = self._kept_for(state)
+        pairs = kept.pairs if kept is not None else self._no_pairs
+        status, done, iterations, rebuilds, pairs, build_step, drift = _advance_kernel(
             state.positions, state.images, state.nonaffine_velocity, int(state.step), n_steps, self._model,
-            self._stepping,
-            self._settings(), self._space, self._spare)
+            self._stepping, self._settings(), self._space, self._spare, pairs,
+            kept.build_step if kept is not None else -1, kept.drift if kept is not None else 0.0)
         state.step = int(state.step) + int(done)
         self.solver_iterations = int(iterations)
         self.rebuilds = int(rebuilds)
+        # the list stays valid for the state the loop leaves (the bound covers every good step)
+        self._kept = _Kept(pairs, int(build_step), float(drift), int(state.step), state.positions.copy())
         if status:
             raise UnstableError(
                 f"the run went unstable at strain {strain(spec, state):.6g} with {_dt_text(spec)}"
@@ -208,8 +218,8 @@ class Integrator:
         n = len(self.radii)
         w, disk = np.zeros_like(state.positions), np.zeros(n)
         status, energy, virial_xy, contact, drag, viscous_virial, _ = dissipation.observe_kernel(
-            state.positions, state.nonaffine_velocity, s, self._model, self._stepping, self._settings(), self._space,
-            w, disk, bool(jump))
+            state.positions, state.nonaffine_velocity, s, self._model, self._stepping, self._pairs_at(state, s),
+            self._settings(), self._space, w, disk, bool(jump))
         if status:
             raise UnstableError(f"{_REASONS[status]} at this state with {_dt_text(self.spec)}")
         stress = -virial_xy / self.box_length**2
@@ -223,7 +233,7 @@ class Integrator:
         s = box.offset(strain(self.spec, state), self.box_length)
         w = np.zeros_like(state.positions)
         status, it = _velocities_once(state.positions, state.nonaffine_velocity, s, self._model, self._stepping,
-                                      self._settings(), self._space, w)
+                                      self._pairs_at(state, s), self._settings(), self._space, w)
         if status:
             raise UnstableError(f"{_REASONS[status]} at this state with {_dt_text(self.spec)}")
         return w, int(it)
@@ -234,9 +244,7 @@ class Integrator:
         list order (m, 2) int64, the matrix being diag - adjacency (module doc)."""
         self._check(state)
         s = box.offset(strain(self.spec, state), self.box_length)
-        row_start, partners = neighbors.build_kernel(state.positions, self.radii, self._stepping.rank,
-                                                     self.box_length, s, self.skin)
-        first = neighbors.row_of_pairs(row_start)
+        _, partners, first, _ = self._pairs_at(state, s)
         n = len(self.radii)
         diag, rhs = np.empty(n), np.empty((n, 2))
         contact_i, contact_j = np.empty(len(partners), np.uint32), np.empty(len(partners), np.uint32)
@@ -248,12 +256,35 @@ class Integrator:
     def _observe(self, state: State):
         self._check(state)
         s = box.offset(strain(self.spec, state), self.box_length)
-        pairs = neighbors.build_kernel(state.positions, self.radii, self._stepping.rank, self.box_length, s,
-                                       self.skin)
+        pairs = self._pairs_at(state, s)
         forces = np.empty_like(state.positions)
         _, energy, virial_xy, _ = system_forces_jit(state.positions, self.radii, self.box_length, s, pairs[0], pairs[1],
                                               self.law, forces)
         return forces, energy / len(self.radii), -virial_xy / self.box_length**2
+
+    def _kept_for(self, state: State):
+        """The kept list if ``state`` is the one the last call left (same step, same positions), else None."""
+        kept = self._kept
+        if kept is not None and kept.step == int(state.step) and np.array_equal(kept.positions, state.positions):
+            return kept
+        return None
+
+    def _pairs_at(self, state: State, shift: float):
+        """A pair list holding every contact of ``state``: the kept one while the rebuild
+        bound allows (the step loop's own test), else a fresh one, which is then kept.
+        The forces and the solve only use the touching pairs in sorted order, so either
+        gives the same bits (module doc)."""
+        kept = self._kept_for(state)
+        if kept is not None:
+            sheared = (kept.step - kept.build_step) * self._stepping.strain_per_step
+            if sheared * (2.0 * self._stepping.r_max + 2.0 * kept.drift) + 2.0 * kept.drift < self.skin:
+                return kept.pairs
+        row_start, partners = neighbors.build_kernel(state.positions, self.radii, self._stepping.rank,
+                                                     self.box_length, shift, self.skin)
+        count = len(partners)
+        pairs = (row_start, partners, neighbors.row_of_pairs(row_start), solve.pair_buffers(count + count // 8))
+        self._kept = _Kept(pairs, int(state.step), 0.0, int(state.step), state.positions.copy())
+        return pairs
 
     def _settings(self) -> solve.Settings:
         return solve.settings(self.spec.preconditioner, self.spec.solver_tolerance, MAX_SOLVER_ITERATIONS,
@@ -272,12 +303,10 @@ class Integrator:
 
 
 @numba.njit(cache=True)
-def _velocities_once(positions, warm, shift, model, stepping, settings, space, w):
-    """w (N, 2) of one step from these positions (a fresh pair list); returns (status, iterations)."""
-    row_start, partners = neighbors.build_kernel(positions, model.radii, stepping.rank, model.box_length, shift,
-                                                 stepping.skin)
-    first = neighbors.row_of_pairs(row_start)
-    buffers = solve.pair_buffers(partners.shape[0])
+def _velocities_once(positions, warm, shift, model, stepping, pairs, settings, space, w):
+    """w (N, 2) of one step from these positions and ``pairs`` (`Integrator._pairs_at`);
+    returns (status, iterations)."""
+    _, partners, first, buffers = pairs
     xy = np.empty((2, positions.shape[0]))
     xy[0] = positions[:, 0]
     xy[1] = positions[:, 1]
@@ -291,11 +320,16 @@ def _velocities_once(positions, warm, shift, model, stepping, settings, space, w
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _advance_kernel(positions, images, velocities, step0, n_steps, model, stepping, settings, space, spare):
-    """The whole step loop. Returns (status, steps done, CG iterations, list builds).
+def _advance_kernel(positions, images, velocities, step0, n_steps, model, stepping, settings, space, spare, pairs,
+                    build_step, max_drift):
+    """The whole step loop. Returns (status, steps done, CG iterations, list builds, pairs,
+    build step, drift): the list and its bound's state as the loop leaves them.
 
     ``model`` a `solve.Model`, ``stepping`` a `Stepping`, ``settings`` and ``space`` the
     solve's (`polyshear.solve.workspace`), ``spare`` (N, 2) the second velocity buffer.
+    ``pairs`` (row_start, partners, first, `solve.PairBuffers`) is a list valid at step0
+    built at ``build_step`` with the bound's ``max_drift`` since (``build_step`` < 0: none,
+    built at the first step); it is kept only while the rebuild bound allows.
     Inside the loop the positions live in ``xy`` (x and y rows, what the force gathers
     read); ``positions`` is written back once, at the end or before a failure return.
     """
@@ -309,15 +343,11 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, model, steppi
     r_max = stepping.r_max
     n = positions.shape[0]
     max_step2 = MAX_STEP_DISPLACEMENT * MAX_STEP_DISPLACEMENT
-    build_step = step0
     builds = 0
     iterations = 0
-    # bound on the nonaffine displacement of any disk since the build: Σ_steps dt max_i |w_i|
+    # max_drift bounds the nonaffine displacement of any disk since the build: Σ_steps dt max_i |w_i|
     # (no per-disk bookkeeping: as few rebuilds as the exact per-disk maximum, docs/performance.md)
-    max_drift = 0.0
-    row_start, partners = neighbors.build_kernel(positions[:0], radii[:0], rank[:0], box_length, 0.0, skin)
-    first = neighbors.row_of_pairs(row_start)
-    buffers = solve.pair_buffers(0)
+    row_start, partners, first, buffers = pairs
     scratch = np.empty((5, forces_module.BLOCK))
     xy = np.empty((2, n))
     xy[0] = positions[:, 0]
@@ -336,7 +366,7 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, model, steppi
         shift = box.offset_jit(gamma, box_length)
         # rebuild when affine + nonaffine motion since the build could reach the skin
         sheared = (step - build_step) * strain_per_step
-        if k == 0 or sheared * (2.0 * r_max + 2.0 * max_drift) + 2.0 * max_drift >= skin:
+        if build_step < 0 or sheared * (2.0 * r_max + 2.0 * max_drift) + 2.0 * max_drift >= skin:
             if k > 0:
                 motion.store_rows(xy, positions)
             row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length, shift, skin)
@@ -383,4 +413,4 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, model, steppi
         max_drift += dt * math.sqrt(motion.largest(squares, largest_bits))
     motion.store_rows(xy, positions)
     velocities[:, :] = last  # w of the last good step, whichever buffer holds it (a no-op if the state's)
-    return status, done, iterations, builds
+    return status, done, iterations, builds, (row_start, partners, first, buffers), build_step, max_drift

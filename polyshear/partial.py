@@ -1,0 +1,284 @@
+"""The crash-safe partial run a simulation appends to and resumes from (`PartialRun`),
+and from which the finished trajectory (`polyshear.trajectory.write_trajectory`) is written.
+
+Crash safety (a run may be killed with SIGKILL at any instant):
+
+- A run in progress lives in the directory ``PATH.partial`` beside the target ``PATH``.
+  Every file in it is written to a temporary name, flushed with fsync and moved into
+  place with ``os.replace``, so each file is either absent or complete.
+- ``packing.npz`` (radii, box side, initial positions) is written first, then
+  ``spec.json`` (the parameters and polyshear version); a directory without
+  ``spec.json`` holds nothing of value and is started afresh.
+- Samples of the schedule are committed in groups of consecutive samples (one group
+  per checkpoint interval of wall time, or one per sample), each group as one file
+  ``samples-FIRST-LAST.npz``, and only then is ``checkpoint.npz`` (the dynamical state
+  and the index of the next sample) replaced. A kill between the two leaves a group
+  beyond the checkpoint; the resumed run deletes it (`PartialRun.discard_uncommitted`)
+  and recomputes those samples bit for bit.
+- The finished NetCDF4 file is written inside the partial directory, fsynced and
+  renamed onto ``PATH`` in one step; only then is the partial directory removed. A
+  target ``PATH`` therefore only ever exists complete.
+
+A group file holds, per key, the values of the samples that have it stacked along a
+first axis (``KEY``) and those samples' indices (``KEY.samples``): a few large members,
+written and read at the speed of the disk (one member per sample and key, the layout
+before 0.4.1, is still read; its per-member overhead was most of the finished file's
+cost, docs/performance.md, "The simulate command").
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import os
+import re
+import shutil
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from polyshear import schema
+from polyshear.atomic import atomic_write, fsync
+from polyshear.errors import InputError
+from polyshear.spec import SimulationSpec
+from polyshear.version import __version__
+
+PARTIAL_SUFFIX = ".partial"
+# optional per-sample scalars (polyshear.dissipation); files and partial runs without them stay valid
+POWER_KEYS = ("input_power", "viscous_shear_stress", "dissipation_contact", "dissipation_drag")
+SCALAR_KEYS = ("step", "potential_energy", "shear_stress")
+_GROUP = re.compile(r"samples-(\d{6,})-(\d{6,})\.npz$")
+_PARTIAL_ENTRY = re.compile(r"(spec\.json|packing\.npz|checkpoint\.npz|samples-\d{6,}-\d{6,}\.npz|final\.nc|\..*\.tmp(\.\w+)?)$")
+_PER_SAMPLE = re.compile(r"(\d+)\.(.+)$")  # the member names of the layout before 0.4.1
+
+
+def _save_npz(path: Path, arrays: dict) -> None:
+    atomic_write(path, lambda f: np.savez(f, **arrays))
+
+
+def _load_npz(path: Path, keys=None) -> dict:
+    try:
+        with np.load(path, allow_pickle=False) as data:  # an npz member is read only when asked for
+            return {k: data[k] for k in (data.files if keys is None else keys)}
+    except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile) as exc:  # only a disk fault or a foreign hand gets here
+        raise InputError(f"{path} is damaged ({type(exc).__name__}); remove {path.parent} to start the run again") from None
+
+
+def _damaged(path: Path, exc: Exception) -> InputError:
+    return InputError(f"{path} is damaged ({type(exc).__name__}); remove {path.parent} to start the run again")
+
+
+def _group_columns(path: Path, keys) -> dict:
+    """``key -> (sample indices (k,), values stacked (k, ...))`` of a group file, for the
+    ``keys`` it holds (either layout)."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            names = data.files
+            if any(_PER_SAMPLE.match(name) for name in names):  # one member per sample and key
+                found = {}
+                for name in names:
+                    index, key = _PER_SAMPLE.match(name).groups()
+                    if key in keys:
+                        found.setdefault(key, []).append((int(index), data[name]))
+                return {key: (np.array([i for i, _ in rows], dtype=np.int64), np.stack([v for _, v in rows]))
+                        for key, rows in ((k, sorted(r, key=lambda x: x[0])) for k, r in found.items())}
+            return {key: (data[f"{key}.samples"], data[key]) for key in keys if key in names}
+    except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile) as exc:
+        raise _damaged(path, exc) from None
+
+
+class PartialRun:
+    """The directory ``PATH.partial`` holding a run in progress (see the module docstring).
+
+    Samples are numbered 0, 1, ... in schedule order; each is a dict of arrays. They are
+    committed in groups of consecutive samples, one file per group. The checkpoint is a
+    dict of arrays plus ``next_sample``, the number of samples committed.
+    """
+
+    FRAME_KEYS = ("step", "position", "image", "potential_energy", "shear_stress")
+
+    def __init__(self, target) -> None:
+        self.target = Path(target)
+        self.dir = self.target.with_name(self.target.name + PARTIAL_SUFFIX)
+        self._lock_fd: int | None = None
+
+    # inspection
+    def exists(self) -> bool:
+        return self.dir.exists()
+
+    def is_ours(self) -> bool:
+        """A directory whose entries are all of the kinds this class writes."""
+        return self.dir.is_dir() and all(_PARTIAL_ENTRY.match(p.name) for p in self.dir.iterdir())
+
+    def has_spec(self) -> bool:
+        return (self.dir / "spec.json").is_file()
+
+    def recorded(self) -> tuple[SimulationSpec, str]:
+        """The parameters and polyshear version the partial run was started with."""
+        path = self.dir / "spec.json"
+        try:
+            meta = json.loads(path.read_text())
+            return SimulationSpec.from_attrs(meta["spec"]), meta["polyshear_version"]
+        except (OSError, ValueError, KeyError, TypeError) as exc:  # InputError is a ValueError too
+            raise InputError(f"{path} is damaged ({exc}); remove {self.dir} to start the run again") from None
+
+    def packing(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """``(radii, positions, box_length)`` of the initial packing."""
+        data = _load_npz(self.dir / "packing.npz")
+        return data["radii"], data["positions"], float(data["box_length"])
+
+    def checkpoint(self) -> dict | None:
+        path = self.dir / "checkpoint.npz"
+        return _load_npz(path) if path.is_file() else None
+
+    def groups(self) -> list[tuple[int, int, Path]]:
+        """``(first, last, path)`` of every stored group of samples, in order."""
+        found = ((_GROUP.match(p.name), p) for p in self.dir.iterdir())
+        return sorted((int(m[1]), int(m[2]), p) for m, p in found if m)
+
+    def columns(self, indices, keys, groups=None, load=None) -> dict:
+        """``key -> values of samples ``indices`` stacked`` (each group file opened once;
+        ``load(path, keys)`` reads one, `_group_columns` unless given)."""
+        indices = np.asarray(indices, dtype=np.int64)
+        out, filled = {}, {key: np.zeros(len(indices), dtype=bool) for key in keys}
+        for first, last, path in (self.groups() if groups is None else groups):
+            inside = (indices >= first) & (indices <= last)
+            if not inside.any():
+                continue
+            for key, (have, values) in (load or _group_columns)(path, keys).items():
+                slot = np.searchsorted(have, indices[inside])
+                ok = (slot < len(have)) & (have[np.minimum(slot, len(have) - 1)] == indices[inside])
+                if key not in out:
+                    out[key] = np.zeros((len(indices),) + values.shape[1:], dtype=values.dtype)
+                where = np.flatnonzero(inside)[ok]
+                out[key][where] = values[slot[ok]]
+                filled[key][where] = True
+        for key in keys:
+            if not filled[key].all():
+                missing = int(indices[~filled[key]][0])
+                raise InputError(f"{self.dir} lacks sample {missing}; remove it to start the run again")
+        return out
+
+    def samples(self, indices, keys=None) -> list[dict]:
+        """Samples ``indices`` (only ``keys`` of each, if given) as dicts, opening each group file once."""
+        slots = {int(i): k for k, i in enumerate(indices)}
+        found = [None] * len(slots)
+        for first, last, path in self.groups():
+            if not any(first <= i <= last for i in slots):
+                continue
+            wanted = _group_keys(path) if keys is None else keys
+            for key, (have, values) in _group_columns(path, wanted).items():
+                for i, value in zip(have.tolist(), values):
+                    if i in slots:
+                        found[slots[i]] = found[slots[i]] or {}
+                        found[slots[i]][key] = value
+        missing = [i for i, k in slots.items() if found[k] is None]
+        if missing:
+            raise InputError(f"{self.dir} lacks sample {missing[0]}; remove it to start the run again")
+        return found
+
+    # writing
+    def lock(self) -> None:
+        """Hold an exclusive lock on the directory (released when the process ends, even by SIGKILL)."""
+        self.dir.mkdir(exist_ok=True)
+        fd = os.open(self.dir, os.O_RDONLY)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise InputError(f"another process is writing {self.target} (lock on {self.dir})") from None
+        self._lock_fd = fd
+
+    def unlock(self) -> None:
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)
+            self._lock_fd = None
+
+    def start(self, spec: SimulationSpec, radii, positions, box_length: float) -> None:
+        """Empty the directory and record the packing, then the parameters (in that order)."""
+        (self.dir / "spec.json").unlink(missing_ok=True)  # first: a kill while emptying leaves a fresh start
+        for p in self.dir.iterdir():
+            p.unlink()
+        _save_npz(self.dir / "packing.npz", dict(radii=np.asarray(radii, dtype=np.float64),
+                                                 positions=np.asarray(positions, dtype=np.float64),
+                                                 box_length=np.float64(box_length)))
+        meta = dict(spec=spec.to_attrs(), polyshear_version=__version__, schema=schema.schema_tag("trajectory"))
+        atomic_write(self.dir / "spec.json", lambda f: f.write(json.dumps(meta, indent=1).encode()))
+
+    def commit(self, samples: dict[int, dict], checkpoint: dict) -> None:
+        """Store consecutive samples (index → arrays) as one group, then the checkpoint that follows them."""
+        first, last = min(samples), max(samples)
+        if sorted(samples) != list(range(first, last + 1)):
+            raise InputError(f"samples committed together must be consecutive (got {sorted(samples)})")
+        rows = {}
+        for i in sorted(samples):
+            for key, value in samples[i].items():
+                rows.setdefault(key, []).append((i, value))
+        arrays = {}
+        for key, pairs in rows.items():
+            arrays[key] = np.stack([np.asarray(v) for _, v in pairs])
+            arrays[f"{key}.samples"] = np.array([i for i, _ in pairs], dtype=np.int64)
+        _save_npz(self.dir / f"samples-{first:06d}-{last:06d}.npz", arrays)
+        _save_npz(self.dir / "checkpoint.npz", {**checkpoint, "next_sample": np.int64(last + 1)})
+
+    def discard_uncommitted(self, next_sample: int) -> None:
+        """Delete groups written after the checkpoint (a kill between group and checkpoint)."""
+        for first, _, path in self.groups():
+            if first >= next_sample:
+                path.unlink()
+
+    def finish(self, spec: SimulationSpec, frame_samples: list[int], log_samples: list[int]) -> Path:
+        """Write the finished trajectory from the committed samples, rename it onto the target, clean up.
+
+        ``frame_samples`` are the sample indices that are frames (holding ``position`` and
+        ``image``); ``log_samples`` those that enter the energy/stress log.
+        """
+        from polyshear.trajectory import frames_per_chunk, write_trajectory
+
+        radii, _, box_length = self.packing()
+        groups = self.groups()
+        power = all(POWER_KEYS[0] in _group_keys(path) for _, _, path in groups)
+        scalars = SCALAR_KEYS + (POWER_KEYS if power else ())
+        log = self.columns(log_samples, scalars, groups)
+        blocks = self._frame_blocks(frame_samples, frames_per_chunk(radii.shape[0], len(frame_samples)), scalars,
+                                    groups)
+        final = self.dir / "final.nc"
+        write_trajectory(final, spec, box_length, radii, blocks, len(frame_samples), log=log)
+        with open(final, "rb+") as f:
+            os.fsync(f.fileno())
+        os.replace(final, self.target)
+        fsync(self.target.parent)
+        self.remove()
+        return self.target
+
+    def _frame_blocks(self, indices: list[int], size: int, scalars, groups):
+        """Blocks of ``size`` consecutive frames (the finished file's chunks), reading each
+        group file once (the last one read is kept: a group may span two blocks)."""
+        keys = ("position", "image") + tuple(scalars)
+        last = {}
+
+        def load(path, wanted):
+            if path not in last:
+                last.clear()
+                last[path] = _group_columns(path, keys)
+            return last[path]
+
+        for start in range(0, len(indices), size):
+            block = indices[start:start + size]
+            inside = [g for g in groups if g[1] >= block[0] and g[0] <= block[-1]]
+            yield self.columns(block, keys, inside, load)
+
+    def remove(self) -> None:
+        self.unlock()
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+
+def _group_keys(path: Path) -> set:
+    """The keys a group file holds (either layout), from its member names alone."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            names = [n.removesuffix(".npy") for n in z.namelist()]
+    except (OSError, zipfile.BadZipFile) as exc:
+        raise _damaged(path, exc) from None
+    return {m[2] if (m := _PER_SAMPLE.match(n)) else n for n in names if not n.endswith(".samples")}
