@@ -155,23 +155,28 @@ class Integrator:
         self._kept = None  # the list of the last call, reused while it stays valid (`_kept_for`)
         self._no_pairs = (np.zeros(1, dtype=np.int64), np.empty(0, dtype=np.uint32), np.empty(0, dtype=np.uint32),
                           solve.pair_buffers(0))
+        self._observed_w, self._disk = np.zeros((len(radii), 2)), np.zeros(len(radii))  # advance(observe=True)
 
     # -- the step loop -------------------------------------------------------------------
-    def advance(self, state: State, n_steps: int) -> None:
-        """Advance ``state`` in place by ``n_steps`` steps of ``spec.dt_used`` (see module doc)."""
+    def advance(self, state: State, n_steps: int, observe: bool = False) -> Observables | None:
+        """Advance ``state`` in place by ``n_steps`` steps of ``spec.dt_used`` (see module doc).
+
+        ``observe``: also return `observe` of the state reached, computed in the same
+        kernel call (the same bits; what a run records at each sample)."""
         self._check(state)
         n_steps = int(n_steps)
         if n_steps < 0:
             raise InputError(f"n_steps must be >= 0 (got {n_steps})")
         if n_steps == 0:
-            return
+            return self.observe(state) if observe else None
         spec = self.spec
         kept = self._kept_for(state)
         pairs = kept.pairs if kept is not None else self._no_pairs
-        status, done, iterations, rebuilds, pairs, build_step, drift = _advance_kernel(
+        status, done, iterations, rebuilds, pairs, build_step, drift, seen = _advance_kernel(
             state.positions, state.images, state.nonaffine_velocity, int(state.step), n_steps, self._model,
             self._stepping, self._settings(), self._space, self._spare, pairs,
-            kept.build_step if kept is not None else -1, kept.drift if kept is not None else 0.0)
+            kept.build_step if kept is not None else -1, kept.drift if kept is not None else 0.0,
+            bool(observe), self._observed_w, self._disk)
         state.step = int(state.step) + int(done)
         self.solver_iterations = int(iterations)
         self.rebuilds = int(rebuilds)
@@ -182,6 +187,9 @@ class Integrator:
                 f"the run went unstable at strain {strain(spec, state):.6g} with {_dt_text(spec)}"
                 f" ({_REASONS[status]}): use a smaller --dt"
             )
+        if observe:
+            return self._observables(seen)
+        return None
 
     # -- observables -----------------------------------------------------------------------
     def forces(self, state: State) -> np.ndarray:
@@ -206,6 +214,16 @@ class Integrator:
         """
         energy, stress, power, _ = self._power(state, jump)
         return Observables(energy, stress, *power)
+
+    def _observables(self, seen) -> Observables:
+        """`Observables` from the sums of `dissipation.observe_kernel` (status first)."""
+        status, energy, virial_xy, contact, drag, viscous_virial, _ = seen
+        if status:
+            raise UnstableError(f"{_REASONS[status]} at this state with {_dt_text(self.spec)}")
+        n = len(self.radii)
+        stress = -virial_xy / self.box_length**2
+        power = dissipation.power(stress, contact, drag, viscous_virial, n, self.box_length, float(self.spec.strain_rate))
+        return Observables(energy / n, stress, *power)
 
     def disk_dissipation(self, state: State, jump: bool = True) -> np.ndarray:
         """Per-disk dissipation (N,) of the step from this state (`polyshear.dissipation`);
@@ -321,9 +339,12 @@ def _velocities_once(positions, warm, shift, model, stepping, pairs, settings, s
 
 @numba.njit(cache=True, error_model="numpy")
 def _advance_kernel(positions, images, velocities, step0, n_steps, model, stepping, settings, space, spare, pairs,
-                    build_step, max_drift):
+                    build_step, max_drift, observe, observed_w, disk):
     """The whole step loop. Returns (status, steps done, CG iterations, list builds, pairs,
-    build step, drift): the list and its bound's state as the loop leaves them.
+    build step, drift, observed): the list and its bound's state as the loop leaves them,
+    and if ``observe`` (and the steps succeeded) `dissipation.observe_kernel`'s sums at the
+    state reached (w into ``observed_w`` (N, 2), per-disk dissipation into ``disk`` (N,)),
+    else zeros.
 
     ``model`` a `solve.Model`, ``stepping`` a `Stepping`, ``settings`` and ``space`` the
     solve's (`polyshear.solve.workspace`), ``spare`` (N, 2) the second velocity buffer.
@@ -413,4 +434,20 @@ def _advance_kernel(positions, images, velocities, step0, n_steps, model, steppi
         max_drift += dt * math.sqrt(motion.largest(squares, largest_bits))
     motion.store_rows(xy, positions)
     velocities[:, :] = last  # w of the last good step, whichever buffer holds it (a no-op if the state's)
-    return status, done, iterations, builds, (row_start, partners, first, buffers), build_step, max_drift
+    seen = (0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    if observe and status == 0:
+        step = step0 + done
+        shift = box.offset_jit(step * strain_per_step, box_length)
+        sheared = (step - build_step) * strain_per_step
+        if sheared * (2.0 * r_max + 2.0 * max_drift) + 2.0 * max_drift >= skin:  # as the next step would
+            row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length, shift, skin)
+            first = neighbors.row_of_pairs(row_start)
+            if partners.shape[0] > buffers.contact_i.shape[0]:
+                buffers = solve.pair_buffers(partners.shape[0] + partners.shape[0] // 8)
+            build_step = step
+            builds += 1
+            max_drift = 0.0
+        seen = dissipation.observe_kernel(positions, velocities, shift, model, stepping,
+                                          (row_start, partners, first, buffers), settings, space, observed_w, disk,
+                                          True)
+    return status, done, iterations, builds, (row_start, partners, first, buffers), build_step, max_drift, seen

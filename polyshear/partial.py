@@ -102,6 +102,8 @@ class PartialRun:
         self.target = Path(target)
         self.dir = self.target.with_name(self.target.name + PARTIAL_SUFFIX)
         self._lock_fd: int | None = None
+        self._writer = None  # the finished file written as samples are committed (`start_writer`)
+        self._scalars: dict[int, dict] = {}  # the log's scalars of the samples committed by this process
 
     # inspection
     def exists(self) -> bool:
@@ -191,6 +193,7 @@ class PartialRun:
         self._lock_fd = fd
 
     def unlock(self) -> None:
+        self._drop_writer()
         if self._lock_fd is not None:
             os.close(self._lock_fd)
             self._lock_fd = None
@@ -205,6 +208,40 @@ class PartialRun:
                                                  box_length=np.float64(box_length)))
         meta = dict(spec=spec.to_attrs(), polyshear_version=__version__, schema=schema.schema_tag("trajectory"))
         atomic_write(self.dir / "spec.json", lambda f: f.write(json.dumps(meta, indent=1).encode()))
+
+    def start_writer(self, spec: SimulationSpec, n_frames: int) -> None:
+        """Write the finished file (``final.nc`` here) as frames are committed, from the
+        first sample on: `finish` then only closes it, instead of reading every frame back
+        (docs/performance.md, "The simulate command"). Only a run from sample 0 does this; a
+        resumed one writes the file at `finish`, and so does a run whose writer failed
+        (a full disk: the committed groups stay the record)."""
+        from polyshear.trajectory import TrajectoryWriter
+
+        radii, _, box_length = self.packing()
+        try:
+            self._writer = TrajectoryWriter(self.dir / "final.nc", spec, box_length, radii, n_frames)
+        except (OSError, RuntimeError):
+            self._drop_writer()
+
+    def _drop_writer(self) -> None:
+        writer, self._writer = self._writer, None
+        if writer is not None:
+            try:
+                writer.abort()
+            except (OSError, RuntimeError):
+                pass
+            (self.dir / "final.nc").unlink(missing_ok=True)
+
+    def _feed(self, arrays: dict) -> None:
+        """The frames of a group (its stacked arrays, as stored) to the writer."""
+        if self._writer is None or "position" not in arrays:
+            return
+        try:
+            rows = np.searchsorted(arrays["step.samples"], arrays["position.samples"])
+            self._writer.add({k: v if k in ("position", "image") else v[rows]
+                              for k, v in arrays.items() if not k.endswith(".samples")})
+        except (OSError, RuntimeError, KeyError):
+            self._drop_writer()
 
     def commit(self, samples: dict[int, dict], checkpoint: dict) -> None:
         """Store consecutive samples (index → arrays) as one group, then the checkpoint that follows them."""
@@ -221,6 +258,9 @@ class PartialRun:
             arrays[f"{key}.samples"] = np.array([i for i, _ in pairs], dtype=np.int64)
         _save_npz(self.dir / f"samples-{first:06d}-{last:06d}.npz", arrays)
         _save_npz(self.dir / "checkpoint.npz", {**checkpoint, "next_sample": np.int64(last + 1)})
+        self._feed(arrays)
+        for i, sample in samples.items():
+            self._scalars[i] = {k: v for k, v in sample.items() if np.ndim(v) == 0}
 
     def discard_uncommitted(self, next_sample: int) -> None:
         """Delete groups written after the checkpoint (a kill between group and checkpoint)."""
@@ -236,15 +276,26 @@ class PartialRun:
         """
         from polyshear.trajectory import frames_per_chunk, write_trajectory
 
-        radii, _, box_length = self.packing()
         groups = self.groups()
-        power = all(POWER_KEYS[0] in _group_keys(path) for _, _, path in groups)
-        scalars = SCALAR_KEYS + (POWER_KEYS if power else ())
-        log = self.columns(log_samples, scalars, groups)
-        blocks = self._frame_blocks(frame_samples, frames_per_chunk(radii.shape[0], len(frame_samples)), scalars,
-                                    groups)
         final = self.dir / "final.nc"
-        write_trajectory(final, spec, box_length, radii, blocks, len(frame_samples), log=log)
+        writer = self._writer
+        if writer is not None and writer.written + sum(b[0] for b in writer._pending) == len(frame_samples) and all(
+                i in self._scalars for i in log_samples):
+            log = {k: np.array([self._scalars[i][k] for i in log_samples]) for k in SCALAR_KEYS + POWER_KEYS}
+            self._writer = None
+            try:
+                writer.close(log)
+            finally:
+                writer.abort()
+        else:
+            self._drop_writer()
+            radii, _, box_length = self.packing()
+            power = all(POWER_KEYS[0] in _group_keys(path) for _, _, path in groups)
+            scalars = SCALAR_KEYS + (POWER_KEYS if power else ())
+            log = self.columns(log_samples, scalars, groups)
+            blocks = self._frame_blocks(frame_samples, frames_per_chunk(radii.shape[0], len(frame_samples)), scalars,
+                                        groups)
+            write_trajectory(final, spec, box_length, radii, blocks, len(frame_samples), log=log)
         with open(final, "rb+") as f:
             os.fsync(f.fileno())
         os.replace(final, self.target)

@@ -26,11 +26,10 @@ unless ``overwrite`` (the old target is then replaced only when the new one is c
 a partial run with the same parameters is resumed either way). A file that is not a
 trajectory is never replaced, ``overwrite`` or not.
 
-Cost (``benchmarks/writer_overhead.py``): a commit (two files, each fsynced) took
-2.5 ms at N = 2500 on a quiet disk and 14 ms on a busy one, against 24 ms for a
-mean-field frame, so samples are committed in groups, at most every
-``checkpoint_every`` seconds (default 1 s): a whole mean-field run committing every
-sample took 1.33× as long as with the default. The finished file takes ~2 ms per frame.
+Cost: samples are committed in groups, at most every ``checkpoint_every`` seconds
+(default 1 s; fsync is slow on a busy disk), and the finished file is written as they
+are (`polyshear.partial.PartialRun.start_writer`); what the command costs beyond the integrator's steps
+is docs/performance.md, "The simulate command" (``benchmarks/cli_overhead.py``).
 """
 
 from __future__ import annotations
@@ -150,6 +149,8 @@ def run_simulation(spec: SimulationSpec, out, overwrite: bool = False, progress:
                           nonaffine_velocity=checkpoint["velocities"], step=int(checkpoint["step"]))
             _say(progress, f"resuming {out} at strain {state.step * spec.strain_per_step:.6g}")
         partial.discard_uncommitted(first)
+        if first == 0:  # the finished file grows as frames are committed (a resumed run writes it at the end)
+            partial.start_writer(spec, spec.n_frames)
         if progress and kernels_cold():
             _say(progress, "compiling kernels (first run only)")
         t_start, steps_start = time.perf_counter(), state.step
@@ -159,9 +160,8 @@ def run_simulation(spec: SimulationSpec, out, overwrite: bool = False, progress:
             bar = None
             for index in range(first, len(samples)):
                 step, frame = samples[index]
-                integrator.advance(state, step - state.step)
-                # one neighbour build and solve per sample: energy, stress and the energy balance
-                observed = integrator.observe(state)._asdict()
+                # energy, stress and the energy balance in the same kernel call (one solve in the contact model)
+                observed = integrator.advance(state, step - state.step, observe=True)._asdict()
                 sample = dict(step=np.int64(state.step), **{k: np.float64(v) for k, v in observed.items()})
                 if frame >= 0:
                     sample.update(position=state.positions.copy(), image=state.images.copy())
@@ -243,7 +243,7 @@ def _progress_bar(spec: SimulationSpec, strain: float, enabled: bool):
 
     return tqdm(total=spec.strain, initial=strain, disable=not enabled, file=sys.stderr,
                 desc="strain", bar_format="{desc} {n:.3f}/{total:.3f} |{bar}| [{elapsed}<{remaining}]",
-                dynamic_ncols=True)
+                dynamic_ncols=True, mininterval=0.5)  # fewer redraws than tqdm's 0.1 s: docs/performance.md
 
 
 # --- command line -------------------------------------------------------------------

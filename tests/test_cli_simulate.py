@@ -10,6 +10,7 @@ import sys
 
 import pytest
 
+from polyshear import partial as partial_module
 from polyshear import simulate, trajectory
 from polyshear.cli import build_parser, main
 from polyshear.spec import SimulationSpec
@@ -148,7 +149,7 @@ def test_real_command_line_bad_input(argv, word, tmp_path):
 
 def test_a_full_disk_is_one_line_and_the_run_resumes(tmp_path, capsys, monkeypatch, finished):
     out = tmp_path / "t.nc"
-    original, calls = trajectory._save_npz, []
+    original, calls = partial_module._save_npz, []
 
     def full_disk(path, arrays):
         calls.append(path)
@@ -156,10 +157,10 @@ def test_a_full_disk_is_one_line_and_the_run_resumes(tmp_path, capsys, monkeypat
             raise OSError(28, "No space left on device")
         return original(path, arrays)
 
-    monkeypatch.setattr(trajectory, "_save_npz", full_disk)
+    monkeypatch.setattr(partial_module, "_save_npz", full_disk)
     code, err = cli([*TINY, "--out", str(out), "--quiet", "--checkpoint-every", "0"], capsys)
     assert code == 1 and err.count("\n") == 1 and "No space left" in err and "resume" in err, err
-    monkeypatch.setattr(trajectory, "_save_npz", original)
+    monkeypatch.setattr(partial_module, "_save_npz", original)
     code, err = cli([*TINY, "--out", str(out), "--quiet"], capsys)
     assert code == 0
     with trajectory.open_trajectory(out) as a, trajectory.open_trajectory(finished) as b:
@@ -177,19 +178,17 @@ def test_an_unstable_step_is_one_line_naming_dt_and_leaves_nothing(tmp_path, cap
 def test_a_full_disk_during_the_final_write_is_one_line_and_the_run_finishes_later(tmp_path, capsys, monkeypatch,
                                                                                    finished):
     out = tmp_path / "t.nc"
-    original = trajectory.write_trajectory
+    original = trajectory.TrajectoryWriter.close
 
-    def full_disk(path, *args, **kwargs):
-        with open(path, "wb") as f:  # netCDF4 has begun the file when HDF5 fails
-            f.write(b"\0" * 1000)
+    def full_disk(self, log):  # the file was written as the run went (or is begun by write_trajectory)
         raise RuntimeError("NetCDF: HDF error")
 
-    monkeypatch.setattr(trajectory, "write_trajectory", full_disk)
+    monkeypatch.setattr(trajectory.TrajectoryWriter, "close", full_disk)
     code, err = cli([*TINY, "--out", str(out), "--quiet"], capsys)
     assert code == 2 and err.count("\n") == 1 and "HDF error" in err and "rerun the same command" in err, err
     partial = trajectory.PartialRun(out)
     assert not out.exists() and partial.has_spec() and not (partial.dir / "final.nc").exists()
-    monkeypatch.setattr(trajectory, "write_trajectory", original)
+    monkeypatch.setattr(trajectory.TrajectoryWriter, "close", original)
     monkeypatch.setattr(trajectory.PartialRun, "start", lambda *a: pytest.fail("the run started afresh"))
     code, err = cli([*TINY, "--out", str(out), "--quiet"], capsys)
     assert code == 0 and not partial.exists()

@@ -99,6 +99,24 @@ def test_split_whole_and_restored_runs_give_the_same_bits(dissipation):
         np.testing.assert_array_equal(other.nonaffine_velocity, whole.nonaffine_velocity)
 
 
+@pytest.mark.parametrize("dissipation", ["mean-field", "contact"])
+def test_observing_in_the_advance_call_gives_the_bits_of_observe_and_of_a_fresh_integrator(dissipation):
+    """advance(observe=True) (the kept pair list, one kernel call) against advance then
+    observe, and against a fresh integrator that builds its own list at that state."""
+    spec = SimulationSpec(**SMALL, dissipation=dissipation, strain_rate=2e-3)
+    radii, positions, box_length = reference.packing(**SMALL)
+    together, apart = State.at_rest(positions), State.at_rest(positions)
+    integ, other = Integrator(spec, radii, box_length, skin=0.1), Integrator(spec, radii, box_length, skin=0.1)
+    for n in (0, 37, 120, 1, 90):
+        seen = integ.advance(together, n, observe=True)
+        other.advance(apart, n)
+        for expected in (other.observe(apart), Integrator(spec, radii, box_length).observe(apart.copy())):
+            assert seen == expected  # every field, bit for bit
+        np.testing.assert_array_equal(together.positions, apart.positions)
+        np.testing.assert_array_equal(together.nonaffine_velocity, apart.nonaffine_velocity)
+    assert integ.rebuilds >= 0 and integ.advance(together, 5) is None
+
+
 def test_same_spec_same_bits_from_packing_to_sheared_state():
     spec = SimulationSpec(n=300, alpha=10.0, dissipation="contact", seed=4)
     from polyshear import packing

@@ -68,7 +68,7 @@ elif where == "cleanup":
 elif where == "slow":  # no kill: each advance call also sleeps count ms (the results do not change)
     import time
     fast = dynamics.Integrator.advance
-    dynamics.Integrator.advance = lambda self, state, n: time.sleep(count / 1000) or fast(self, state, n)
+    dynamics.Integrator.advance = lambda self, state, n, **kw: time.sleep(count / 1000) or fast(self, state, n, **kw)
 simulate.run_simulation(spec, out, progress=False, checkpoint_every=every)
 """
 
@@ -206,11 +206,11 @@ def test_in_process_interruption_then_resume(tmp_path, reference, monkeypatch):
     out = tmp_path / "t.nc"
     original, calls = dynamics.Integrator.advance, []
 
-    def interrupted(self, state, n):
+    def interrupted(self, state, n, **kw):
         calls.append(n)
         if len(calls) == 12:
             raise KeyboardInterrupt
-        return original(self, state, n)
+        return original(self, state, n, **kw)
 
     monkeypatch.setattr(dynamics.Integrator, "advance", interrupted)
     with pytest.raises(KeyboardInterrupt):
@@ -221,7 +221,7 @@ def test_in_process_interruption_then_resume(tmp_path, reference, monkeypatch):
     # as if killed after storing a group of other bounds but before its checkpoint: must be discarded
     trajectory._save_npz(partial.dir / "samples-000011-000040.npz", {"11.step": np.int64(-1)})
     calls.clear()
-    monkeypatch.setattr(dynamics.Integrator, "advance", lambda self, state, n: calls.append(n) or original(self, state, n))
+    monkeypatch.setattr(dynamics.Integrator, "advance", lambda self, state, n, **kw: calls.append(n) or original(self, state, n, **kw))
     simulate.run_simulation(SPEC, out, progress=False)
     assert len(calls) == len(simulate.schedule(SPEC)) - 11  # resumed from the checkpoint, not from scratch
     assert_same_trajectory(out, reference)
@@ -255,7 +255,7 @@ def test_partial_run_with_other_parameters_is_refused_unless_overwrite(tmp_path,
     out = tmp_path / "t.nc"
     original = dynamics.Integrator.advance
 
-    def interrupted(self, state, n):
+    def interrupted(self, state, n, **kw):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(dynamics.Integrator, "advance", interrupted)
@@ -291,11 +291,11 @@ def test_damaged_partial_run_is_reported_in_one_line(tmp_path, monkeypatch):
     original = dynamics.Integrator.advance
     calls = []
 
-    def interrupted(self, state, n):
+    def interrupted(self, state, n, **kw):
         calls.append(n)
         if len(calls) == 3:
             raise KeyboardInterrupt
-        return original(self, state, n)
+        return original(self, state, n, **kw)
 
     monkeypatch.setattr(dynamics.Integrator, "advance", interrupted)
     with pytest.raises(KeyboardInterrupt):
@@ -332,11 +332,11 @@ def test_interrupted_anywhere_then_resumed_equals_uninterrupted(tmp_path_factory
     stop_at = min(stop_at, len(simulate.schedule(spec)))
     original, calls = dynamics.Integrator.advance, []
 
-    def interrupted(self, state, n):
+    def interrupted(self, state, n, **kw):
         calls.append(n)
         if len(calls) == stop_at:
             raise KeyboardInterrupt
-        return original(self, state, n)
+        return original(self, state, n, **kw)
 
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(dynamics.Integrator, "advance", interrupted)

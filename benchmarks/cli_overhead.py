@@ -1,0 +1,131 @@
+"""What the ``simulate`` command costs beyond the integrator's steps, per step.
+
+For each model, in a fresh process per round: a warm-up command (compiles or loads the
+kernels, imports everything), then, in alternating order, the full command line
+(``polyshear.cli.main(["simulate", ...])``: frames, energy/stress and energy-balance log,
+commits with their checkpoints and fsyncs, the progress bar, the finished NetCDF file and
+its rename) and the same schedule's steps alone (one ``Integrator.advance`` call from the
+same packing). The packing is built once per process and handed to the command (it is
+deterministic and not a per-step cost). Per round the ratio command / steps of the
+process's CPU time (and of wall time, which holds the fsyncs); the table gives medians
+over the rounds.
+
+With ``--baseline TREE`` (a checkout of an older revision, e.g. ``git archive REV | tar -x
+-C /tmp/old_sim``) every round runs the same worker under both trees, alternating which
+goes first, and the table adds the old / new ratio of the command's cost per step.
+
+    python benchmarks/cli_overhead.py [--n 2500] [--strain 1.2] [--rounds 5]
+        [--models mean-field mean-field-harmonic contact] [--baseline /tmp/old_sim]
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent.parent
+# name -> command-line flags (besides --n and --strain); the spec's defaults otherwise
+MODELS = {
+    "mean-field": ["--dissipation", "mean-field"],  # durian law, dt 0.4
+    "mean-field-harmonic": ["--dissipation", "mean-field", "--contact-law", "harmonic", "--dt", "0.1"],
+    "contact": ["--dissipation", "contact"],
+}
+
+
+def worker(model: str, n: int, strain: float, order: str) -> dict:
+    """One round in this process: warm-up, then command and steps in ``order`` ("cs" or "sc")."""
+    from polyshear import cli, packing, simulate
+    from polyshear.dynamics import Integrator, State
+
+    argv = ["simulate", "--n", str(n), *MODELS[model]]
+    args = cli.build_parser().parse_args(argv + ["--strain", str(strain)])
+    spec = simulate.SimulationSpec(**{field: getattr(args, field) for _, field, _, _ in simulate._FLAGS})
+    built = packing.jammed_packing(spec)
+    packing.jammed_packing = lambda _spec: tuple(a.copy() if hasattr(a, "copy") else a for a in built)
+    radii, positions, box_length = built
+    steps = simulate.schedule(spec)[-1][0]
+    out = {"steps": steps}
+    with tempfile.TemporaryDirectory(dir=os.environ.get("TMPDIR", "/tmp")) as folder, \
+            open(os.devnull, "w") as null, contextlib.redirect_stderr(null):
+        warm = spec.transient + 2 * spec.record_every
+        assert cli.main(argv + ["--strain", str(warm), "--out", f"{folder}/warm.nc"]) == 0
+
+        def command():
+            assert cli.main(argv + ["--strain", str(strain), "--out", f"{folder}/run.nc"]) == 0
+
+        def steps_only():
+            Integrator(spec, radii, box_length).advance(State.at_rest(positions), steps)
+
+        for what in order:
+            run = command if what == "c" else steps_only
+            cpu, wall = time.process_time(), time.perf_counter()
+            run()
+            key = "command" if what == "c" else "steps"
+            out[f"{key}_cpu"] = time.process_time() - cpu
+            out[f"{key}_wall"] = time.perf_counter() - wall
+    return out
+
+
+def spawn(tree: Path, model: str, n: int, strain: float, order: str) -> dict:
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    proc = subprocess.run([sys.executable, __file__, "--worker", model, "--n", str(n), "--strain", str(strain),
+                           "--order", order], env=env, cwd=tree, capture_output=True, text=True, check=False)
+    if proc.returncode:
+        raise SystemExit(f"worker under {tree} failed:\n{proc.stderr[-3000:]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--n", type=int, default=2500)
+    parser.add_argument("--strain", type=float, default=1.2, help="total strain of each run (transient 0.2 included)")
+    parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--models", nargs="+", default=["mean-field", "mean-field-harmonic"], choices=list(MODELS))
+    parser.add_argument("--baseline", type=Path, help="a checkout of the revision to compare against")
+    parser.add_argument("--worker", help=argparse.SUPPRESS)
+    parser.add_argument("--order", default="cs", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.worker:
+        print(json.dumps(worker(args.worker, args.n, args.strain, args.order)))
+        return
+    trees = {"new": HERE} | ({"old": args.baseline.resolve()} if args.baseline else {})
+    rows = []
+    for model in args.models:
+        results = {name: [] for name in trees}
+        for k in range(args.rounds):
+            names = list(trees) if k % 2 == 0 else list(trees)[::-1]
+            for name in names:
+                results[name].append(spawn(trees[name], model, args.n, args.strain, "cs" if k % 2 == 0 else "sc"))
+            print(f"  {model} round {k + 1}/{args.rounds} done", file=sys.stderr, flush=True)
+        for name, runs in results.items():
+            per_step = lambda key: statistics.median(r[key] / r["steps"] * 1e6 for r in runs)  # noqa: E731
+            ratio = lambda kind: statistics.median(r[f"command_{kind}"] / r[f"steps_{kind}"] for r in runs)  # noqa: E731
+            row = dict(model=model, tree=name, steps=runs[0]["steps"], step_us=per_step("steps_cpu"),
+                       command_us=per_step("command_cpu"), cpu=ratio("cpu"), wall=ratio("wall"),
+                       spread=(min(r["command_cpu"] / r["steps_cpu"] for r in runs),
+                               max(r["command_cpu"] / r["steps_cpu"] for r in runs)))
+            if name == "new" and "old" in results:
+                row["old_over_new"] = statistics.median(o["command_cpu"] / o["steps_cpu"] / (r["command_cpu"] / r["steps_cpu"])
+                                                        for o, r in zip(results["old"], runs))
+            rows.append(row)
+    print(f"\nN = {args.n}, strain {args.strain} (transient 0.2), {args.rounds} rounds, medians of per-round ratios "
+          "(CPU time of the process; wall time holds the fsyncs)\n")
+    print("| model | tree | steps | steps alone (µs/step) | command (µs/step) | command / steps, CPU | "
+          "range of rounds | command / steps, wall |" + (" old / new, command ÷ steps |" if args.baseline else ""))
+    print("|---|---|---|---|---|---|---|---|" + ("---|" if args.baseline else ""))
+    for r in rows:
+        extra = f" {r['old_over_new']:.3f} |" if "old_over_new" in r else (" |" if args.baseline else "")
+        print(f"| {r['model']} | {r['tree']} | {r['steps']} | {r['step_us']:.1f} | {r['command_us']:.1f} | "
+              f"{r['cpu']:.3f} | {r['spread'][0]:.3f}-{r['spread'][1]:.3f} | {r['wall']:.3f} |{extra}")
+
+
+if __name__ == "__main__":
+    main()
