@@ -21,9 +21,9 @@ Crash safety (a run may be killed with SIGKILL at any instant):
 
 A group file holds, per key, the values of the samples that have it stacked along a
 first axis (``KEY``) and those samples' indices (``KEY.samples``): a few large members,
-written and read at the speed of the disk (one member per sample and key, the layout
-before 0.4.1, is still read; its per-member overhead was most of the finished file's
-cost, docs/performance.md, "The simulate command").
+written and read at the speed of the disk (one member per sample and key, the older
+layout, is still read; its per-member overhead was most of the finished file's cost,
+docs/performance.md, "The simulate command").
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ POWER_KEYS = ("input_power", "viscous_shear_stress", "dissipation_contact", "dis
 SCALAR_KEYS = ("step", "potential_energy", "shear_stress")
 _GROUP = re.compile(r"samples-(\d{6,})-(\d{6,})\.npz$")
 _PARTIAL_ENTRY = re.compile(r"(spec\.json|packing\.npz|checkpoint\.npz|samples-\d{6,}-\d{6,}\.npz|final\.nc|\..*\.tmp(\.\w+)?)$")
-_PER_SAMPLE = re.compile(r"(\d+)\.(.+)$")  # the member names of the layout before 0.4.1
+_PER_SAMPLE = re.compile(r"(\d+)\.(.+)$")  # the member names of the older layout
 
 
 def _save_npz(path: Path, arrays: dict) -> None:

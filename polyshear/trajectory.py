@@ -10,8 +10,8 @@ Arrays: ``radius`` (N,), ``position`` (frames, N, 2) float64 wrapped into [0, L)
 ``image`` (frames, N, 2) int64, per-frame ``step`` int64, ``potential_energy`` and
 ``shear_stress`` float64; ``strain``, ``time`` and ``le_offset`` are derived from
 ``step`` exactly (strain = step × strain_per_step). ``image`` is zlib-compressed (mostly
-zeros); ``position`` is stored raw: compressing it saved a fifth of its size at the cost of
-a quarter of a mean-field run's time (docs/performance.md, "The simulate command").
+zeros); ``position`` is stored raw: its compression saved little space for much of a
+mean-field run's time (docs/performance.md, "The simulate command").
 """
 
 from __future__ import annotations
