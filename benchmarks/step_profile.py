@@ -1,7 +1,7 @@
 """Where one contact step's time goes, part by part, beside a floor for each part.
 
 On a sheared state (the relaxed packing, α = 10, φ = 0.93, tiled to N = 40 000, after
-400 contact steps at the defaults), each part of `polyshear.dynamics._advance_kernel`'s
+400 contact steps at the defaults), each part of `polyshear.step_loop.advance_kernel`'s
 contact step is run on its own, repeated inside one jitted loop (no Python call per
 repetition), CPU time of this thread, median of rounds:
 
@@ -127,15 +127,17 @@ def cpu_per(call, reps: int, rounds: int) -> float:
 
 def machine_rates(rounds: int) -> dict:
     big = [np.random.rand(8_000_000) for _ in range(3)]  # 3 x 64 MB
-    small = [np.random.rand(16_000) for _ in range(3)]  # 3 x 128 kB
+    small = [np.random.rand(16_000) for _ in range(3)]  # 3 x 128 kB: L2
+    middle = [np.random.rand(250_000) for _ in range(3)]  # 3 x 2 MB: L3
     stream = 3 * 8 * big[0].size / cpu_per(lambda r: _triad(*big, r), 2, rounds)
     cached = 3 * 8 * small[0].size / cpu_per(lambda r: _triad(*small, r), 2000, rounds)
+    l3 = 3 * 8 * middle[0].size / cpu_per(lambda r: _triad(*middle, r), 50, rounds)
     m = forces_module.BLOCK
     rng = np.random.default_rng(0)
     dx, dy, s = rng.random(m) * 3, rng.random(m) * 3, 1.0 + rng.random(m)
     fx, fy = np.empty(m), np.empty(m)
     pair = cpu_per(lambda r: _pair_rate(dx, dy, s, fx, fy, r, 100.0, 3.0), 20000, rounds) / m
-    return dict(stream=stream, cached=cached, pair=pair)
+    return dict(stream=stream, cached=cached, l3=l3, pair=pair)
 
 
 def profile(n: int, rounds: int, rates: dict) -> tuple:
@@ -176,8 +178,8 @@ def profile(n: int, rounds: int, rates: dict) -> tuple:
     images, bits = state.images.copy(), np.empty(1, np.int64)
     t_le = cpu_per(lambda r: _bookkeeping(r, images, squares, bits, spec.strain_per_step, box_length, state.step),
                    reps, rounds)
-    fits = 16 * n * 12 < 1.5e6  # the solve's vectors and the contacts stay in L2 (~1.25 MB per core here)
-    bw = rates["cached"] if fits else rates["stream"]
+    working = 16 * n * 12  # the solve's vectors and the contacts, in bytes
+    bw = rates["cached"] if working < 0.75e6 else rates["l3"] if working < 24e6 else rates["stream"]
     cells = (box_length / (2.0 + st.skin)) ** 2
     parts = [
         # name, µs per step, floor in µs per step, what the floor counts
@@ -202,7 +204,8 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=5)
     args = parser.parse_args()
     rates = machine_rates(args.rounds)
-    print(f"machine: streaming triad {rates['stream'] / 1e9:.1f} GB/s, in-L2 triad {rates['cached'] / 1e9:.1f} GB/s, "
+    print(f"machine: streaming triad {rates['stream'] / 1e9:.1f} GB/s, in-L3 {rates['l3'] / 1e9:.1f} GB/s, "
+          f"in-L2 {rates['cached'] / 1e9:.1f} GB/s, "
           f"pair kernel {rates['pair'] * 1e9:.2f} ns/pair (CPU time, one thread, medians of {args.rounds})\n")
     for n in args.sizes:
         parts, step, pairs, m = profile(n, args.rounds, rates)

@@ -88,7 +88,9 @@ def observe_kernel(positions, warm, shift, model, stepping, pairs, settings, spa
     `polyshear.dynamics.Integrator.observe` (its model, stepping, pair list (row_start,
     partners, first, buffers) holding every contact, settings and workspace): w as the step
     computes it, warm-started from ``warm``. Returns (status, energy, Σ x_ij F_ij,y, Σ b|Δv|²,
-    drag Σ|w|², Σ y_ij Δv_ij,x, min |Δv|²); per-disk dissipation into ``disk``."""
+    drag Σ|w|², Σ y_ij Δv_ij,x, min |Δv|², pairs overlapping by more than half σ, CG
+    iterations); per-disk dissipation into ``disk``. w, the overlap count and the
+    iterations are those of the next step, which may take them (`polyshear.step_loop`)."""
     radii = model.radii
     box_length = model.box_length
     row_start, partners, first, buffers = pairs
@@ -101,20 +103,23 @@ def observe_kernel(positions, warm, shift, model, stepping, pairs, settings, spa
     scratch = np.empty((5, forces_module.BLOCK))
     m = 0
     if stepping.contact_model:  # as solve.contact_velocities, keeping the contact count
-        _, m = solve.contact_system(xy[0], xy[1], first, partners, model, shift, scratch, space.diag, space.rhs,
-                                    buffers.contact_i, buffers.contact_j)
+        deep, m = solve.contact_system(xy[0], xy[1], first, partners, model, shift, scratch, space.diag, space.rhs,
+                                       buffers.contact_i, buffers.contact_j)
         for i in range(w.shape[0]):
             w[i, 0] = warm[i, 0] if settings.warm_start else 0.0
             w[i, 1] = warm[i, 1] if settings.warm_start else 0.0
-        if solve.solve_contacts(xy, box_length, shift, buffers, m, w, settings, space) < 0:
-            return NOT_CONVERGED, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        it = solve.solve_contacts(xy, box_length, shift, buffers, m, w, settings, space)
+        if it < 0:
+            return NOT_CONVERGED, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0
         drag = model.b0
     else:  # b = 1: w = F, all of it drag toward u
-        forces_module.list_forces(xy[0], xy[1], radii, box_length, shift, first, partners, model.law, w, scratch)
+        deep = forces_module.list_forces(xy[0], xy[1], radii, box_length, shift, first, partners, model.law, w,
+                                         scratch)
+        it = 0
         drag = 1.0
     contact, drag_total, viscous, smallest = contact_power(
         xy[0], xy[1], w, buffers.contact_i[:m], buffers.contact_j[:m], box_length, shift, model.rate, drag, jump, disk)
-    return 0, energy, virial_xy, contact, drag_total, viscous, smallest
+    return 0, energy, virial_xy, contact, drag_total, viscous, smallest, deep, it
 
 
 def power(shear_stress, contact_total, drag_total, virial, n, box_length, rate) -> Power:

@@ -25,8 +25,8 @@ Step n (strain γ_n = n·spec.strain_per_step, offset s_n): forces at (positions
 then r_i += dt (u(y_i) + w_i), then the strain becomes γ_{n+1} (n_x += n_y when it
 crosses an integer, see `box.advance_strain`) and positions are wrapped with s_{n+1}.
 
-Neighbours: a half Verlet list (`polyshear.neighbors`) rebuilt at the start of every
-``advance`` call and whenever the rebuild bound (affine + nonaffine motion since the
+Neighbours: a half Verlet list (`polyshear.neighbors`) rebuilt at the start of an
+``advance`` call on a state other than the one the last call left, and whenever the rebuild bound (affine + nonaffine motion since the
 build, the nonaffine part bounded by Σ_steps dt max_i |w_i|) reaches the skin. Forces and the solve only use the overlapping pairs, summed in
 the list's sorted order, so the bits do not depend on when the list was built:
 ``advance(s, a); advance(s, b)`` equals ``advance(s, a + b)`` bit for bit.
@@ -40,6 +40,9 @@ Observables (`Integrator.observe`, what each sample of a run records): energy, c
 stress and the energy balance of `polyshear.dissipation`, from a fresh list and the w the
 next step takes (the same solve, warm start and bits), so recording leaves the trajectory alone.
 
+The step loop itself (Numba) is `polyshear.step_loop`; the pair list and its bound are kept
+between calls on the same state (`Integrator._kept_for`), which changes no bit (above).
+
 Arrays: positions (N, 2) float64 in [0, L)², images (N, 2) int64, nonaffine_velocity
 (N, 2) float64 (w of the last step; ``velocities`` is its old name).
 """
@@ -50,17 +53,18 @@ import math
 from collections import namedtuple
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
-from polyshear import box, dissipation, motion, neighbors, solve
+from polyshear import box, dissipation, neighbors, solve
 from polyshear import forces as forces_module
 from polyshear.errors import InputError
 from polyshear.forces import law_code, system_forces_jit
 from polyshear.solve.dispatch import DEEP_OVERLAP, NOT_CONVERGED
 from polyshear.spec import SimulationSpec
+from polyshear.step_loop import MAX_STEP_DISPLACEMENT
+from polyshear.step_loop import advance_kernel as _advance_kernel
+from polyshear.step_loop import velocities_once as _velocities_once
 
-MAX_STEP_DISPLACEMENT = 0.25  # <R> per step: far beyond quasi-static motion (~γ̇ dt <R>)
 MAX_OVERLAP = 0.5  # overlap / σ_ij: no stable packing at φ < 1 comes close
 MAX_SOLVER_ITERATIONS = 20000
 
@@ -156,6 +160,7 @@ class Integrator:
         self._no_pairs = (np.zeros(1, dtype=np.int64), np.empty(0, dtype=np.uint32), np.empty(0, dtype=np.uint32),
                           solve.pair_buffers(0))
         self._observed_w, self._disk = np.zeros((len(radii), 2)), np.zeros(len(radii))  # advance(observe=True)
+        self._primed, self._primed_iterations = None, 0  # (warm start, settings) the observed w is valid for
 
     # -- the step loop -------------------------------------------------------------------
     def advance(self, state: State, n_steps: int, observe: bool = False) -> Observables | None:
@@ -172,11 +177,16 @@ class Integrator:
         spec = self.spec
         kept = self._kept_for(state)
         pairs = kept.pairs if kept is not None else self._no_pairs
+        settings = self._settings()
+        primed = self._primed  # the last observation's w is this state's next step (`step_loop`)
+        primed = primed is not None and kept is not None and primed[1] == settings and np.array_equal(
+            primed[0], state.nonaffine_velocity)
+        self._primed = None
         status, done, iterations, rebuilds, pairs, build_step, drift, seen = _advance_kernel(
             state.positions, state.images, state.nonaffine_velocity, int(state.step), n_steps, self._model,
-            self._stepping, self._settings(), self._space, self._spare, pairs,
+            self._stepping, settings, self._space, self._spare, pairs,
             kept.build_step if kept is not None else -1, kept.drift if kept is not None else 0.0,
-            bool(observe), self._observed_w, self._disk)
+            bool(observe), self._observed_w, self._disk, primed, self._primed_iterations)
         state.step = int(state.step) + int(done)
         self.solver_iterations = int(iterations)
         self.rebuilds = int(rebuilds)
@@ -188,6 +198,8 @@ class Integrator:
                 f" ({_REASONS[status]}): use a smaller --dt"
             )
         if observe:
+            if seen[0] == 0 and seen[7] == 0:  # taken by the next step if it starts from this state
+                self._primed, self._primed_iterations = (state.nonaffine_velocity.copy(), settings), int(seen[8])
             return self._observables(seen)
         return None
 
@@ -217,7 +229,7 @@ class Integrator:
 
     def _observables(self, seen) -> Observables:
         """`Observables` from the sums of `dissipation.observe_kernel` (status first)."""
-        status, energy, virial_xy, contact, drag, viscous_virial, _ = seen
+        status, energy, virial_xy, contact, drag, viscous_virial, *_ = seen
         if status:
             raise UnstableError(f"{_REASONS[status]} at this state with {_dt_text(self.spec)}")
         n = len(self.radii)
@@ -235,7 +247,7 @@ class Integrator:
         s = box.offset(strain(self.spec, state), self.box_length)
         n = len(self.radii)
         w, disk = np.zeros_like(state.positions), np.zeros(n)
-        status, energy, virial_xy, contact, drag, viscous_virial, _ = dissipation.observe_kernel(
+        status, energy, virial_xy, contact, drag, viscous_virial, *_ = dissipation.observe_kernel(
             state.positions, state.nonaffine_velocity, s, self._model, self._stepping, self._pairs_at(state, s),
             self._settings(), self._space, w, disk, bool(jump))
         if status:
@@ -318,136 +330,3 @@ class Integrator:
             raise InputError("state.positions must be finite")
         if int(state.step) < 0:
             raise InputError(f"state.step must be >= 0 (got {state.step})")
-
-
-@numba.njit(cache=True)
-def _velocities_once(positions, warm, shift, model, stepping, pairs, settings, space, w):
-    """w (N, 2) of one step from these positions and ``pairs`` (`Integrator._pairs_at`);
-    returns (status, iterations)."""
-    _, partners, first, buffers = pairs
-    xy = np.empty((2, positions.shape[0]))
-    xy[0] = positions[:, 0]
-    xy[1] = positions[:, 1]
-    scratch = np.empty((5, forces_module.BLOCK))
-    if not stepping.contact_model:  # b = 1: w = F
-        forces_module.list_forces(xy[0], xy[1], model.radii, model.box_length, shift, first, partners, model.law, w,
-                                  scratch)
-        return 0, 0
-    return solve.contact_velocities(xy, shift, first, partners, model, buffers, scratch, w, warm, False, settings,
-                                    space)
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _advance_kernel(positions, images, velocities, step0, n_steps, model, stepping, settings, space, spare, pairs,
-                    build_step, max_drift, observe, observed_w, disk):
-    """The whole step loop. Returns (status, steps done, CG iterations, list builds, pairs,
-    build step, drift, observed): the list and its bound's state as the loop leaves them,
-    and if ``observe`` (and the steps succeeded) `dissipation.observe_kernel`'s sums at the
-    state reached (w into ``observed_w`` (N, 2), per-disk dissipation into ``disk`` (N,)),
-    else zeros.
-
-    ``model`` a `solve.Model`, ``stepping`` a `Stepping`, ``settings`` and ``space`` the
-    solve's (`polyshear.solve.workspace`), ``spare`` (N, 2) the second velocity buffer.
-    ``pairs`` (row_start, partners, first, `solve.PairBuffers`) is a list valid at step0
-    built at ``build_step`` with the bound's ``max_drift`` since (``build_step`` < 0: none,
-    built at the first step); it is kept only while the rebuild bound allows.
-    Inside the loop the positions live in ``xy`` (x and y rows, what the force gathers
-    read); ``positions`` is written back once, at the end or before a failure return.
-    """
-    radii = model.radii
-    rank = stepping.rank
-    box_length = model.box_length
-    strain_per_step = stepping.strain_per_step
-    dt = stepping.dt
-    rate = model.rate
-    skin = stepping.skin
-    r_max = stepping.r_max
-    n = positions.shape[0]
-    max_step2 = MAX_STEP_DISPLACEMENT * MAX_STEP_DISPLACEMENT
-    builds = 0
-    iterations = 0
-    # max_drift bounds the nonaffine displacement of any disk since the build: Σ_steps dt max_i |w_i|
-    # (no per-disk bookkeeping: as few rebuilds as the exact per-disk maximum, docs/performance.md)
-    row_start, partners, first, buffers = pairs
-    scratch = np.empty((5, forces_module.BLOCK))
-    xy = np.empty((2, n))
-    xy[0] = positions[:, 0]
-    xy[1] = positions[:, 1]
-    xy_next = np.empty((2, n))
-    squares = np.empty(n)  # |w_i|² of the step, for the rebuild bound
-    largest_bits = np.empty(1, dtype=np.int64)
-    # double buffers, swapped after each good step (no copies): the positions, and the
-    # velocities (w of the last good step, the warm start) with spare
-    last = velocities
-    status = 0
-    done = n_steps
-    for k in range(n_steps):
-        step = step0 + k
-        gamma = step * strain_per_step
-        shift = box.offset_jit(gamma, box_length)
-        # rebuild when affine + nonaffine motion since the build could reach the skin
-        sheared = (step - build_step) * strain_per_step
-        if build_step < 0 or sheared * (2.0 * r_max + 2.0 * max_drift) + 2.0 * max_drift >= skin:
-            if k > 0:
-                motion.store_rows(xy, positions)
-            row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length, shift, skin)
-            first = neighbors.row_of_pairs(row_start)
-            if partners.shape[0] > buffers.contact_i.shape[0]:
-                buffers = solve.pair_buffers(partners.shape[0] + partners.shape[0] // 8)
-            build_step = step
-            builds += 1
-            max_drift = 0.0
-        if stepping.contact_model:
-            status, it = solve.contact_velocities(xy, shift, first, partners, model, buffers, scratch, spare, last,
-                                                  True, settings, space)
-        else:  # b = 1: w = F
-            it = 0
-            deep = forces_module.list_forces(xy[0], xy[1], radii, box_length, shift, first, partners, model.law,
-                                             spare, scratch)
-            status = DEEP_OVERLAP if deep > 0 else 0
-        if status:
-            done = k
-            break
-        iterations += it
-        # the whole step is checked before it is taken: xy stays as it was on failure
-        outside, status = motion.move_checked(xy, xy_next, spare, dt, rate, box_length, max_step2 / (dt * dt), squares)
-        if status:
-            done = k
-            break
-        xy, xy_next = xy_next, xy
-        last, spare = spare, last
-        new_gamma = (step + 1) * strain_per_step
-        crossed = int(math.floor(new_gamma) - math.floor(gamma))  # box.advance_strain: n_x += n_y
-        if crossed != 0:
-            for i in range(n):
-                images[i, 0] += crossed * images[i, 1]
-        new_shift = box.offset_jit(new_gamma, box_length)
-        if outside:
-            for i in range(n):  # rare: only then the image counts are touched
-                x = xy[0, i]
-                y = xy[1, i]
-                if not (0.0 <= x < box_length and 0.0 <= y < box_length):
-                    x, y, images[i, 0], images[i, 1] = box.wrap_one(x, y, images[i, 0], images[i, 1], box_length,
-                                                                    new_shift)
-                    xy[0, i] = x
-                    xy[1, i] = y
-        max_drift += dt * math.sqrt(motion.largest(squares, largest_bits))
-    motion.store_rows(xy, positions)
-    velocities[:, :] = last  # w of the last good step, whichever buffer holds it (a no-op if the state's)
-    seen = (0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    if observe and status == 0:
-        step = step0 + done
-        shift = box.offset_jit(step * strain_per_step, box_length)
-        sheared = (step - build_step) * strain_per_step
-        if sheared * (2.0 * r_max + 2.0 * max_drift) + 2.0 * max_drift >= skin:  # as the next step would
-            row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length, shift, skin)
-            first = neighbors.row_of_pairs(row_start)
-            if partners.shape[0] > buffers.contact_i.shape[0]:
-                buffers = solve.pair_buffers(partners.shape[0] + partners.shape[0] // 8)
-            build_step = step
-            builds += 1
-            max_drift = 0.0
-        seen = dissipation.observe_kernel(positions, velocities, shift, model, stepping,
-                                          (row_start, partners, first, buffers), settings, space, observed_w, disk,
-                                          True)
-    return status, done, iterations, builds, (row_start, partners, first, buffers), build_step, max_drift, seen
