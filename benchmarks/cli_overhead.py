@@ -5,10 +5,12 @@ kernels, imports everything), then, in alternating order, the full command line
 (``polyshear.cli.main(["simulate", ...])``: frames, energy/stress and energy-balance log,
 commits with their checkpoints and fsyncs, the progress bar, the finished NetCDF file and
 its rename) and the same schedule's steps alone (one ``Integrator.advance`` call from the
-same packing). The packing is built once per process and handed to the command (it is
-deterministic and not a per-step cost). Per round the ratio command / steps of the
-process's CPU time (and of wall time, which holds the fsyncs); the table gives medians
-over the rounds.
+same packing), twice each, and a two-frame command (its fixed costs: parameters, output
+checks, opening and closing files). The packing is built once per process and handed to
+the command (it is deterministic and not a per-step cost). Per round the ratio command /
+steps of the process's CPU time (and of wall time, which holds the fsyncs), and the
+command's cost per step beyond its fixed costs against a step alone; the table gives
+medians over the rounds.
 
 With ``--baseline TREE`` (a checkout of an older revision, e.g. ``git archive REV | tar -x
 -C /tmp/old_sim``) every round runs the same worker under both trees, alternating which
@@ -41,7 +43,8 @@ MODELS = {
 
 
 def worker(model: str, n: int, strain: float, order: str) -> dict:
-    """One round in this process: warm-up, then command and steps in ``order`` ("cs" or "sc")."""
+    """One round in this process: warm-up, then the command ("c"), the steps alone ("s") and
+    the command of a two-frame run ("t", its fixed costs) in ``order``; times summed per kind."""
     from polyshear import cli, packing, simulate
     from polyshear.dynamics import Integrator, State
 
@@ -52,25 +55,27 @@ def worker(model: str, n: int, strain: float, order: str) -> dict:
     packing.jammed_packing = lambda _spec: tuple(a.copy() if hasattr(a, "copy") else a for a in built)
     radii, positions, box_length = built
     steps = simulate.schedule(spec)[-1][0]
-    out = {"steps": steps}
+    tiny = spec.transient + spec.record_every
+    out = {"steps": steps, "tiny_steps": simulate.schedule(spec.replace(strain=tiny))[-1][0]}
     with tempfile.TemporaryDirectory(dir=os.environ.get("TMPDIR", "/tmp")) as folder, \
             open(os.devnull, "w") as null, contextlib.redirect_stderr(null):
-        warm = spec.transient + 2 * spec.record_every
-        assert cli.main(argv + ["--strain", str(warm), "--out", f"{folder}/warm.nc"]) == 0
+        assert cli.main(argv + ["--strain", str(tiny), "--out", f"{folder}/warm.nc"]) == 0
 
-        def command():
-            assert cli.main(argv + ["--strain", str(strain), "--out", f"{folder}/run.nc"]) == 0
+        def command(total=strain):
+            Path(folder, "run.nc").unlink(missing_ok=True)
+            assert cli.main(argv + ["--strain", str(total), "--out", f"{folder}/run.nc"]) == 0
 
         def steps_only():
             Integrator(spec, radii, box_length).advance(State.at_rest(positions), steps)
 
         for what in order:
-            run = command if what == "c" else steps_only
+            run = {"c": command, "s": steps_only, "t": lambda: command(tiny)}[what]
             cpu, wall = time.process_time(), time.perf_counter()
             run()
-            key = "command" if what == "c" else "steps"
-            out[f"{key}_cpu"] = time.process_time() - cpu
-            out[f"{key}_wall"] = time.perf_counter() - wall
+            key = {"c": "command", "s": "steps", "t": "tiny"}[what]
+            out[f"{key}_cpu"] = out.get(f"{key}_cpu", 0.0) + time.process_time() - cpu
+            out[f"{key}_wall"] = out.get(f"{key}_wall", 0.0) + time.perf_counter() - wall
+    out["repeats"] = order.count("c")
     return out
 
 
@@ -103,15 +108,22 @@ def main() -> None:
         for k in range(args.rounds):
             names = list(trees) if k % 2 == 0 else list(trees)[::-1]
             for name in names:
-                results[name].append(spawn(trees[name], model, args.n, args.strain, "cs" if k % 2 == 0 else "sc"))
+                results[name].append(spawn(trees[name], model, args.n, args.strain,
+                                           "cstsct" if k % 2 == 0 else "sctcts"))
             print(f"  {model} round {k + 1}/{args.rounds} done", file=sys.stderr, flush=True)
         for name, runs in results.items():
-            per_step = lambda key: statistics.median(r[key] / r["steps"] * 1e6 for r in runs)  # noqa: E731
+            per_step = lambda key: statistics.median(r[key] / r["repeats"] / r["steps"] * 1e6 for r in runs)  # noqa: E731
             ratio = lambda kind: statistics.median(r[f"command_{kind}"] / r[f"steps_{kind}"] for r in runs)  # noqa: E731
+            # the command's cost per extra step beyond its fixed costs (the two-frame run), against a step alone
+            marginal = [(r["command_cpu"] - r["tiny_cpu"]) / (r["steps"] - r["tiny_steps"])
+                        / (r["steps_cpu"] / r["steps"]) for r in runs]
             row = dict(model=model, tree=name, steps=runs[0]["steps"], step_us=per_step("steps_cpu"),
                        command_us=per_step("command_cpu"), cpu=ratio("cpu"), wall=ratio("wall"),
                        spread=(min(r["command_cpu"] / r["steps_cpu"] for r in runs),
-                               max(r["command_cpu"] / r["steps_cpu"] for r in runs)))
+                               max(r["command_cpu"] / r["steps_cpu"] for r in runs)),
+                       marginal=statistics.median(marginal),
+                       fixed_ms=statistics.median(1e3 * (r["tiny_cpu"] / r["repeats"] - r["tiny_steps"] * r["steps_cpu"]
+                                                        / r["repeats"] / r["steps"]) for r in runs))
             if name == "new" and "old" in results:
                 row["old_over_new"] = statistics.median(o["command_cpu"] / o["steps_cpu"] / (r["command_cpu"] / r["steps_cpu"])
                                                         for o, r in zip(results["old"], runs))
@@ -119,12 +131,14 @@ def main() -> None:
     print(f"\nN = {args.n}, strain {args.strain} (transient 0.2), {args.rounds} rounds, medians of per-round ratios "
           "(CPU time of the process; wall time holds the fsyncs)\n")
     print("| model | tree | steps | steps alone (µs/step) | command (µs/step) | command / steps, CPU | "
-          "range of rounds | command / steps, wall |" + (" old / new, command ÷ steps |" if args.baseline else ""))
-    print("|---|---|---|---|---|---|---|---|" + ("---|" if args.baseline else ""))
+          "range of rounds | command / steps, wall | per extra step / step alone | fixed cost (ms) |"
+          + (" old / new, command ÷ steps |" if args.baseline else ""))
+    print("|---|---|---|---|---|---|---|---|---|---|" + ("---|" if args.baseline else ""))
     for r in rows:
         extra = f" {r['old_over_new']:.3f} |" if "old_over_new" in r else (" |" if args.baseline else "")
         print(f"| {r['model']} | {r['tree']} | {r['steps']} | {r['step_us']:.1f} | {r['command_us']:.1f} | "
-              f"{r['cpu']:.3f} | {r['spread'][0]:.3f}-{r['spread'][1]:.3f} | {r['wall']:.3f} |{extra}")
+              f"{r['cpu']:.3f} | {r['spread'][0]:.3f}-{r['spread'][1]:.3f} | {r['wall']:.3f} | {r['marginal']:.3f} | "
+              f"{r['fixed_ms']:.0f} |{extra}")
 
 
 if __name__ == "__main__":

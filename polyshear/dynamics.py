@@ -26,10 +26,11 @@ then r_i += dt (u(y_i) + w_i), then the strain becomes γ_{n+1} (n_x += n_y when
 crosses an integer, see `box.advance_strain`) and positions are wrapped with s_{n+1}.
 
 Neighbours: a half Verlet list (`polyshear.neighbors`) rebuilt at the start of an
-``advance`` call on a state other than the one the last call left, and whenever the rebuild bound (affine + nonaffine motion since the
-build, the nonaffine part bounded by Σ_steps dt max_i |w_i|) reaches the skin. Forces and the solve only use the overlapping pairs, summed in
-the list's sorted order, so the bits do not depend on when the list was built:
-``advance(s, a); advance(s, b)`` equals ``advance(s, a + b)`` bit for bit.
+``advance`` call on a state other than the one the last call left, and whenever the
+rebuild bound (affine + nonaffine motion since the build, the nonaffine part bounded by
+Σ_steps dt max_i |w_i|) reaches the skin. Forces and the solve only use the overlapping
+pairs, summed in the list's sorted order, so the bits do not depend on when the list was
+built: ``advance(s, a); advance(s, b)`` equals ``advance(s, a + b)`` bit for bit.
 
 Failure: on non-finite velocities, a step that moves a disk more than
 ``MAX_STEP_DISPLACEMENT``, an overlap beyond ``MAX_OVERLAP``·σ_ij or a solve that does
@@ -37,8 +38,10 @@ not converge, `advance` stops *before* that step (the state stays finite, at the
 good step) and raises `UnstableError` naming dt.
 
 Observables (`Integrator.observe`, what each sample of a run records): energy, contact
-stress and the energy balance of `polyshear.dissipation`, from a fresh list and the w the
-next step takes (the same solve, warm start and bits), so recording leaves the trajectory alone.
+stress and the energy balance of `polyshear.dissipation`, from a list holding every contact
+and the w the next step takes (the same solve, warm start and bits), so recording leaves the
+trajectory alone; ``advance(..., observe=True)`` computes them in the same kernel call, and
+the next step from that state then takes that w instead of solving again.
 
 The step loop itself (Numba) is `polyshear.step_loop`; the pair list and its bound are kept
 between calls on the same state (`Integrator._kept_for`), which changes no bit (above).

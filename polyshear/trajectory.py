@@ -9,9 +9,10 @@ from that schema, so the file and its schema cannot drift apart.
 Arrays: ``radius`` (N,), ``position`` (frames, N, 2) float64 wrapped into [0, L)²,
 ``image`` (frames, N, 2) int64, per-frame ``step`` int64, ``potential_energy`` and
 ``shear_stress`` float64; ``strain``, ``time`` and ``le_offset`` are derived from
-``step`` exactly (strain = step × strain_per_step). ``image`` is zlib-compressed (mostly
-zeros); ``position`` is stored raw: its compression saved little space for much of a
-mean-field run's time (docs/performance.md, "The simulate command").
+``step`` exactly (strain = step × strain_per_step). ``position`` and ``image`` are stored
+raw, in chunks of whole frames: compressing them cost about a fifth of a mean-field run's
+time (docs/performance.md, "The simulate command"); ``nccopy -d 1`` compresses a finished
+file for storage, and `open_trajectory` reads either.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from polyshear.spec import SimulationSpec
 
 LENGTH_UNIT = "mean disk radius <R>"
 TIME_UNIT = "tau = b <R> / k"
-CHUNK_BYTES = 4 * 2**20  # target size of one compressed chunk of position/image
+CHUNK_BYTES = 4 * 2**20  # target size of one chunk of position/image
 
 
 def global_attrs(spec: SimulationSpec, box_length: float) -> dict:
@@ -138,8 +139,8 @@ def write_trajectory(path, spec: SimulationSpec, box_length: float, radii, frame
     (b, N, 2), ``image`` (b, N, 2), ``potential_energy`` (b,), ``shear_stress`` (b,);
     together exactly ``n_frames``. ``log`` optionally holds 1-D ``step``,
     ``potential_energy`` and ``shear_stress`` of the energy/stress log (transient
-    included). Writes ``path`` directly; `PartialRun.finish` makes it atomic. Only
-    ``image`` is compressed (module doc).
+    included). Writes ``path`` directly; `PartialRun.finish` makes it atomic. Nothing is
+    compressed (module doc).
     """
     power = [name for name in POWER_KEYS if log is not None and name in log]
     writer = TrajectoryWriter(path, spec, box_length, radii, n_frames, power=bool(power), log=log is not None)
@@ -154,7 +155,7 @@ def write_trajectory(path, spec: SimulationSpec, box_length: float, radii, frame
 
 class TrajectoryWriter:
     """The finished file written as its frames arrive: `add` blocks of consecutive frames
-    (buffered into whole chunks, so that no compressed chunk is written twice), then
+    (buffered into whole chunks, so that no chunk is written twice), then
     `close` with the log. ``power``: the per-frame energy-balance variables (POWER_KEYS)
     are written too; ``log``: a log will be given to `close`."""
 
@@ -180,7 +181,7 @@ class TrajectoryWriter:
                                                ("potential_energy", "f8"), ("shear_stress", "f8"),
                                                *((name, "f8") for name in self._power)]}
         self._frame_vars = {name: self._variable(name, dtype, ("frame", "particle", "spatial"), (self.per_chunk, n, 2),
-                                                 compress=name == "image")
+                                                 compress=False)
                             for name, dtype in [("position", "f8"), ("image", "i8")]}
 
     def _variable(self, name, dtype, dims, chunks=None, compress=False):

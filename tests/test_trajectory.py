@@ -72,7 +72,7 @@ def test_open_is_lazy_and_chunked_by_frame(tmp_path):
     with xr.open_dataset(path, chunks={}) as ds:
         assert ds.position.chunks == (tuple(per_chunk for _ in range(n_frames // per_chunk))
                                       + ((n_frames % per_chunk,) if n_frames % per_chunk else ()), (n,), (2,))
-        assert ds.image.encoding["zlib"] and not ds.position.encoding["zlib"]  # position raw: docs/performance.md
+        assert not ds.image.encoding["zlib"] and not ds.position.encoding["zlib"]  # raw: docs/performance.md
         assert ds.position.attrs["long_name"] == schema.load("trajectory")["variables"]["position"]["attrs"]["long_name"]
 
 
