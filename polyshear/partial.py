@@ -1,5 +1,5 @@
 """The crash-safe partial run a simulation appends to and resumes from (`PartialRun`),
-and from which the finished trajectory (`polyshear.trajectory.write_trajectory`) is written.
+and from which the finished trajectory (`polyshear.writer`) is written.
 
 Crash safety (a run may be killed with SIGKILL at any instant):
 
@@ -43,10 +43,9 @@ from polyshear.atomic import atomic_write, fsync
 from polyshear.errors import InputError
 from polyshear.spec import SimulationSpec
 from polyshear.version import __version__
+from polyshear.writer import POWER_KEYS, TrajectoryWriter, frames_per_chunk, write_trajectory
 
 PARTIAL_SUFFIX = ".partial"
-# optional per-sample scalars (polyshear.dissipation); files and partial runs without them stay valid
-POWER_KEYS = ("input_power", "viscous_shear_stress", "dissipation_contact", "dissipation_drag")
 SCALAR_KEYS = ("step", "potential_energy", "shear_stress")
 _GROUP = re.compile(r"samples-(\d{6,})-(\d{6,})\.npz$")
 _PARTIAL_ENTRY = re.compile(r"(spec\.json|packing\.npz|checkpoint\.npz|samples-\d{6,}-\d{6,}\.npz|final\.nc|\..*\.tmp(\.\w+)?)$")
@@ -215,8 +214,6 @@ class PartialRun:
         (docs/performance.md, "The simulate command"). Only a run from sample 0 does this; a
         resumed one writes the file at `finish`, and so does a run whose writer failed
         (a full disk: the committed groups stay the record)."""
-        from polyshear.trajectory import TrajectoryWriter
-
         radii, _, box_length = self.packing()
         try:
             self._writer = TrajectoryWriter(self.dir / "final.nc", spec, box_length, radii, n_frames)
@@ -274,8 +271,6 @@ class PartialRun:
         ``frame_samples`` are the sample indices that are frames (holding ``position`` and
         ``image``); ``log_samples`` those that enter the energy/stress log.
         """
-        from polyshear.trajectory import frames_per_chunk, write_trajectory
-
         groups = self.groups()
         final = self.dir / "final.nc"
         writer = self._writer
