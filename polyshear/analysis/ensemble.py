@@ -241,14 +241,16 @@ def pool(runs, options: pipeline.AnalysisOptions | None = None, weights: str = "
             err, note = np.full(da.shape, np.nan), stats.FEWER_THAN_MIN
         res[f"{name}_error_between_runs"] = (da.dims, err, {
             "units": da.attrs.get("units", "1"),
-            "long_name": f"between-run standard error of {name} (leave-one-run-out jackknife over {k} runs)",
+            "long_name": f"between-run error of {name}",
+            "description": f"between-run standard error of {name} (leave-one-run-out jackknife over {k} runs)",
             **({"note": note} if note else {})})
         if name in WITHIN_RUN and WITHIN_RUN[name] in res:
             within = res[WITHIN_RUN[name]]
             res[f"{name}_error_within_run"] = (da.dims, within.values, {
                 "units": da.attrs.get("units", "1"),
-                "long_name": f"within-run standard error of {name} (block jackknife over the {res.sizes['block']} "
-                             f"strain blocks of all runs; same values as {WITHIN_RUN[name]})",
+                "long_name": f"within-run error of {name}",
+                "description": f"within-run standard error of {name} (block jackknife over the {res.sizes['block']} "
+                               f"strain blocks of all runs; same values as {WITHIN_RUN[name]})",
                 **({"note": within.attrs["note"]} if within.attrs.get("note") else {})})
     res["n_runs"] = ((), np.int64(k), {"units": "1", "long_name": "number of independent runs pooled"})
     res["run_seeds"] = ("run", np.array([int(a.get("seed", -1)) for _, a in runs], dtype=np.int64),
