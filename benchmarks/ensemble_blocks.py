@@ -102,14 +102,14 @@ def main(argv=None) -> None:
     opts10 = options_for(attrs0, DEFAULT_BLOCKS)
     per_run = []
     print(f"## {out['system']}: {len(runs)} runs, paper preset analysis options, {DEFAULT_BLOCKS} blocks\n")
-    print("| seed | R* | β | fraction > R* | far-field ⟨A₂⟩ |")
+    print("| seed | R* | β | fraction > R* | far-field ⟨A₂⟩ (×1e-3, count-weighted over sizes) |")
     print("|---|---|---|---|---|")
     for acc, attrs in runs:
         res = ensemble.results(merged(acc, DEFAULT_BLOCKS), opts10, attrs)
         row = summary(res) | dict(seed=int(attrs["seed"]), a2_far=far_a2(res))
         per_run.append(row)
         print(f"| {row['seed']} | {row['rstar']:.2f} ± {row['rstar_error']:.2f} | {row['beta']:.3f} ± "
-              f"{row['beta_error']:.3f} | {100 * row['fraction']:.1f} % | {row['a2_far']:.4f} |")
+              f"{row['beta_error']:.3f} | {100 * row['fraction']:.1f} % | {1e3 * row['a2_far']:.4f} |")
     out["per_run"] = per_run
 
     parts = [(merged(acc, DEFAULT_BLOCKS), attrs) for acc, attrs in runs]
