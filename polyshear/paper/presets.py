@@ -140,10 +140,10 @@ PRESETS = {
     # tolerance are measured over their whole range by the paired windows
     "paper": Settings(preset="paper", trade_dt=(0.2, 0.4), trade_n=(1700, 2500, 5000),
                       trade_tolerance=(1e-6, 1e-4, 1e-3)),
-    # the paper's runs as ensembles (docs/paper.md, "The ensemble preset"): single α = 10 runs
-    # scatter by ≈ 0.4 in R*, so 16 seeds give ≈ 0.1 between runs; 6 elsewhere give a
-    # between-run error from a t interval with 5 degrees of freedom
-    "ensemble": Settings(preset="ensemble", seeds=6, seeds_broadest=16, trade_dt=(0.2, 0.4),
+    # the paper's runs as ensembles (docs/paper.md, "The ensemble preset"): paper-scale α = 10
+    # runs scatter by 0.19 in R*, so 6 seeds give ±0.1 between runs with room to spare, and
+    # every system a between-run error
+    "ensemble": Settings(preset="ensemble", seeds=6, trade_dt=(0.2, 0.4),
                          trade_n=(1700, 2500, 5000), trade_tolerance=(1e-6, 1e-4, 1e-3)),
     # all figures in a few minutes on 2 cores: small boxes, a faster (still slow) rate,
     # short runs; r_max limited by the half box side
