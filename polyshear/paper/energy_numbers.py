@@ -64,15 +64,18 @@ def claims(systems: dict) -> list[dict]:
     out = []
     broad, narrow = systems.get("alpha10", {}).get("energy"), systems.get("alpha2", {}).get("energy")
     for which, text in (("fixed_phi", ("broadest (alpha = 10) dissipates less per area than the narrowest "
-                                       "(alpha = 2) at the paper's phi")),
+                                       "(alpha = 2) at the paper's phi: relative difference")),
                         ("fixed_distance", "... and at equal phi - phi_c (what the distance to jamming leaves)")):
         if broad is None or narrow is None:
             out.append(dict(claim=text, paper="lower", ours=None, uncertainty=None, error=None, sigmas=None,
                             verdict="not decided: not measured"))
             continue
         diff, err, kind = _difference(broad[which]["per_area"], narrow[which]["per_area"])
-        rel = None if diff is None or not narrow[which]["per_area"]["value"] else diff / narrow[which]["per_area"]["value"]
-        row = dict(claim=text, paper="lower", ours=diff, uncertainty=err, error=kind, relative=rel)
+        base = narrow[which]["per_area"]["value"]
+        rel = None if diff is None or not base else diff / base
+        # ours: the relative difference (α = 10 − α = 2) / α = 2, which reads without units
+        row = dict(claim=text, paper="lower", ours=rel, uncertainty=None if err is None or not base else err / base,
+                   error=kind, relative=rel, difference=diff, difference_error=err)
         if diff is None or not err:
             out.append(dict(row, sigmas=None, verdict="not decided: " + ("not measured" if diff is None else "no error")))
             continue
