@@ -128,39 +128,20 @@ def test_a_scheduler_greeting_that_stalls_after_the_probe_is_bounded(monkeypatch
     assert time.monotonic() - start < 3
 
 
-def _kill_the_replacement(client, nanny, timeout=60.0):
-    """SIGKILL ``nanny``'s worker, then its replacement as soon as that one has connected."""
-    import os
-    import signal
-
-    first = nanny.process.process.pid
-    os.kill(first, signal.SIGKILL)
-    start = time.monotonic()
-    while time.monotonic() - start < timeout:
-        proc = nanny.process and nanny.process.process
-        pid = proc.pid if proc is not None else None
-        if pid not in (None, first) and pid in client.run(os.getpid, on_error="ignore").values():
-            os.kill(pid, signal.SIGKILL)
-            return
-        time.sleep(0.01)
-    raise AssertionError("the worker was not restarted")
-
-
 @pytest.mark.slow
-def test_local_cluster_replaces_a_worker_whose_restart_was_killed(capfd):
-    """Without the keeper the nanny closes and the cluster stays one worker short for good."""
+def test_local_cluster_replaces_a_worker_whose_nanny_gave_up(capfd):
+    """A nanny whose worker died again while restarting closes itself (seen when a
+    replacement was killed right after it connected: the cluster then stayed one worker
+    short for good). Here that state is made directly, by closing one nanny; without the
+    keeper the cluster stays at one worker."""
     with scheduler.open_client(None) as client:
         client.wait_for_workers(scheduler.LOCAL_WORKERS, timeout=120)
-        for _ in range(4):  # the kill must land after the replacement connected, before it reported
-            nanny = next(iter(client.cluster.workers.values()))
-            _kill_the_replacement(client, nanny)
-            deadline = time.monotonic() + 30
-            while nanny.status.name not in ("closed", "failed") and time.monotonic() < deadline:
-                time.sleep(0.2)
-            if nanny.status.name in ("closed", "failed"):
-                break
-            client.wait_for_workers(scheduler.LOCAL_WORKERS, timeout=120)  # it recovered alone: again
-        assert nanny.status.name in ("closed", "failed"), "the nanny never gave up: nothing to replace"
+        nanny = next(iter(client.cluster.workers.values()))
+        client.cluster.sync(nanny.close, reason="its worker could not be restarted")
+        assert nanny.status.name == "closed"
+        deadline = time.monotonic() + 60
+        while len(client.scheduler_info()["workers"]) == scheduler.LOCAL_WORKERS and time.monotonic() < deadline:
+            time.sleep(0.1)  # the scheduler sees the worker go
         client.wait_for_workers(scheduler.LOCAL_WORKERS, timeout=120)
         assert client.submit(sum, [1, 2]).result(timeout=60) == 3
     assert "could not be restarted" in capfd.readouterr().err
