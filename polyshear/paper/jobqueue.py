@@ -77,15 +77,21 @@ def open_client(kind: str, jobs: int, options: dict | None = None):
 
     if isinstance(jobs, bool) or int(jobs) != jobs or jobs < 1:
         raise InputError(f"--jobs must be a whole number >= 1 (got {jobs!r})")
-    cls = cluster_class(kind)
-    options = dict(DEFAULTS) if options is None else dict(options)
-    try:
-        cluster = cls(silence_logs=logging.ERROR, scheduler_options={"dashboard_address": ":0"}, **options)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"--cluster {kind}: {_reason(exc)}") from None
+    cluster = make_cluster(kind, options)
     with cluster, Client(cluster) as client:
         cluster.scale(jobs=int(jobs))
         yield client
+
+
+def make_cluster(kind: str, options: dict | None = None):
+    """The dask-jobqueue cluster of ``kind`` with ``options`` (no job submitted yet); an
+    option its class does not take is a one-line `InputError`."""
+    cls = cluster_class(kind)
+    options = dict(DEFAULTS) if options is None else dict(options)
+    try:
+        return cls(silence_logs=logging.ERROR, scheduler_options={"dashboard_address": ":0"}, **options)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"--cluster {kind}: {_reason(exc)}") from None
 
 
 def _reason(exc: Exception) -> str:
@@ -98,14 +104,8 @@ def _reason(exc: Exception) -> str:
 
 def job_script(kind: str, options: dict | None = None) -> str:
     """The batch script one job would be submitted with (``--cluster ... --list`` prints it)."""
-    cls = cluster_class(kind)
-    options = dict(DEFAULTS) if options is None else dict(options)
-    try:
-        cluster = cls(silence_logs=logging.ERROR, scheduler_options={"dashboard_address": ":0"}, **options)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"--cluster {kind}: {_reason(exc)}") from None
-    with cluster:
+    with make_cluster(kind, options) as cluster:
         return cluster.job_script()
 
 
-__all__ = ["DEFAULTS", "KINDS", "cluster_class", "job_script", "open_client", "parse_options"]
+__all__ = ["DEFAULTS", "KINDS", "cluster_class", "job_script", "make_cluster", "open_client", "parse_options"]
