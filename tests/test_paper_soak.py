@@ -39,8 +39,9 @@ class Killer(threading.Thread):
                 self.kills.append((time.monotonic(), pid))
 
 
-# the seeds=3 case has not yet been seen to finish (stopped after 35 min on a loaded
-# machine); it runs only when asked for, until it is measured (issue 16, item 6)
+# the seeds=3 case hung before the local cluster replaced nannies that gave up
+# (polyshear.paper.scheduler.WorkerKeeper); with it, it passed in 86 s once. It runs only
+# when asked for until it has passed more often (a hang would stall the whole suite)
 ENSEMBLE_SOAK = pytest.mark.skipif(not os.environ.get("POLYSHEAR_SOAK_ENSEMBLE"),
                                    reason="set POLYSHEAR_SOAK_ENSEMBLE=1 to run the seeds=3 soak")
 
