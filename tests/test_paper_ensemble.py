@@ -15,9 +15,11 @@ TINY = ["source=synthetic", "n=150", "strain=0.3", "strain_rate=1e-2", "transien
         "field_extent=5", "size_bins=6", "n_blocks=4"]
 
 
-def test_the_ensemble_preset_runs_sixteen_seeds_at_alpha_10_and_six_elsewhere():
+def test_the_ensemble_preset_runs_six_seeds_everywhere_and_seeds_broadest_sets_alpha_10_apart():
     s = presets.resolve("ensemble")
-    assert s.run_seeds("alpha10") == list(range(16)) and s.run_seeds("alpha3") == list(range(6))
+    assert all(s.run_seeds(name) == list(range(6)) for name in presets.SYSTEMS)
+    apart = presets.resolve("ensemble", ["seeds_broadest=9"])
+    assert apart.run_seeds("alpha10") == list(range(9)) and apart.run_seeds("alpha3") == list(range(6))
     assert (s.n, s.strain, s.size_bins, s.r_max, s.far_offset) == (2500, 10.0, 12, 40.0, 6.0)
     assert presets.resolve("quick", ["seeds=3", "seed=5"]).run_seeds("bidisperse") == [5, 6, 7]
     with pytest.raises(ValueError, match="seeds"):
