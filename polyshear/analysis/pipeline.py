@@ -29,6 +29,7 @@ import xarray as xr
 from polyshear import box, results, sizes
 from polyshear.analysis import d2min as d2min_mod
 from polyshear.analysis import fields, fits, nonaffine
+from polyshear.analysis.compute import compute_tasks
 from polyshear.errors import InputError
 
 PAPER_RANGES = ((0.80, 0.84), (2.0, 2.8))
@@ -226,7 +227,7 @@ def accumulate(ds: xr.Dataset, options: AnalysisOptions = AnalysisOptions(), pro
                           ends[w0:w1] - f0, radius, bin_of, n_bins, L, classes, options.grid,
                           options.affine_y, options.relative, options.d2min_factor,
                           dask_key_name=f"polyshear-chunk-{k}-{token}"))
-    parts = _compute(tasks, progress, num_workers)
+    parts = compute_tasks(tasks, progress, num_workers)
     sums = {}
     for (b, _, _), part in zip(plan, parts):
         for key, val in part.items():
@@ -282,75 +283,6 @@ def shared_radius_edges(distribution: str, alpha: float, n_bins: int) -> np.ndar
     if distribution == "bidisperse":
         return np.array([m["r_min"] / 1.1, 0.5 * (m["r_min"] + m["r_max"]), m["r_max"] * 1.1])
     return np.geomspace(m["r_min"] / 1.1, m["r_max"] * 1.1, int(n_bins) + 1)
-
-
-def _compute(tasks, progress: bool, num_workers: int | None):
-    """Run the chunk tasks: on the active dask.distributed client if there is one (and no
-    thread count was asked for), else on dask's local threads; a tqdm bar if asked."""
-    import dask
-
-    client = None
-    if num_workers is None and not _inside_dask_worker():
-        try:
-            from distributed import get_client
-
-            client = get_client()
-        except (ImportError, ValueError):  # ValueError: no client is running
-            client = None
-    if client is not None:
-        from distributed import as_completed
-        from tqdm.auto import tqdm  # a widget in notebooks
-
-        futures = client.compute(tasks)
-        if progress:
-            for _ in tqdm(as_completed(futures), total=len(futures), desc="analyze", unit="chunk"):
-                pass
-        return client.gather(futures)
-    kwargs = {} if num_workers is None else dict(scheduler="threads", num_workers=num_workers)
-    with _progress_bar(len(tasks), progress):
-        return dask.compute(*tasks, **kwargs)
-
-
-def _inside_dask_worker() -> bool:
-    """True inside a dask.distributed task: submitting subtasks from there to the same
-    cluster would wait forever on a one-thread worker, so local threads are used instead."""
-    try:
-        from distributed import get_worker
-
-        get_worker()
-        return True
-    except (ImportError, ValueError):
-        return False
-
-
-class _progress_bar:
-    """tqdm bar ticking on every finished chunk task of the local dask schedulers."""
-
-    def __init__(self, total: int, enabled: bool):
-        self.total, self.enabled = total, enabled
-
-    def __enter__(self):
-        if not self.enabled:
-            return self
-        from dask.callbacks import Callback
-        from tqdm.auto import tqdm  # a widget in notebooks
-
-        bar = tqdm(total=self.total, desc="analyze", unit="chunk")
-
-        class _Tick(Callback):
-            def _posttask(self, key, result, dsk, state, worker_id):
-                if str(key).startswith("polyshear-chunk"):
-                    bar.update(1)
-
-        self.bar, self.cb = bar, _Tick()
-        self.cb.__enter__()
-        return self
-
-    def __exit__(self, *exc):
-        if self.enabled:
-            self.cb.__exit__(*exc)
-            self.bar.close()
-        return False
 
 
 def jackknife(stat, total, blocks):
