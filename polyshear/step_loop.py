@@ -35,6 +35,23 @@ def velocities_once(positions, warm, shift, model, stepping, pairs, settings, sp
                                     space)
 
 
+@numba.njit(cache=True, inline="always")
+def _list_outgrown(step, build_step, strain_per_step, r_max, max_drift, skin):
+    """Whether affine + nonaffine motion since the build could reach the skin (or no list yet)."""
+    sheared = (step - build_step) * strain_per_step
+    return build_step < 0 or sheared * (2.0 * r_max + 2.0 * max_drift) + 2.0 * max_drift >= skin
+
+
+@numba.njit(cache=True, inline="always")
+def _rebuilt(positions, radii, rank, box_length, shift, skin, buffers):
+    """A fresh pair list at these positions, its row table, and buffers large enough for it."""
+    row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length, shift, skin)
+    first = neighbors.row_of_pairs(row_start)
+    if partners.shape[0] > buffers.contact_i.shape[0]:
+        buffers = solve.pair_buffers(partners.shape[0] + partners.shape[0] // 8)
+    return row_start, partners, first, buffers
+
+
 @numba.njit(cache=True, error_model="numpy")
 def advance_kernel(positions, images, velocities, step0, n_steps, model, stepping, settings, space, spare, pairs,
                     build_step, max_drift, observe, observed_w, disk, primed, primed_iterations):
@@ -86,15 +103,10 @@ def advance_kernel(positions, images, velocities, step0, n_steps, model, steppin
         step = step0 + k
         gamma = step * strain_per_step
         shift = box.offset_jit(gamma, box_length)
-        # rebuild when affine + nonaffine motion since the build could reach the skin
-        sheared = (step - build_step) * strain_per_step
-        if build_step < 0 or sheared * (2.0 * r_max + 2.0 * max_drift) + 2.0 * max_drift >= skin:
+        if _list_outgrown(step, build_step, strain_per_step, r_max, max_drift, skin):
             if k > 0:
                 motion.store_rows(xy, positions)
-            row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length, shift, skin)
-            first = neighbors.row_of_pairs(row_start)
-            if partners.shape[0] > buffers.contact_i.shape[0]:
-                buffers = solve.pair_buffers(partners.shape[0] + partners.shape[0] // 8)
+            row_start, partners, first, buffers = _rebuilt(positions, radii, rank, box_length, shift, skin, buffers)
             build_step = step
             builds += 1
             max_drift = 0.0
@@ -143,12 +155,8 @@ def advance_kernel(positions, images, velocities, step0, n_steps, model, steppin
     if observe and status == 0:
         step = step0 + done
         shift = box.offset_jit(step * strain_per_step, box_length)
-        sheared = (step - build_step) * strain_per_step
-        if sheared * (2.0 * r_max + 2.0 * max_drift) + 2.0 * max_drift >= skin:  # as the next step would
-            row_start, partners = neighbors.build_kernel(positions, radii, rank, box_length, shift, skin)
-            first = neighbors.row_of_pairs(row_start)
-            if partners.shape[0] > buffers.contact_i.shape[0]:
-                buffers = solve.pair_buffers(partners.shape[0] + partners.shape[0] // 8)
+        if _list_outgrown(step, build_step, strain_per_step, r_max, max_drift, skin):  # as the next step would
+            row_start, partners, first, buffers = _rebuilt(positions, radii, rank, box_length, shift, skin, buffers)
             build_step = step
             builds += 1
             max_drift = 0.0

@@ -1,0 +1,145 @@
+"""β, R* and the fraction above R* against N, as ensembles, with the cost of each run
+(docs/statistics.md, "Finite size").
+
+    python benchmarks/finite_size.py RUN.nc ... [--cache DIR] [--json FILE] [--write-docs]
+
+The trajectories are grouped by system and N (distribution, α, n). Each is accumulated
+once with the `paper` preset's analysis options and 40 strain blocks (cached per file,
+`ensemble_blocks.sums`); a group is pooled at the default 10 blocks, with between-run
+errors (leave-one-run-out jackknife) from 3 runs up and the within-run error beside them.
+Cost per run: the simulation's wall time from ``<stem>.time.json`` beside the trajectory
+(written by whatever ran it; the load average at its end is printed with it) and the
+accumulation's wall time from the cache. Larger N are meant to be run over a shorter
+strain, N × strain held equal, so that each run holds the same number of disk-windows.
+
+``--write-docs`` replaces the block between ``<!-- finite_size:table -->`` markers in
+docs/statistics.md with the table just printed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ensemble_blocks import DEFAULT_BLOCKS, merged, options_for, sums, summary
+
+from polyshear.analysis import ensemble
+
+DOCS = Path(__file__).resolve().parent.parent / "docs" / "statistics.md"
+MARK = ("<!-- finite_size:table -->", "<!-- /finite_size:table -->")
+
+
+def group_key(attrs: dict) -> tuple:
+    dist = str(attrs["distribution"])
+    alpha = float(attrs["alpha"]) if dist == "exponential" else 0.0
+    return dist, alpha, int(attrs["n"])
+
+
+def label(key: tuple) -> str:
+    dist, alpha, _ = key
+    return "bidisperse" if dist == "bidisperse" else f"α = {alpha:g}"
+
+
+def sim_seconds(path: Path) -> tuple[float, str]:
+    timing = path.with_suffix(".time.json")
+    if not timing.exists():
+        return math.nan, ""
+    record = json.loads(timing.read_text())
+    return float(record["simulate_seconds"]), str(record.get("load", ""))
+
+
+def pooled_row(runs: list[tuple[dict, dict]], paths: list[Path]) -> dict:
+    attrs0 = runs[0][1]
+    opts = options_for(attrs0, DEFAULT_BLOCKS)
+    parts = [(merged(acc, DEFAULT_BLOCKS), attrs) for acc, attrs in runs]
+    singles = [summary(ensemble.results(part, opts, attrs)) for part, attrs in parts]
+    pooled = ensemble.pool(parts, opts)
+    row = dict(n_runs=len(runs), n=int(attrs0["n"]), box=float(attrs0["box_length"]),
+               strain=float(attrs0["strain"]) - float(attrs0["transient"]),
+               seeds=[int(a["seed"]) for _, a in runs])
+    for name, key in (("rstar", "rstar"), ("beta", "beta"), ("fraction", "fraction_above_rstar_sampled")):
+        row[name] = float(pooled[key])
+        between = f"{key}_error_between_runs"
+        row[f"{name}_between"] = float(pooled[between]) if between in pooled else math.nan
+        within = f"{key}_error_within_run"
+        fit_error = f"{key}_error"  # β's within-run error is its fit's (no blocking)
+        row[f"{name}_within"] = float(pooled[within]) if within in pooled else \
+            float(pooled[fit_error]) if fit_error in pooled else math.nan
+        row[f"{name}_single_sd"] = float(np.nanstd([s[name] for s in singles], ddof=1)) if len(singles) > 1 \
+            else math.nan
+    row["single"] = singles
+    timings = [sim_seconds(p) for p in paths]
+    row["simulate_seconds"] = [t for t, _ in timings]
+    row["loads"] = [load for _, load in timings]
+    row["accumulate_seconds"] = [float(acc.get("wall_seconds", math.nan)) for acc, _ in runs]
+    return row
+
+
+def _pm(value: float, between: float, within: float, scale: float = 1.0, digits: int = 2) -> str:
+    b = f"{scale * between:.{digits}f}" if math.isfinite(between) else "no between-run error (< 3 runs)"
+    w = f" ({scale * within:.{digits}f})" if math.isfinite(within) else ""
+    return f"{scale * value:.{digits}f} ± {b}{w}"
+
+
+def table(rows: list[tuple[tuple, dict]]) -> str:
+    lines = ["| system | N | L/⟨R⟩ | runs | strain per run | β | R* | fraction > R* (%) "
+             "| simulate (min per run) | accumulate (min per run) |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for key, r in rows:
+        sim = np.nanmedian(r["simulate_seconds"]) / 60 if np.isfinite(r["simulate_seconds"]).any() else math.nan
+        acc = np.nanmedian(r["accumulate_seconds"]) / 60
+        lines.append(f"| {label(key)} | {r['n']} | {r['box']:.1f} | {r['n_runs']} | {r['strain']:.2f} "
+                     f"| {_pm(r['beta'], r['beta_between'], r['beta_within'], digits=4)} "
+                     f"| {_pm(r['rstar'], r['rstar_between'], r['rstar_within'])} "
+                     f"| {_pm(r['fraction'], r['fraction_between'], r['fraction_within'], 100, 1)} "
+                     f"| {sim:.1f} | {acc:.1f} |")
+    lines.append("")
+    lines.append("Each entry: pooled value ± between-run error (leave-one-run-out jackknife over the runs) "
+                 "(within-run error of the pool, block jackknife, in brackets). Wall times are medians over "
+                 "the group's runs, one process each, two at a time on the 2 cores.")
+    return "\n".join(lines)
+
+
+def write_docs(text_table: str) -> None:
+    text = DOCS.read_text()
+    a, b = text.find(MARK[0]), text.find(MARK[1])
+    if a < 0 or b < a:
+        raise SystemExit(f"no {MARK[0]} ... {MARK[1]} block in {DOCS}")
+    DOCS.write_text(text[:a + len(MARK[0])] + "\n" + text_table + "\n" + text[b:])
+    print(f"(table written to {DOCS})", file=sys.stderr)
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("trajectory", type=Path, nargs="+")
+    p.add_argument("--cache", type=Path, default=Path("/tmp/ensemble_blocks"))
+    p.add_argument("--json", type=Path, help="also write every number as JSON here")
+    p.add_argument("--write-docs", action="store_true", help="replace the table's block in docs/statistics.md")
+    args = p.parse_args(argv)
+    args.cache.mkdir(parents=True, exist_ok=True)
+    groups: dict[tuple, list] = {}
+    for path in args.trajectory:
+        acc, attrs = sums(path, args.cache)
+        groups.setdefault(group_key(attrs), []).append((acc, attrs, path))
+    rows = []
+    for key in sorted(groups):
+        members = sorted(groups[key], key=lambda m: int(m[1]["seed"]))
+        seeds = [int(a["seed"]) for _, a, _ in members]
+        if len(set(seeds)) != len(seeds):
+            raise SystemExit(f"{label(key)} N = {key[2]}: a seed appears twice ({seeds})")
+        rows.append((key, pooled_row([(acc, attrs) for acc, attrs, _ in members], [m[2] for m in members])))
+    text = table(rows)
+    print(text)
+    if args.json:
+        args.json.write_text(json.dumps([dict(system=label(k), **r) for k, r in rows], indent=1))
+    if args.write_docs:
+        write_docs(text)
+
+
+if __name__ == "__main__":
+    main()
