@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ensemble_blocks import DEFAULT_BLOCKS, merged, options_for, sums, summary
+from ensemble_blocks import DEFAULT_BLOCKS, merged, options_for, summary, sums
 
 from polyshear.analysis import ensemble
 
@@ -87,8 +87,8 @@ def _pm(value: float, between: float, within: float, scale: float = 1.0, digits:
 
 
 def table(rows: list[tuple[tuple, dict]]) -> str:
-    lines = ["| system | N | L/⟨R⟩ | runs | strain per run | β | R* | fraction > R* (%) "
-             "| simulate (min per run) | accumulate (min per run) |",
+    lines = [("| system | N | L/⟨R⟩ | runs | strain per run | β | R* | fraction > R* (%) "
+              "| simulate (min per run) | accumulate (min per run) |"),
              "|---|---|---|---|---|---|---|---|---|---|"]
     for key, r in rows:
         sim = np.nanmedian(r["simulate_seconds"]) / 60 if np.isfinite(r["simulate_seconds"]).any() else math.nan

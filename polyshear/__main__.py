@@ -35,9 +35,12 @@ def _unshadow() -> None:
 
 try:  # importing the package (numpy, xarray, numba) takes seconds: a Ctrl-C then is one line too
     _unshadow()
+    from polyshear import interrupts
     from polyshear.cli import main
 except KeyboardInterrupt:
     print("python -m polyshear: interrupted", file=sys.stderr)
     raise SystemExit(130) from None
 
-raise SystemExit(main())
+status = main()
+interrupts.ignored_from_now()  # the work is done: no death by SIGINT during the interpreter's teardown
+raise SystemExit(status)

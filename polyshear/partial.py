@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from polyshear import schema
+from polyshear import interrupts, schema
 from polyshear.atomic import atomic_write, fsync
 from polyshear.errors import InputError
 from polyshear.spec import SimulationSpec
@@ -293,9 +293,10 @@ class PartialRun:
             write_trajectory(final, spec, box_length, radii, blocks, len(frame_samples), log=log)
         with open(final, "rb+") as f:
             os.fsync(f.fileno())
-        os.replace(final, self.target)
-        fsync(self.target.parent)
-        self.remove()
+        with interrupts.held():  # from the rename on the run is complete: a Ctrl-C must not say otherwise
+            os.replace(final, self.target)
+            fsync(self.target.parent)
+            self.remove()
         return self.target
 
     def _frame_blocks(self, indices: list[int], size: int, scalars, groups):

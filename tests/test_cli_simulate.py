@@ -228,7 +228,7 @@ def test_ctrl_c_during_start_up_is_one_line_and_status_130(tmp_path):
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-c", "import runpy, locale"], check=True)
     python = time.perf_counter() - t0  # the interpreter's own start-up: no program can catch a signal there
-    # (a third delay, 3 s, once gave rc -2 with no message on a loaded machine: under study)
+    # (a later Ctrl-C may land after the run finished: the next test)
     for delay in (python + 0.2, python + 1.0):
         proc = subprocess.Popen([sys.executable, "-m", "polyshear", "simulate", *TINY, "--quiet", "--out",
                                  str(tmp_path / "t.nc")],
@@ -238,3 +238,30 @@ def test_ctrl_c_during_start_up_is_one_line_and_status_130(tmp_path):
         err = proc.communicate(timeout=120)[1]
         assert proc.returncode == 130 and "Traceback" not in err and err.strip().count("\n") <= 1, (delay, err)
         assert "interrupted" in err
+
+
+def test_ctrl_c_as_the_run_finishes_reports_the_finished_run(tmp_path):
+    """A Ctrl-C once the finished file is in place (the partial folder being removed, or the
+    interpreter tearing down) is not an interruption: status 0, the file complete, no
+    partial folder left, never a death by the signal (status -2) or a traceback."""
+    import signal
+    import time
+
+    codes = []
+    for trial, extra in enumerate((0.0, 0.0, 0.005, 0.02, 0.05, 0.1, 0.2)):
+        out = tmp_path / f"t{trial}.nc"
+        proc = subprocess.Popen([sys.executable, "-m", "polyshear", "simulate", *TINY, "--quiet", "--out", str(out)],
+                                stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+        while not out.exists() and proc.poll() is None:
+            time.sleep(0.001)
+        time.sleep(extra)
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+        err = proc.communicate(timeout=120)[1]
+        codes.append(proc.returncode)
+        assert proc.returncode == 0, (extra, proc.returncode, err)
+        assert "Traceback" not in err and "interrupted" not in err, (extra, err)
+        assert not trajectory.PartialRun(out).exists(), extra
+        with trajectory.open_trajectory(out) as ds:
+            assert ds.sizes["frame"] == SimulationSpec(alpha=2, n=40, strain_rate=1e-2, strain=0.08, record_every=0.01,
+                                                       transient=0.02).n_frames

@@ -20,6 +20,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+from polyshear import interrupts
 from polyshear.cli import add_common, run_guarded
 from polyshear.errors import InputError
 
@@ -126,4 +127,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    status = main()
+    interrupts.ignored_from_now()  # the work is done: no death by SIGINT during the interpreter's teardown
+    sys.exit(status)
