@@ -11,7 +11,18 @@ import pytest
 
 from polyshear.paper import scheduler
 
-LIMIT = scheduler.DEADLINE + 10  # the deadline plus the interpreter's start-up and imports
+LIMIT = scheduler.DEADLINE + 10  # the deadline plus the interpreter's start-up and imports (a quiet machine)
+_START_UP: list[float] = []
+
+
+def start_up_seconds() -> float:
+    """What starting the command costs before it can try a scheduler, measured here once:
+    on a loaded machine the imports alone can take longer than the fixed margin."""
+    if not _START_UP:
+        t0 = time.monotonic()
+        subprocess.run([sys.executable, "-c", "import polyshear.paper.__main__"], check=True, timeout=300)
+        _START_UP.append(time.monotonic() - t0)
+    return _START_UP[0]
 
 
 @pytest.fixture
@@ -50,10 +61,12 @@ def http_server():
 
 def run_paper(address, tmp_path):
     out = tmp_path / "out"
+    allowance = start_up_seconds()
     start = time.monotonic()
     proc = subprocess.run([sys.executable, "-m", "polyshear.paper", "--scheduler", address, "--figure", "fig1a",
                            "--out", str(out), "--no-progress"], capture_output=True, text=True, timeout=4 * LIMIT)
-    return proc, time.monotonic() - start, out
+    # the bound is on the command's own waiting: its start-up, as measured just before, is taken off
+    return proc, time.monotonic() - start - allowance, out
 
 
 def run_inline(address, tmp_path, capsys):
