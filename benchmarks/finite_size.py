@@ -72,6 +72,17 @@ def pooled_row(runs: list[tuple[dict, dict]], paths: list[Path]) -> dict:
             float(pooled[fit_error]) if fit_error in pooled else math.nan
         row[f"{name}_single_sd"] = float(np.nanstd([s[name] for s in singles], ddof=1)) if len(singles) > 1 \
             else math.nan
+    # far-field ⟨A₂⟩ of the smallest and the largest size bin (the bidisperse system has no R*)
+    a2 = np.asarray(pooled["a2_far"].values, dtype=float)
+    a2_between = np.asarray(pooled["a2_far_error_between_runs"].values, dtype=float) \
+        if "a2_far_error_between_runs" in pooled else np.full_like(a2, math.nan)
+    a2_within = np.asarray(pooled["a2_far_error_within_run"].values, dtype=float) \
+        if "a2_far_error_within_run" in pooled else np.asarray(pooled["a2_far_error"].values, dtype=float)
+    filled = np.flatnonzero(np.isfinite(a2))
+    for name, b in (("a2_small", filled[0]), ("a2_large", filled[-1])):
+        row[name], row[f"{name}_between"], row[f"{name}_within"] = float(a2[b]), float(a2_between[b]), \
+            float(a2_within[b])
+        row[f"{name}_radius"] = float(pooled["radius_mean"].values[b])
     row["single"] = singles
     timings = [sim_seconds(p) for p in paths]
     row["simulate_seconds"] = [t for t, _ in timings]
@@ -81,15 +92,26 @@ def pooled_row(runs: list[tuple[dict, dict]], paths: list[Path]) -> dict:
 
 
 def _pm(value: float, between: float, within: float, scale: float = 1.0, digits: int = 2) -> str:
+    if not math.isfinite(value):
+        return "none"  # e.g. R* when the far field keeps one sign over the sizes
     b = f"{scale * between:.{digits}f}" if math.isfinite(between) else "no between-run error (< 3 runs)"
     w = f" ({scale * within:.{digits}f})" if math.isfinite(within) else ""
     return f"{scale * value:.{digits}f} ± {b}{w}"
 
 
+def a2_cells(key: tuple, r: dict) -> str:
+    """The far field of both sizes for the bidisperse system (its R* does not exist when both
+    are negative); for the broad distributions the extreme bins hold a handful of disks."""
+    if key[0] != "bidisperse":
+        return "— | —"
+    return " | ".join(_pm(r[name], r[f"{name}_between"], r[f"{name}_within"], 1e5) for name in ("a2_small", "a2_large"))
+
+
 def table(rows: list[tuple[tuple, dict]]) -> str:
     lines = [("| system | N | L/⟨R⟩ | runs | strain per run | β | R* | fraction > R* (%) "
+              "| far ⟨A₂⟩ small disks (×10⁻⁵) | far ⟨A₂⟩ large disks (×10⁻⁵) "
               "| simulate (min per run) | accumulate (min per run) |"),
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for key, r in rows:
         sim = np.nanmedian(r["simulate_seconds"]) / 60 if np.isfinite(r["simulate_seconds"]).any() else math.nan
         acc = np.nanmedian(r["accumulate_seconds"]) / 60
@@ -97,6 +119,7 @@ def table(rows: list[tuple[tuple, dict]]) -> str:
                      f"| {_pm(r['beta'], r['beta_between'], r['beta_within'], digits=4)} "
                      f"| {_pm(r['rstar'], r['rstar_between'], r['rstar_within'])} "
                      f"| {_pm(r['fraction'], r['fraction_between'], r['fraction_within'], 100, 1)} "
+                     f"| {a2_cells(key, r)} "
                      f"| {sim:.1f} | {acc:.1f} |")
     lines.append("")
     lines.append("Each entry: pooled value ± between-run error (leave-one-run-out jackknife over the runs) "
