@@ -131,6 +131,8 @@ def main(argv=None) -> None:
     for name in ("rstar", "beta"):
         vals = np.array([r[name] for r in per_run])
         errs = np.array([r[f"{name}_error"] for r in per_run])
+        if not (np.isfinite(vals).all() and np.isfinite(errs).all()):
+            continue  # e.g. the bidisperse R* (absent where both sizes' far fields share a sign) and 2-point β
         loo = np.array([(vals.sum() - v) / (len(vals) - 1) for v in vals])  # mean of the others
         cover[name] = dict(pooled=float(np.mean(np.abs(vals - row[name]) <= errs)),
                            others=float(np.mean(np.abs(vals - loo) <= np.hypot(errs, np.std(vals, ddof=1)
@@ -167,6 +169,10 @@ def main(argv=None) -> None:
             rows.append((float(res["rstar_error"]), float(res["beta_error"]), a2_err, float(res["rstar"]),
                          float(res["beta"]), a2))
         r = np.array(rows)
+        if blocks == DEFAULT_BLOCKS:  # the far field's own coverage, at the default blocking
+            vals, errs = r[:, 5], r[:, 2]
+            cover["a2_far"] = dict(pooled=float(np.mean(np.abs(vals - vals.mean()) <= errs)),
+                                   scatter=float(np.std(vals, ddof=1)), median_within=float(np.median(errs)))
         entry = dict(blocks=blocks, strain_per_block=strain / blocks,
                      median_within=dict(rstar=float(np.nanmedian(r[:, 0])), beta=float(np.median(r[:, 1])),
                                         a2_far=float(np.median(r[:, 2]))),
@@ -176,6 +182,10 @@ def main(argv=None) -> None:
         mw, sd = entry["median_within"], entry["sd_between"]
         print(f"| {blocks} | {strain / blocks:.2f} | {mw['rstar']:.3f} | {mw['beta']:.4f} | {1e3 * mw['a2_far']:.3f} "
               f"| {sd['rstar']:.3f} | {sd['beta']:.4f} | {1e3 * sd['a2_far']:.3f} |", flush=True)
+    c = cover["a2_far"]
+    print(f"\nfar-field ⟨A₂⟩ at {DEFAULT_BLOCKS} blocks: sd of single-run values {1e3 * c['scatter']:.4f}e-3, "
+          f"median within-run error {1e3 * c['median_within']:.4f}e-3, {100 * c['pooled']:.0f} % of the runs' ±1σ "
+          "intervals cover the mean of the runs")
     if args.json:
         args.json.write_text(json.dumps(out, indent=1))
 

@@ -70,8 +70,9 @@ def pooled_row(runs: list[tuple[dict, dict]], paths: list[Path]) -> dict:
         fit_error = f"{key}_error"  # β's within-run error is its fit's (no blocking)
         row[f"{name}_within"] = float(pooled[within]) if within in pooled else \
             float(pooled[fit_error]) if fit_error in pooled else math.nan
-        row[f"{name}_single_sd"] = float(np.nanstd([s[name] for s in singles], ddof=1)) if len(singles) > 1 \
-            else math.nan
+        values = np.array([s[name] for s in singles])
+        values = values[np.isfinite(values)]  # a run may have no R* (its far field keeps one sign)
+        row[f"{name}_single_sd"] = float(np.std(values, ddof=1)) if values.size > 1 else math.nan
     # far-field ⟨A₂⟩ of the smallest and the largest size bin (the bidisperse system has no R*)
     a2 = np.asarray(pooled["a2_far"].values, dtype=float)
     a2_between = np.asarray(pooled["a2_far_error_between_runs"].values, dtype=float) \
