@@ -92,12 +92,17 @@ def pooled_row(runs: list[tuple[dict, dict]], paths: list[Path]) -> dict:
     return row
 
 
-def _pm(value: float, between: float, within: float, scale: float = 1.0, digits: int = 2) -> str:
+def _pm(value: float, between: float, within: float, scale: float = 1.0, digits: int = 2, runs: int = 3) -> str:
     if not math.isfinite(value):
         return "none"  # e.g. R* when the far field keeps one sign over the sizes
-    b = f"{scale * between:.{digits}f}" if math.isfinite(between) else "no between-run error (< 3 runs)"
+    why = "< 3 runs" if runs < 3 else "absent from a leave-one-run-out pool"
+    b = f"{scale * between:.{digits}f}" if math.isfinite(between) else f"no between-run error ({why})"
     w = f" ({scale * within:.{digits}f})" if math.isfinite(within) else ""
     return f"{scale * value:.{digits}f} ± {b}{w}"
+
+
+def _minutes(value: float) -> str:
+    return f"{value:.1f}" if math.isfinite(value) else "not recorded"
 
 
 def a2_cells(key: tuple, r: dict) -> str:
@@ -105,11 +110,12 @@ def a2_cells(key: tuple, r: dict) -> str:
     are negative); for the broad distributions the extreme bins hold a handful of disks."""
     if key[0] != "bidisperse":
         return "— | —"
-    return " | ".join(_pm(r[name], r[f"{name}_between"], r[f"{name}_within"], 1e5) for name in ("a2_small", "a2_large"))
+    return " | ".join(_pm(r[name], r[f"{name}_between"], r[f"{name}_within"], 1e5, runs=r["n_runs"])
+                      for name in ("a2_small", "a2_large"))
 
 
 def table(rows: list[tuple[tuple, dict]]) -> str:
-    lines = [("| system | N | L/⟨R⟩ | runs | strain per run | β | R* | fraction > R* (%) "
+    lines = [("| system | N | L/⟨R⟩ | runs | analysed strain per run | β | R* | fraction > R* (%) "
               "| far ⟨A₂⟩ small disks (×10⁻⁵) | far ⟨A₂⟩ large disks (×10⁻⁵) "
               "| simulate (min per run) | accumulate (min per run) |"),
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -117,11 +123,11 @@ def table(rows: list[tuple[tuple, dict]]) -> str:
         sim = np.nanmedian(r["simulate_seconds"]) / 60 if np.isfinite(r["simulate_seconds"]).any() else math.nan
         acc = np.nanmedian(r["accumulate_seconds"]) / 60
         lines.append(f"| {label(key)} | {r['n']} | {r['box']:.1f} | {r['n_runs']} | {r['strain']:.2f} "
-                     f"| {_pm(r['beta'], r['beta_between'], r['beta_within'], digits=4)} "
-                     f"| {_pm(r['rstar'], r['rstar_between'], r['rstar_within'])} "
-                     f"| {_pm(r['fraction'], r['fraction_between'], r['fraction_within'], 100, 1)} "
+                     f"| {_pm(r['beta'], r['beta_between'], r['beta_within'], digits=4, runs=r['n_runs'])} "
+                     f"| {_pm(r['rstar'], r['rstar_between'], r['rstar_within'], runs=r['n_runs'])} "
+                     f"| {_pm(r['fraction'], r['fraction_between'], r['fraction_within'], 100, 1, r['n_runs'])} "
                      f"| {a2_cells(key, r)} "
-                     f"| {sim:.1f} | {acc:.1f} |")
+                     f"| {_minutes(sim)} | {_minutes(acc)} |")
     lines.append("")
     lines.append("Each entry: pooled value ± between-run error (leave-one-run-out jackknife over the runs) "
                  "(within-run error of the pool, block jackknife, in brackets). Wall times are medians over "
