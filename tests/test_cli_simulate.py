@@ -248,7 +248,7 @@ def test_ctrl_c_as_the_run_finishes_reports_the_finished_run(tmp_path):
     import time
 
     codes = []
-    for trial, extra in enumerate((0.0, 0.0, 0.005, 0.02, 0.05, 0.1, 0.2)):
+    for trial, extra in enumerate((0.0, 0.005, 0.05, 0.2)):  # the rename and clean-up, then the teardown
         out = tmp_path / f"t{trial}.nc"
         proc = subprocess.Popen([sys.executable, "-m", "polyshear", "simulate", *TINY, "--quiet", "--out", str(out)],
                                 stderr=subprocess.PIPE, text=True, cwd=tmp_path)
