@@ -12,6 +12,13 @@ Cost per run: the simulation's wall time from ``<stem>.time.json`` beside the tr
 accumulation's wall time from the cache. Larger N are meant to be run over a shorter
 strain, N × strain held equal, so that each run holds the same number of disk-windows.
 
+The runs of docs/statistics.md, per seed S (the time file is what ``simulate`` does not write):
+
+    python -m polyshear simulate --alpha 10 --n 5000 --strain 5.1 --seed S --out a10_n5000_sS.nc
+    python -m polyshear simulate --alpha 10 --n 10000 --strain 1.45 --seed S --out a10_n10000_sS.nc
+    python -m polyshear simulate --distribution bidisperse --n 2500 --strain 10 --seed S --out bi_n2500_sS.nc
+    (and bidisperse at --n 5000 --strain 5.1, --n 10000 --strain 1.45)
+
 ``--write-docs`` replaces the block between ``<!-- finite_size:table -->`` markers in
 docs/statistics.md with the table just printed.
 """
