@@ -40,7 +40,7 @@ import numpy as np
 
 from polyshear import interrupts, schema
 from polyshear.atomic import atomic_write, fsync
-from polyshear.errors import InputError
+from polyshear.errors import InputError, RunLocked
 from polyshear.spec import SimulationSpec
 from polyshear.version import __version__
 from polyshear.writer import POWER_KEYS, TrajectoryWriter, frames_per_chunk, write_trajectory
@@ -188,7 +188,7 @@ class PartialRun:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             os.close(fd)
-            raise InputError(f"another process is writing {self.target} (lock on {self.dir})") from None
+            raise RunLocked(f"another process is writing {self.target} (lock on {self.dir})") from None
         self._lock_fd = fd
 
     def unlock(self) -> None:

@@ -129,6 +129,9 @@ def run_simulation(spec: SimulationSpec, out, overwrite: bool = False, progress:
     partial = trajectory.PartialRun(out)
     partial.lock()
     try:
+        if check_output(spec, out, overwrite):  # finished by another process between the check and the lock
+            partial.remove()
+            return out
         try:
             resumable = partial.has_spec() and partial.recorded() == (spec, trajectory.__version__)
         except InputError:  # damaged parameters: discarded only when asked to

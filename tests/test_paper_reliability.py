@@ -68,3 +68,39 @@ def test_another_runs_temporary_files_are_left_alone(tmp_path, settings):
         assert all((tmp_path / n).exists() for n in STALE + KEEP)
     finally:
         os.close(fd)
+
+
+def test_a_simulate_step_whose_run_is_held_elsewhere_waits_for_it(tmp_path, monkeypatch):
+    """dask may run a task again on another worker while a thread it cancelled goes on: the
+    second simulate step must wait for the first's lock and then find the run (here: resume
+    it), not fail with "another process is writing" (seen in the seeds=3 worker-kill soak)."""
+    import dataclasses
+    import threading
+    import time
+
+    from polyshear import trajectory
+    from polyshear.spec import SimulationSpec
+
+    monkeypatch.setattr(steps, "LOCK_POLL_SECONDS", 0.1)
+    spec = SimulationSpec(alpha=2, n=40, strain_rate=1e-2, strain=0.08, record_every=0.01, transient=0.02)
+    out = tmp_path / "run.nc"
+    holder = trajectory.PartialRun(out)
+    holder.lock()  # the "other worker"
+    done, failed = [], []
+
+    def step():
+        try:
+            done.append(steps.simulate(dataclasses.asdict(spec), [], out))
+        except Exception as exc:  # noqa: BLE001 - the test reports whatever escaped
+            failed.append(exc)
+
+    thread = threading.Thread(target=step)
+    thread.start()
+    time.sleep(1.0)
+    assert thread.is_alive() and not failed, failed  # waiting, not refused
+    holder.unlock()
+    thread.join(timeout=120)
+    assert not failed and done, failed
+    with trajectory.open_trajectory(out) as ds:
+        assert ds.sizes["frame"] == spec.n_frames
+    assert not trajectory.PartialRun(out).exists()

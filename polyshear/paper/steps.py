@@ -35,14 +35,18 @@ of one system with other N or seeds share bins and can be compared or pooled.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import xarray as xr
 
+from polyshear.errors import RunLocked
 from polyshear.paper import cache, pipeline
 from polyshear.paper.pipeline import Step, register
 from polyshear.paper.presets import Settings
 from polyshear.spec import SimulationSpec
 
+LOCK_POLL_SECONDS = 2.0  # how often a simulate step whose run another worker holds looks again
 # settings each analysis kind reads (everything else may change without invalidating it)
 ANALYSIS_KEYS = {
     "snapshot": ("window",),
@@ -211,7 +215,15 @@ def simulate(params, inputs, out):
     spec = SimulationSpec(**params)
     resumed = out.with_name(out.name + ".partial").exists()
     try:
-        run_simulation(spec, out, overwrite=False, progress=False)
+        while True:
+            try:
+                run_simulation(spec, out, overwrite=False, progress=False)
+                break
+            except RunLocked:
+                # the same step still running elsewhere: dask may start a task again on another
+                # worker while a thread it cancelled goes on (threads cannot be stopped); the run is
+                # deterministic, so wait for it and then find the file complete (or resume it)
+                time.sleep(LOCK_POLL_SECONDS)
     except UnstableError as exc:  # deterministic: cached as the result of these settings
         _write_nc(xr.Dataset(attrs=dict(unstable=str(exc))), out)
         return dict(unstable=str(exc))
