@@ -12,15 +12,13 @@ def held():
     """Inside, a Ctrl-C (SIGINT) is noted and dropped instead of raised: for the steps after
     a finished file is in place, which leave it complete either way (a KeyboardInterrupt
     there would report an interrupted run that is not). Outside the main thread, where no
-    KeyboardInterrupt is delivered, it does nothing. Yields a list that holds True once one
-    arrived."""
-    arrived: list[bool] = []
+    KeyboardInterrupt is delivered, it does nothing."""
     if threading.current_thread() is not threading.main_thread():
-        yield arrived
+        yield
         return
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: arrived.append(True))
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: None)
     try:
-        yield arrived
+        yield
     finally:
         signal.signal(signal.SIGINT, previous)
 

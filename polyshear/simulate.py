@@ -130,7 +130,8 @@ def run_simulation(spec: SimulationSpec, out, overwrite: bool = False, progress:
     partial.lock()
     try:
         if check_output(spec, out, overwrite):  # finished by another process between the check and the lock
-            partial.remove()
+            partial.unlock()
+            _remove_leftover(trajectory.PartialRun(out), spec)
             return out
         try:
             resumable = partial.has_spec() and partial.recorded() == (spec, trajectory.__version__)

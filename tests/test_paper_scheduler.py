@@ -1,5 +1,6 @@
 """``--scheduler`` at addresses where no dask scheduler answers: one line, exit 2, bounded time."""
 
+import functools
 import http.server
 import socket
 import subprocess
@@ -12,17 +13,15 @@ import pytest
 from polyshear.paper import scheduler
 
 LIMIT = scheduler.DEADLINE + 10  # the deadline plus the interpreter's start-up and imports (a quiet machine)
-_START_UP: list[float] = []
 
 
+@functools.cache
 def start_up_seconds() -> float:
     """What starting the command costs before it can try a scheduler, measured here once:
     on a loaded machine the imports alone can take longer than the fixed margin."""
-    if not _START_UP:
-        t0 = time.monotonic()
-        subprocess.run([sys.executable, "-c", "import polyshear.paper.__main__"], check=True, timeout=300)
-        _START_UP.append(time.monotonic() - t0)
-    return _START_UP[0]
+    t0 = time.monotonic()
+    subprocess.run([sys.executable, "-c", "import polyshear.paper.__main__"], check=True, timeout=300)
+    return time.monotonic() - t0
 
 
 @pytest.fixture
