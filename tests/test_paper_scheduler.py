@@ -148,12 +148,17 @@ def test_local_cluster_replaces_a_worker_whose_nanny_gave_up(capfd):
     keeper the cluster stays at one worker."""
     with scheduler.open_client(None) as client:
         client.wait_for_workers(scheduler.LOCAL_WORKERS, timeout=120)
+        before = set(client.scheduler_info()["workers"])
         nanny = next(iter(client.cluster.workers.values()))
         client.cluster.sync(nanny.close, reason="its worker could not be restarted")
         assert nanny.status.name == "closed"
-        deadline = time.monotonic() + 60
-        while len(client.scheduler_info()["workers"]) == scheduler.LOCAL_WORKERS and time.monotonic() < deadline:
-            time.sleep(0.1)  # the scheduler sees the worker go
-        client.wait_for_workers(scheduler.LOCAL_WORKERS, timeout=120)
+        # done once a new worker stands in the closed one's place (not when the count first
+        # drops: the replacement may connect before the scheduler drops the old worker)
+        deadline = time.monotonic() + 120
+        now = before
+        while not (len(now) == scheduler.LOCAL_WORKERS and now != before) and time.monotonic() < deadline:
+            time.sleep(0.1)
+            now = set(client.scheduler_info()["workers"])
+        assert len(now) == scheduler.LOCAL_WORKERS and now != before, (before, now)
         assert client.submit(sum, [1, 2]).result(timeout=60) == 3
     assert "could not be restarted" in capfd.readouterr().err
