@@ -16,8 +16,17 @@ With ``--baseline TREE`` (a checkout of an older revision, e.g. ``git archive RE
 -C /tmp/old_sim``) every round runs the same worker under both trees, alternating which
 goes first, and the table adds the old / new ratio of the command's cost per step.
 
+``--commits`` times instead the part of the command that writes: in a fresh process per
+tree and round, the frames of a run from sample 0 committed to a `PartialRun` in groups of
+``--group`` frames (group file, checkpoint, fsyncs, and the finished file written as they
+arrive, as `run_simulation` does), CPU time per frame, beside one frame of mean-field steps
+(``steps_per_frame`` steps, one `advance` call) timed in the same process, and the parts
+of the commit (the zip members of `np.savez`, the stacking, the finished file's writer, the
+fsyncs; CPU time inside each, by wrapping them for the round).
+
     python benchmarks/cli_overhead.py [--n 2500] [--strain 1.2] [--rounds 5]
         [--models mean-field mean-field-harmonic contact] [--baseline /tmp/old_sim]
+    python benchmarks/cli_overhead.py --commits [--frames 400] [--group 50] [--baseline /tmp/old_sim]
 """
 
 from __future__ import annotations
@@ -79,10 +88,72 @@ def worker(model: str, n: int, strain: float, order: str) -> dict:
     return out
 
 
-def spawn(tree: Path, model: str, n: int, strain: float, order: str) -> dict:
+def commit_worker(n: int, frames: int, group: int) -> dict:
+    """CPU seconds per frame of committing ``frames`` frames in groups of ``group`` (writer
+    live), and of one frame of mean-field steps."""
+    import numpy as np
+
+    from polyshear import packing, simulate, trajectory
+    from polyshear.dynamics import Integrator, State
+
+    spec = simulate.SimulationSpec(n=n, dissipation="mean-field")
+    radii, positions, box_length = packing.jammed_packing(spec)
+    integrator, state = Integrator(spec, radii, box_length), State.at_rest(positions)
+    integrator.advance(state, spec.steps_per_frame)  # compile, leave the start from rest
+    cpu = time.process_time()
+    integrator.advance(state, 4 * spec.steps_per_frame)
+    frame_cpu = (time.process_time() - cpu) / 4
+    parts = _wrap_parts()
+    zero = {k: np.float64(0.0) for k in ("potential_energy", "shear_stress", "input_power", "viscous_shear_stress",
+                                         "dissipation_contact", "dissipation_drag")}
+    with tempfile.TemporaryDirectory(dir=os.environ.get("TMPDIR", "/tmp")) as folder:
+        run = trajectory.PartialRun(Path(folder) / "t.nc")
+        run.lock()
+        run.start(spec, radii, positions, box_length)
+        run.discard_uncommitted(0)
+        run.start_writer(spec, frames)
+        cpu = time.process_time()
+        for first in range(0, frames, group):
+            batch = {i: dict(step=np.int64(i), **zero, position=state.positions + 1e-9 * i, image=state.images.copy())
+                     for i in range(first, min(frames, first + group))}
+            run.commit(batch, dict(positions=state.positions, images=state.images,
+                                   velocities=state.nonaffine_velocity, step=np.int64(first)))
+        commit_cpu = (time.process_time() - cpu) / frames
+        run.remove()
+    return {"commit": commit_cpu, "frame": frame_cpu, **{k: v / frames for k, v in parts.items()}}
+
+
+PARTS = {"np.savez (group files, checkpoints)": ("numpy", "savez"), "np.stack (a group's samples)": ("numpy", "stack"),
+         "finished file (writer, NetCDF)": ("polyshear.partial", "PartialRun._feed"),
+         "fsync": ("polyshear.atomic", "os.fsync")}
+
+
+def _wrap_parts() -> dict:
+    """Wrap the PARTS so that each adds its CPU time to the returned dict (this process only)."""
+    import importlib
+
+    spent = dict.fromkeys(PARTS, 0.0)
+    for label, (module, name) in PARTS.items():
+        owner = importlib.import_module(module)
+        *path, attr = name.split(".")
+        for step in path:
+            owner = getattr(owner, step)
+        inner = getattr(owner, attr)
+
+        def timed(*a, _inner=inner, _label=label, **k):
+            start = time.process_time()
+            try:
+                return _inner(*a, **k)
+            finally:
+                spent[_label] += time.process_time() - start
+        setattr(owner, attr, timed)
+    return spent
+
+
+def spawn(tree: Path, model: str, n: int, strain: float, order: str, extra=()) -> dict:
     env = {**os.environ, "PYTHONPATH": str(tree)}
     proc = subprocess.run([sys.executable, __file__, "--worker", model, "--n", str(n), "--strain", str(strain),
-                           "--order", order], env=env, cwd=tree, capture_output=True, text=True, check=False)
+                           "--order", order, *extra], env=env, cwd=tree, capture_output=True, text=True, check=False)
     if proc.returncode:
         raise SystemExit(f"worker under {tree} failed:\n{proc.stderr[-3000:]}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
@@ -95,13 +166,22 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--models", nargs="+", default=["mean-field", "mean-field-harmonic"], choices=list(MODELS))
     parser.add_argument("--baseline", type=Path, help="a checkout of the revision to compare against")
+    parser.add_argument("--commits", action="store_true", help="time the committing of frames instead")
+    parser.add_argument("--frames", type=int, default=400, help="--commits: frames per round")
+    parser.add_argument("--group", type=int, default=50, help="--commits: frames per commit")
     parser.add_argument("--worker", help=argparse.SUPPRESS)
     parser.add_argument("--order", default="cs", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.worker == "commits":
+        print(json.dumps(commit_worker(args.n, args.frames, args.group)))
+        return
     if args.worker:
         print(json.dumps(worker(args.worker, args.n, args.strain, args.order)))
         return
     trees = {"new": HERE} | ({"old": args.baseline.resolve()} if args.baseline else {})
+    if args.commits:
+        commits(trees, args)
+        return
     rows = []
     for model in args.models:
         results = {name: [] for name in trees}
@@ -139,6 +219,34 @@ def main() -> None:
         print(f"| {r['model']} | {r['tree']} | {r['steps']} | {r['step_us']:.1f} | {r['command_us']:.1f} | "
               f"{r['cpu']:.3f} | {r['spread'][0]:.3f}-{r['spread'][1]:.3f} | {r['wall']:.3f} | {r['marginal']:.3f} | "
               f"{r['fixed_ms']:.0f} |{extra}")
+
+
+def commits(trees: dict, args) -> None:
+    runs = {name: [] for name in trees}
+    for k in range(args.rounds):
+        for name in (list(trees) if k % 2 == 0 else list(trees)[::-1]):
+            runs[name].append(spawn(trees[name], "commits", args.n, 0.0, "", ["--frames", str(args.frames),
+                                                                                "--group", str(args.group)]))
+        print(f"  commits round {k + 1}/{args.rounds} done", file=sys.stderr, flush=True)
+    print(f"\nN = {args.n}, {args.frames} frames committed in groups of {args.group} with the finished file "
+          f"written as they arrive; CPU time, medians of {args.rounds} rounds (one process per tree and round)\n")
+    print("| tree | commit + write, ms per frame | one frame of mean-field steps, ms | commit / frame of steps |"
+          + (" old / new, commit per frame (median of rounds) |" if "old" in runs else ""))
+    print("|---|---|---|---|" + ("---|" if "old" in runs else ""))
+    for name, rows in runs.items():
+        med = lambda key, rows=rows: statistics.median(r[key] for r in rows)  # noqa: E731
+        ratio = statistics.median(r["commit"] / r["frame"] for r in rows)
+        extra = ""
+        if "old" in runs:
+            extra = (f" {statistics.median(o['commit'] / r['commit'] for o, r in zip(runs['old'], rows)):.2f} |"
+                     if name == "new" else " |")
+        print(f"| {name} | {1e3 * med('commit'):.3f} | {1e3 * med('frame'):.1f} | {ratio:.2%} |{extra}")
+    for name, rows in runs.items():
+        print(f"\n{name}: parts of the commit, CPU ms per frame (medians; nested parts overlap)\n")
+        print("| part | ms per frame |\n|---|---|")
+        for label in PARTS:
+            if all(label in r for r in rows):
+                print(f"| {label} | {1e3 * statistics.median(r[label] for r in rows):.3f} |")
 
 
 if __name__ == "__main__":
