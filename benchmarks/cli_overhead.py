@@ -120,7 +120,18 @@ def commit_worker(n: int, frames: int, group: int) -> dict:
                                    velocities=state.nonaffine_velocity, step=np.int64(first)))
         commit_cpu = (time.process_time() - cpu) / frames
         run.remove()
-    return {"commit": commit_cpu, "frame": frame_cpu, **{k: v / frames for k, v in parts.items()}}
+        # the same frames' bytes appended raw to one file in this process (fsync per group)
+        cpu = time.process_time()
+        with open(Path(folder) / "bare.bin", "wb") as f:
+            for first in range(0, frames, group):
+                for i in range(first, min(frames, first + group)):
+                    f.write((state.positions + 1e-9 * i).data)
+                    f.write(state.images.copy().data)
+                f.flush()
+                os.fsync(f.fileno())
+        bare_cpu = (time.process_time() - cpu) / frames
+    return {"commit": commit_cpu, "frame": frame_cpu, "bare append of the same bytes": bare_cpu,
+            **{k: v / frames for k, v in parts.items()}}
 
 
 PARTS = {"np.savez (group files, checkpoints)": ("numpy", "savez"), "np.stack (a group's samples)": ("numpy", "stack"),
@@ -244,7 +255,7 @@ def commits(trees: dict, args) -> None:
     for name, rows in runs.items():
         print(f"\n{name}: parts of the commit, CPU ms per frame (medians; nested parts overlap)\n")
         print("| part | ms per frame |\n|---|---|")
-        for label in PARTS:
+        for label in (*PARTS, "bare append of the same bytes"):
             if all(label in r for r in rows):
                 print(f"| {label} | {1e3 * statistics.median(r[label] for r in rows):.3f} |")
 
