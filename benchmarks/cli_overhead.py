@@ -27,6 +27,14 @@ fsyncs; CPU time inside each, by wrapping them for the round).
     python benchmarks/cli_overhead.py [--n 2500] [--strain 1.2] [--rounds 5]
         [--models mean-field mean-field-harmonic contact] [--baseline /tmp/old_sim]
     python benchmarks/cli_overhead.py --commits [--frames 400] [--group 50] [--baseline /tmp/old_sim]
+
+``--calls`` times, in this process, what a run's one `advance` call per sample costs beyond
+the steps: from a sheared state (mean-field, N = ``--n``), ``--samples`` calls of
+``steps_per_frame`` steps with ``observe=True`` (a run's calls), the same calls without
+observing, and one call of all the steps, interleaved round by round (CPU time, medians of
+per-round ratios to the one call).
+
+    python benchmarks/cli_overhead.py --calls [--samples 40] [--rounds 15]
 """
 
 from __future__ import annotations
@@ -161,6 +169,40 @@ def _wrap_parts() -> dict:
     return spent
 
 
+def calls(n: int, frames: int, rounds: int) -> None:
+    from polyshear import packing, simulate
+    from polyshear.dynamics import Integrator, State
+
+    spec = simulate.SimulationSpec(n=n, dissipation="mean-field")
+    radii, positions, box_length = packing.jammed_packing(spec)
+    integrator, state = Integrator(spec, radii, box_length), State.at_rest(positions)
+    integrator.advance(state, 16 * spec.steps_per_frame)  # compile, leave the start from rest
+    per = spec.steps_per_frame
+
+    def run(kind):
+        s, integ = state.copy(), Integrator(spec, radii, box_length)
+        start = time.process_time()
+        if kind == "one call":
+            integ.advance(s, frames * per)
+        else:
+            for _ in range(frames):
+                integ.advance(s, per, observe=kind == "a call per sample, observing")
+        return time.process_time() - start
+
+    kinds = ("one call", "a call per sample, observing", "a call per sample, not observing")
+    times = {k: [] for k in kinds}
+    for r in range(rounds):
+        for kind in (kinds if r % 2 == 0 else kinds[::-1]):
+            times[kind].append(run(kind))
+    print(f"\nN = {n}, mean-field, {frames} samples of {per} steps from a sheared state; CPU time, {rounds} "
+          "interleaved rounds\n")
+    print("| calls | s (median) | / one call (median of rounds) | range |\n|---|---|---|---|")
+    for kind in kinds:
+        ratios = [t / o for t, o in zip(times[kind], times["one call"])]
+        print(f"| {kind} | {statistics.median(times[kind]):.3f} | {statistics.median(ratios):.3f} | "
+              f"{min(ratios):.3f}-{max(ratios):.3f} |")
+
+
 def spawn(tree: Path, model: str, n: int, strain: float, order: str, extra=()) -> dict:
     env = {**os.environ, "PYTHONPATH": str(tree)}
     proc = subprocess.run([sys.executable, __file__, "--worker", model, "--n", str(n), "--strain", str(strain),
@@ -178,6 +220,8 @@ def main() -> None:
     parser.add_argument("--models", nargs="+", default=["mean-field", "mean-field-harmonic"], choices=list(MODELS))
     parser.add_argument("--baseline", type=Path, help="a checkout of the revision to compare against")
     parser.add_argument("--commits", action="store_true", help="time the committing of frames instead")
+    parser.add_argument("--calls", action="store_true", help="time a call per sample against one call, in-process")
+    parser.add_argument("--samples", type=int, default=40, help="--calls: samples (calls) per round")
     parser.add_argument("--frames", type=int, default=400, help="--commits: frames per round")
     parser.add_argument("--group", type=int, default=50, help="--commits: frames per commit")
     parser.add_argument("--worker", help=argparse.SUPPRESS)
@@ -188,6 +232,9 @@ def main() -> None:
         return
     if args.worker:
         print(json.dumps(worker(args.worker, args.n, args.strain, args.order)))
+        return
+    if args.calls:
+        calls(args.n, args.samples, args.rounds)
         return
     trees = {"new": HERE} | ({"old": args.baseline.resolve()} if args.baseline else {})
     if args.commits:
