@@ -40,9 +40,8 @@ class Killer(threading.Thread):
 
 
 # the seeds=3 case hung before the local cluster replaced nannies that gave up
-# (polyshear.paper.scheduler.WorkerKeeper); with the keeper replacing them in seconds it
-# passed 3 of 3 tries in 85-98 s. It runs only when asked for: the suite's time budget,
-# and a hang would stall the whole suite
+# (polyshear.paper.scheduler.WorkerKeeper); its record since: docs/reliability.md. It runs
+# only when asked for: the suite's time budget, and a hang would stall the whole suite
 ENSEMBLE_SOAK = pytest.mark.skipif(not os.environ.get("POLYSHEAR_SOAK_ENSEMBLE"),
                                    reason="set POLYSHEAR_SOAK_ENSEMBLE=1 to run the seeds=3 soak")
 

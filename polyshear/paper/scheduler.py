@@ -170,7 +170,7 @@ class WorkerKeeper(threading.Thread):
             return
         for name in lost:
             self.cluster.worker_spec.pop(name, None)
-            # a closed nanny left in ``workers`` makes the scale below wait out its close timeout (~70 s)
+            # a closed nanny left in ``workers`` makes the scale below wait out its close (docs/reliability.md)
             self.cluster.workers.pop(name, None)
         self.cluster.scale(self.n)  # new slots for the dropped ones; SpecCluster starts them
 
