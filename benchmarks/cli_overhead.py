@@ -96,33 +96,46 @@ def worker(model: str, n: int, strain: float, order: str) -> dict:
     return out
 
 
-def commit_worker(n: int, frames: int, group: int) -> dict:
-    """CPU seconds per frame of committing ``frames`` frames in groups of ``group`` (writer
-    live), and of one frame of mean-field steps."""
-    import numpy as np
-
-    from polyshear import packing, simulate, trajectory
+def sheared_mean_field(n: int, warm_frames: int):
+    """(spec, radii, box side, integrator, state): the mean-field N = ``n`` packing after
+    ``warm_frames`` frames of steps (compilation, and past the start from rest)."""
+    from polyshear import packing, simulate
     from polyshear.dynamics import Integrator, State
 
     spec = simulate.SimulationSpec(n=n, dissipation="mean-field")
     radii, positions, box_length = packing.jammed_packing(spec)
     integrator, state = Integrator(spec, radii, box_length), State.at_rest(positions)
-    integrator.advance(state, spec.steps_per_frame)  # compile, leave the start from rest
+    integrator.advance(state, warm_frames * spec.steps_per_frame)
+    return spec, radii, box_length, integrator, state
+
+
+def commit_worker(n: int, frames: int, group: int) -> dict:
+    """CPU seconds per frame of committing ``frames`` frames in groups of ``group`` (writer
+    live), and of one frame of mean-field steps."""
+    import numpy as np
+
+    from polyshear import trajectory
+    from polyshear.partial import SCALAR_KEYS
+    from polyshear.writer import POWER_KEYS
+
+    spec, radii, box_length, integrator, state = sheared_mean_field(n, 1)
     cpu = time.process_time()
     integrator.advance(state, 4 * spec.steps_per_frame)
     frame_cpu = (time.process_time() - cpu) / 4
     parts = _wrap_parts()
-    zero = {k: np.float64(0.0) for k in ("potential_energy", "shear_stress", "input_power", "viscous_shear_stress",
-                                         "dissipation_contact", "dissipation_drag")}
+    zero = {k: np.float64(0.0) for k in SCALAR_KEYS + POWER_KEYS if k != "step"}
+
+    def frame(i):  # a frame's arrays, made as a run copies them from its state
+        return state.positions + 1e-9 * i, state.images.copy()
     with tempfile.TemporaryDirectory(dir=os.environ.get("TMPDIR", "/tmp")) as folder:
         run = trajectory.PartialRun(Path(folder) / "t.nc")
         run.lock()
-        run.start(spec, radii, positions, box_length)
+        run.start(spec, radii, state.positions, box_length)  # the packing's record: only its size matters here
         run.discard_uncommitted(0)
         run.start_writer(spec, frames)
         cpu = time.process_time()
         for first in range(0, frames, group):
-            batch = {i: dict(step=np.int64(i), **zero, position=state.positions + 1e-9 * i, image=state.images.copy())
+            batch = {i: dict(step=np.int64(i), **zero, **dict(zip(("position", "image"), frame(i))))
                      for i in range(first, min(frames, first + group))}
             run.commit(batch, dict(positions=state.positions, images=state.images,
                                    velocities=state.nonaffine_velocity, step=np.int64(first)))
@@ -133,8 +146,7 @@ def commit_worker(n: int, frames: int, group: int) -> dict:
         with open(Path(folder) / "bare.bin", "wb") as f:
             for first in range(0, frames, group):
                 for i in range(first, min(frames, first + group)):
-                    f.write((state.positions + 1e-9 * i).data)
-                    f.write(state.images.copy().data)
+                    f.writelines(array.data for array in frame(i))
                 f.flush()
                 os.fsync(f.fileno())
         bare_cpu = (time.process_time() - cpu) / frames
@@ -170,13 +182,9 @@ def _wrap_parts() -> dict:
 
 
 def calls(n: int, frames: int, rounds: int) -> None:
-    from polyshear import packing, simulate
-    from polyshear.dynamics import Integrator, State
+    from polyshear.dynamics import Integrator
 
-    spec = simulate.SimulationSpec(n=n, dissipation="mean-field")
-    radii, positions, box_length = packing.jammed_packing(spec)
-    integrator, state = Integrator(spec, radii, box_length), State.at_rest(positions)
-    integrator.advance(state, 16 * spec.steps_per_frame)  # compile, leave the start from rest
+    spec, radii, box_length, _, state = sheared_mean_field(n, 16)
     per = spec.steps_per_frame
 
     def run(kind):
