@@ -28,6 +28,16 @@ fsyncs; CPU time inside each, by wrapping them for the round).
         [--models mean-field mean-field-harmonic contact] [--baseline /tmp/old_sim]
     python benchmarks/cli_overhead.py --commits [--frames 400] [--group 50] [--baseline /tmp/old_sim]
 
+``--loop`` splits the command's own wall time from its steps', inside one command (so a
+change of the machine's speed between runs does not enter): in a fresh process per tree and
+round, the command with every `Integrator.advance` call timed; the run loop's own time is
+the wall time from the first call's start to the last call's end minus the calls' time
+(building samples, commits or their hand-off, the progress bar), the tail the time from
+the last call's end to the command's return (the last commit, closing and renaming the
+file), and the main thread's CPU time outside the calls beside them.
+
+    python benchmarks/cli_overhead.py --loop [--strain 1.2] [--rounds 5] [--baseline /tmp/old_sim]
+
 ``--calls`` times, in this process, what a run's one `advance` call per sample costs beyond
 the steps: from a sheared state (mean-field, N = ``--n``), ``--samples`` calls of
 ``steps_per_frame`` steps with ``observe=True`` (a run's calls), the same calls without
@@ -94,6 +104,58 @@ def worker(model: str, n: int, strain: float, order: str) -> dict:
             out[f"{key}_wall"] = out.get(f"{key}_wall", 0.0) + time.perf_counter() - wall
     out["repeats"] = order.count("c")
     return out
+
+
+def loop_worker(model: str, n: int, strain: float) -> dict:
+    """The command's own time inside its run loop and after it (``--loop``), one run after a warm-up."""
+    from polyshear import cli, dynamics
+
+    argv = ["simulate", "--n", str(n), *MODELS[model]]
+    inner, spent = dynamics.Integrator.advance, {}
+
+    def timed(self, *a, **k):
+        wall, cpu = time.perf_counter(), time.thread_time()
+        if "first" not in spent:
+            spent.update(first=wall, first_cpu=cpu)
+        try:
+            return inner(self, *a, **k)
+        finally:
+            spent["last"], spent["last_cpu"] = time.perf_counter(), time.thread_time()
+            spent["calls"] += spent["last"] - wall
+            spent["calls_cpu"] += spent["last_cpu"] - cpu
+            spent["n"] += 1
+
+    with tempfile.TemporaryDirectory(dir=os.environ.get("TMPDIR", "/tmp")) as folder, \
+            open(os.devnull, "w") as null, contextlib.redirect_stderr(null):
+        assert cli.main(argv + ["--strain", "0.21", "--out", f"{folder}/warm.nc"]) == 0
+        dynamics.Integrator.advance = timed
+        spent.update(calls=0.0, calls_cpu=0.0, n=0)
+        assert cli.main(argv + ["--strain", str(strain), "--out", f"{folder}/run.nc"]) == 0
+        end = time.perf_counter()
+    loop, loop_cpu = spent["last"] - spent["first"], spent["last_cpu"] - spent["first_cpu"]
+    # a call's wall time beyond its thread's CPU time: waits (for the GIL, or for the machine)
+    return dict(calls=spent["calls"], own=loop - spent["calls"], tail=end - spent["last"], n_calls=spent["n"],
+                own_cpu=loop_cpu - spent["calls_cpu"], waits=spent["calls"] - spent["calls_cpu"])
+
+
+def loop(trees: dict, args) -> None:
+    for model in args.models:
+        runs = {name: [] for name in trees}
+        for k in range(args.rounds):
+            for name in (list(trees) if k % 2 == 0 else list(trees)[::-1]):
+                runs[name].append(spawn(trees[name], f"loop:{model}", args.n, args.strain, ""))
+            print(f"  {model} loop round {k + 1}/{args.rounds} done", file=sys.stderr, flush=True)
+        print(f"\n{model}, N = {args.n}, strain {args.strain}: the command's own wall time beside its "
+              f"`advance` calls, medians of {args.rounds} rounds (one process per tree and round)\n")
+        print("| tree | calls | calls s | loop's own / calls | range of rounds | its main-thread CPU / calls | "
+              "calls' wall beyond their CPU / calls | tail ms |\n|---|---|---|---|---|---|---|---|")
+        for name, rows in runs.items():
+            med = lambda f, rows=rows: statistics.median(f(r) for r in rows)  # noqa: E731
+            own = [r["own"] / r["calls"] for r in rows]
+            print(f"| {name} | {rows[0]['n_calls']} | {med(lambda r: r['calls']):.2f} | {statistics.median(own):.2%} | "
+                  f"{min(own):.2%}-{max(own):.2%} | {med(lambda r: r['own_cpu'] / r['calls']):.2%} | "
+                  f"{med(lambda r: r['waits'] / r['calls']):.2%} | "
+                  f"{1e3 * med(lambda r: r['tail']):.0f} |")
 
 
 def sheared_mean_field(n: int, warm_frames: int):
@@ -228,6 +290,7 @@ def main() -> None:
     parser.add_argument("--models", nargs="+", default=["mean-field", "mean-field-harmonic"], choices=list(MODELS))
     parser.add_argument("--baseline", type=Path, help="a checkout of the revision to compare against")
     parser.add_argument("--commits", action="store_true", help="time the committing of frames instead")
+    parser.add_argument("--loop", action="store_true", help="split the command's own time from its steps'")
     parser.add_argument("--calls", action="store_true", help="time a call per sample against one call, in-process")
     parser.add_argument("--samples", type=int, default=40, help="--calls: samples (calls) per round")
     parser.add_argument("--frames", type=int, default=400, help="--commits: frames per round")
@@ -238,6 +301,9 @@ def main() -> None:
     if args.worker == "commits":
         print(json.dumps(commit_worker(args.n, args.frames, args.group)))
         return
+    if args.worker and args.worker.startswith("loop:"):
+        print(json.dumps(loop_worker(args.worker.split(":", 1)[1], args.n, args.strain)))
+        return
     if args.worker:
         print(json.dumps(worker(args.worker, args.n, args.strain, args.order)))
         return
@@ -247,6 +313,9 @@ def main() -> None:
     trees = {"new": HERE} | ({"old": args.baseline.resolve()} if args.baseline else {})
     if args.commits:
         commits(trees, args)
+        return
+    if args.loop:
+        loop(trees, args)
         return
     rows = []
     for model in args.models:

@@ -15,6 +15,10 @@ Crash safety (a run may be killed with SIGKILL at any instant):
   and the index of the next sample) replaced. A kill between the two leaves a group
   beyond the checkpoint; the resumed run deletes it (`PartialRun.discard_uncommitted`)
   and recomputes those samples bit for bit.
+- A run hands each commit to one background thread (`PartialRun.commit` with
+  ``wait=False``) and goes on stepping: at most one commit is in flight, in order, each
+  exactly as above, so what is on disk at any instant is what some earlier instant of a
+  synchronous run left. Its error is raised by the next commit, `finish` or `wait`.
 - The finished NetCDF4 file is written inside the partial directory, fsynced and
   renamed onto ``PATH`` in one step; only then is the partial directory removed. A
   target ``PATH`` therefore only ever exists complete.
@@ -28,12 +32,14 @@ docs/performance.md, "The simulate command").
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import json
 import os
 import re
 import shutil
 import zipfile
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -103,6 +109,8 @@ class PartialRun:
         self._lock_fd: int | None = None
         self._writer = None  # the finished file written as samples are committed (`start_writer`)
         self._scalars: dict[int, dict] = {}  # the log's scalars of the samples committed by this process
+        self._committer: ThreadPoolExecutor | None = None  # the background thread of ``commit(wait=False)``
+        self._in_flight: Future | None = None
 
     # inspection
     def exists(self) -> bool:
@@ -192,6 +200,14 @@ class PartialRun:
         self._lock_fd = fd
 
     def unlock(self) -> None:
+        # the commit in flight finishes first (a Ctrl-C during this short wait is dropped: the
+        # run is ending anyway); its error, if any, was the caller's to see, or the caller is
+        # already failing for another reason
+        with interrupts.held(), contextlib.suppress(Exception):
+            self.wait()
+        if self._committer is not None:
+            self._committer.shutdown()
+            self._committer = None
         self._drop_writer()
         if self._lock_fd is not None:
             os.close(self._lock_fd)
@@ -240,8 +256,29 @@ class PartialRun:
         except (OSError, RuntimeError, KeyError):
             self._drop_writer()
 
-    def commit(self, samples: dict[int, dict], checkpoint: dict) -> None:
-        """Store consecutive samples (index → arrays) as one group, then the checkpoint that follows them."""
+    def commit(self, samples: dict[int, dict], checkpoint: dict, wait: bool = True) -> None:
+        """Store consecutive samples (index → arrays) as one group, then the checkpoint that follows them.
+
+        ``wait=False``: copy the checkpoint's arrays, hand the writing to the background
+        thread and return (the samples' arrays must not be changed afterwards). Either way
+        the commit handed off before is waited for first, and its error raised here.
+        """
+        self.wait()
+        if wait:
+            self._commit_now(samples, checkpoint)
+            return
+        checkpoint = {key: np.array(value, copy=True) for key, value in checkpoint.items()}
+        if self._committer is None:
+            self._committer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="polyshear-commit")
+        self._in_flight = self._committer.submit(self._commit_now, dict(samples), checkpoint)
+
+    def wait(self) -> None:
+        """Block until the commit handed to the background thread is on disk; raise its error."""
+        future, self._in_flight = self._in_flight, None
+        if future is not None:
+            future.result()
+
+    def _commit_now(self, samples: dict[int, dict], checkpoint: dict) -> None:
         first, last = min(samples), max(samples)
         if sorted(samples) != list(range(first, last + 1)):
             raise InputError(f"samples committed together must be consecutive (got {sorted(samples)})")
@@ -271,6 +308,7 @@ class PartialRun:
         ``frame_samples`` are the sample indices that are frames (holding ``position`` and
         ``image``); ``log_samples`` those that enter the energy/stress log.
         """
+        self.wait()
         groups = self.groups()
         final = self.dir / "final.nc"
         writer = self._writer

@@ -171,8 +171,10 @@ def run_simulation(spec: SimulationSpec, out, overwrite: bool = False, progress:
                     sample.update(position=state.positions.copy(), image=state.images.copy())
                 pending[index] = sample
                 if index == len(samples) - 1 or time.monotonic() - last_commit >= checkpoint_every:
+                    # written by a background thread while the next steps run (the kernel drops the GIL)
                     partial.commit(pending, dict(positions=state.positions, images=state.images,
-                                                 velocities=state.nonaffine_velocity, step=np.int64(state.step)))
+                                                 velocities=state.nonaffine_velocity, step=np.int64(state.step)),
+                                   wait=False)
                     pending, last_commit = {}, time.monotonic()
                 # the last step's strain can round one ulp past the total
                 strain_now = min(state.step * spec.strain_per_step, spec.strain)

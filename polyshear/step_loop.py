@@ -52,7 +52,7 @@ def _rebuilt(positions, radii, rank, box_length, shift, skin, buffers):
     return row_start, partners, first, buffers
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, nogil=True, error_model="numpy")  # nogil: a run's commits overlap its steps
 def advance_kernel(positions, images, velocities, step0, n_steps, model, stepping, settings, space, spare, pairs,
                     build_step, max_drift, observe, observed_w, disk, primed, primed_iterations):
     """The whole step loop. Returns (status, steps done, CG iterations, list builds, pairs,

@@ -9,6 +9,7 @@ from hypothesis import given, strategies as st
 from hypothesis.extra import numpy as hnp
 
 from polyshear import atomic, box, schema, trajectory
+from polyshear import partial as partial_module
 from polyshear.errors import InputError
 from polyshear.spec import SimulationSpec
 
@@ -167,6 +168,67 @@ def test_partial_run_commits_checkpoints_and_finishes(tmp_path):
         np.testing.assert_array_equal(ds.position.values, [positions + i for i in (1, 2, 3, 4)])
         np.testing.assert_array_equal(ds.image.values[:, 0, 0], [1, 2, 3, 4])
         np.testing.assert_array_equal(ds.log_potential_energy.values, [0.0, 1.0, 2.0, 3.0, 4.0])
+
+
+@st.composite
+def group_splits(draw):
+    """Consecutive groups over 1-8 samples (their sizes), and which are handed to the background thread."""
+    sizes = draw(st.lists(st.integers(1, 3), min_size=1, max_size=4))
+    return sizes, draw(st.lists(st.booleans(), min_size=len(sizes), max_size=len(sizes)))
+
+
+@given(group_splits())
+def test_background_commits_store_what_synchronous_ones_do(tmp_path_factory, split):
+    sizes, background = split
+    positions = np.arange(10.0).reshape(5, 2)
+
+    def sample(i):
+        return dict(step=np.int64(10 * i), potential_energy=np.float64(i), shear_stress=np.float64(-i),
+                    position=positions + i, image=np.full((5, 2), i, dtype=np.int64))
+
+    stored = []
+    for handed_off in (background, [False] * len(sizes)):
+        run = trajectory.PartialRun(tmp_path_factory.mktemp("bg") / "t.nc")
+        run.lock()
+        run.start(SPEC, np.ones(5), positions, 7.5)
+        run.start_writer(SPEC, sum(sizes))
+        state, first = positions.copy(), 0
+        for size, wait in zip(sizes, handed_off):
+            group = range(first, first + size)
+            run.commit({i: sample(i) for i in group}, dict(positions=state, step=np.int64(group[-1])), wait=not wait)
+            state += 100.0  # the run moves on in place: the checkpoint holds the state at the hand-off
+            first += size
+        run.wait()
+        np.testing.assert_array_equal(run.checkpoint()["positions"], state - 100.0)
+        assert int(run.checkpoint()["next_sample"]) == first
+        stored.append(run.samples(range(first)))
+        run.finish(SPEC, list(range(first)), list(range(first)))
+        with xr.open_dataset(run.target) as ds:
+            stored.append(ds.load())
+    assert all(a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+               for a, b in zip(stored[0], stored[2]))
+    assert stored[1].identical(stored[3].assign_attrs(stored[1].attrs))
+
+
+def test_a_background_commit_error_is_raised_by_the_next_call(tmp_path, monkeypatch):
+    run = trajectory.PartialRun(tmp_path / "t.nc")
+    run.lock()
+    run.start(SPEC, np.ones(5), np.zeros((5, 2)), 7.5)
+    scalars = lambda i: dict(step=np.int64(i), potential_energy=np.float64(i), shear_stress=np.float64(i))  # noqa: E731
+    run.commit({0: scalars(0)}, dict(step=np.int64(0)), wait=False)
+    run.wait()
+
+    def full_disk(path, arrays):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(partial_module, "_save_npz", full_disk)
+    run.commit({1: scalars(1)}, dict(step=np.int64(1)), wait=False)  # returns before the error
+    with pytest.raises(OSError, match="No space"):
+        run.commit({2: scalars(2)}, dict(step=np.int64(2)), wait=False)
+    monkeypatch.undo()
+    run.wait()  # the error was raised once; nothing is in flight
+    assert int(run.checkpoint()["next_sample"]) == 1  # what was committed stays the record
+    run.unlock()
 
 
 def test_groups_after_the_checkpoint_are_discarded(tmp_path):
