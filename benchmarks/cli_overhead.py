@@ -108,10 +108,10 @@ def worker(model: str, n: int, strain: float, order: str) -> dict:
 
 def loop_worker(model: str, n: int, strain: float) -> dict:
     """The command's own time inside its run loop and after it (``--loop``), one run after a warm-up."""
-    from polyshear import cli, dynamics
+    from polyshear import cli, dynamics, partial
 
     argv = ["simulate", "--n", str(n), *MODELS[model]]
-    inner, spent = dynamics.Integrator.advance, {}
+    inner, spent, calls, commits = dynamics.Integrator.advance, {}, [], []
 
     def timed(self, *a, **k):
         wall, cpu = time.perf_counter(), time.thread_time()
@@ -124,18 +124,37 @@ def loop_worker(model: str, n: int, strain: float) -> dict:
             spent["calls"] += spent["last"] - wall
             spent["calls_cpu"] += spent["last_cpu"] - cpu
             spent["n"] += 1
+            calls.append((wall, spent["last"], spent["last_cpu"] - cpu))
+
+    writes = getattr(partial.PartialRun, "_commit_now", None)  # the background thread's commit (absent: old tree)
+
+    def timed_write(self, *a, **k):
+        start = time.perf_counter()
+        try:
+            return writes(self, *a, **k)
+        finally:
+            commits.append((start, time.perf_counter()))
 
     with tempfile.TemporaryDirectory(dir=os.environ.get("TMPDIR", "/tmp")) as folder, \
             open(os.devnull, "w") as null, contextlib.redirect_stderr(null):
         assert cli.main(argv + ["--strain", "0.21", "--out", f"{folder}/warm.nc"]) == 0
         dynamics.Integrator.advance = timed
+        if writes is not None:
+            partial.PartialRun._commit_now = timed_write
         spent.update(calls=0.0, calls_cpu=0.0, n=0)
         assert cli.main(argv + ["--strain", str(strain), "--out", f"{folder}/run.nc"]) == 0
         end = time.perf_counter()
     loop, loop_cpu = spent["last"] - spent["first"], spent["last_cpu"] - spent["first_cpu"]
     # a call's wall time beyond its thread's CPU time: waits (for the GIL, or for the machine)
+    # the CPU time of a call that ran beside a background commit, against its neighbours' that did not
+    beside = [any(a < e and b > s for s, e in commits) for a, b, _ in calls]
+    slowdown = []
+    for i, (_, _, cpu) in enumerate(calls[1:], 1):  # the first call builds the list
+        alone = [c for j, (_, _, c) in enumerate(calls[max(1, i - 6):i + 7], max(1, i - 6)) if not beside[j]]
+        if beside[i] and alone:
+            slowdown.append(cpu / statistics.median(alone))
     return dict(calls=spent["calls"], own=loop - spent["calls"], tail=end - spent["last"], n_calls=spent["n"],
-                own_cpu=loop_cpu - spent["calls_cpu"], waits=spent["calls"] - spent["calls_cpu"])
+                own_cpu=loop_cpu - spent["calls_cpu"], waits=spent["calls"] - spent["calls_cpu"], slowdown=slowdown)
 
 
 def loop(trees: dict, args) -> None:
@@ -148,14 +167,23 @@ def loop(trees: dict, args) -> None:
         print(f"\n{model}, N = {args.n}, strain {args.strain}: the command's own wall time beside its "
               f"`advance` calls, medians of {args.rounds} rounds (one process per tree and round)\n")
         print("| tree | calls | calls s | loop's own / calls | range of rounds | its main-thread CPU / calls | "
-              "calls' wall beyond their CPU / calls | tail ms |\n|---|---|---|---|---|---|---|---|")
+              "calls' wall beyond their CPU / calls | tail ms | a call beside a commit / its neighbours, CPU |"
+              "\n|---|---|---|---|---|---|---|---|---|")
         for name, rows in runs.items():
             med = lambda f, rows=rows: statistics.median(f(r) for r in rows)  # noqa: E731
             own = [r["own"] / r["calls"] for r in rows]
             print(f"| {name} | {rows[0]['n_calls']} | {med(lambda r: r['calls']):.2f} | {statistics.median(own):.2%} | "
                   f"{min(own):.2%}-{max(own):.2%} | {med(lambda r: r['own_cpu'] / r['calls']):.2%} | "
                   f"{med(lambda r: r['waits'] / r['calls']):.2%} | "
-                  f"{1e3 * med(lambda r: r['tail']):.0f} |")
+                  f"{1e3 * med(lambda r: r['tail']):.0f} | {_beside(rows)} |")
+
+
+def _beside(rows) -> str:
+    ratios = [x for r in rows for x in r.get("slowdown", [])]
+    if not ratios:
+        return "no background commits"
+    q1, _, q3 = statistics.quantiles(ratios, n=4)
+    return f"{statistics.median(ratios):.3f} ({len(ratios)} calls, quartiles {q1:.3f}-{q3:.3f})"
 
 
 def sheared_mean_field(n: int, warm_frames: int):
