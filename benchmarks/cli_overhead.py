@@ -299,6 +299,20 @@ def calls(n: int, frames: int, rounds: int) -> None:
         ratios = [t / o for t, o in zip(times[kind], times["one call"])]
         print(f"| {kind} | {statistics.median(times[kind]):.3f} | {statistics.median(ratios):.3f} | "
               f"{min(ratios):.3f}-{max(ratios):.3f} |")
+    # the fixed cost of a call, 2 T(1 step) - T(2 steps), from pairs of calls back to back (machine drift cancels)
+    s, integ, pairs = state.copy(), Integrator(spec, radii, box_length), []
+    integ.advance(s, 1, observe=True)
+    for _ in range(200 * rounds):
+        one = time.perf_counter()
+        integ.advance(s, 1, observe=True)
+        two = time.perf_counter()
+        integ.advance(s, 2, observe=True)
+        pairs.append((two - one, time.perf_counter() - two))
+    fixed = statistics.median(2 * a - b for a, b in pairs)
+    step = statistics.median(b - a for a, b in pairs)
+    print(f"\nfixed cost of an observing call (2 T(1 step) - T(2 steps), median of {len(pairs)} pairs, wall): "
+          f"{1e6 * fixed:.0f} µs; a step {1e6 * step:.0f} µs; a call per sample of {per} steps: "
+          f"{fixed / (per * step):.2%} of its steps")
 
 
 def spawn(tree: Path, model: str, n: int, strain: float, order: str, extra=()) -> dict:

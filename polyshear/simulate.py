@@ -27,9 +27,11 @@ a partial run with the same parameters is resumed either way). A file that is no
 trajectory is never replaced, ``overwrite`` or not.
 
 Cost: samples are committed in groups, at most every ``checkpoint_every`` seconds
-(default 1 s; fsync is slow on a busy disk), and the finished file is written as they
-are (`polyshear.partial.PartialRun.start_writer`); what the command costs beyond the integrator's steps
-is docs/performance.md, "The simulate command" (``benchmarks/cli_overhead.py``).
+(default 1 s; fsync is slow on a busy disk), by a background thread while the next steps
+run, and the finished file is written as they are
+(`polyshear.partial.PartialRun.start_writer`); what the command costs beyond the
+integrator's steps is docs/performance.md, "The simulate command"
+(``benchmarks/cli_overhead.py``).
 """
 
 from __future__ import annotations
