@@ -10,6 +10,7 @@ from pathlib import Path
 
 import netCDF4
 import numpy as np
+from xarray.backends.locks import HDF5_LOCK
 
 from polyshear import box, schema
 from polyshear.errors import InputError
@@ -73,10 +74,23 @@ class TrajectoryWriter:
     """The finished file written as its frames arrive: `add` blocks of consecutive frames
     (buffered into whole chunks, so that no chunk is written twice), then
     `close` with the log. ``power``: the per-frame energy-balance variables (POWER_KEYS)
-    are written too; ``log``: a log will be given to `close`."""
+    are written too; ``log``: a log will be given to `close`.
+
+    Every call holds xarray's ``HDF5_LOCK``, which xarray's own reads of NetCDF4 files
+    hold: HDF5 is not thread-safe, and a run writes from a background thread
+    (`polyshear.partial`) while other threads of the process may be reading."""
 
     def __init__(self, path, spec: SimulationSpec, box_length: float, radii, n_frames: int, power: bool = True,
                  log: bool = True):
+        self._nc = None
+        with HDF5_LOCK:
+            try:
+                self._create(path, spec, box_length, radii, n_frames, power, log)
+            except BaseException:  # a half-made file is closed, not left open
+                self._close_file()
+                raise
+
+    def _create(self, path, spec, box_length, radii, n_frames, power, log) -> None:
         self.path, self.spec, self.box_length, self.n_frames = Path(path), spec, float(box_length), int(n_frames)
         radii = np.asarray(radii, dtype=np.float64)
         n = radii.shape[0]
@@ -112,6 +126,10 @@ class TrajectoryWriter:
 
     def add(self, block: dict) -> None:
         """Frames ``block`` (dict of arrays with a leading frame axis, as `write_trajectory`'s)."""
+        with HDF5_LOCK:
+            self._add(block)
+
+    def _add(self, block: dict) -> None:
         count = np.asarray(block["step"]).shape[0]
         if self.written + sum(b[0] for b in self._pending) + count > self.n_frames:
             raise InputError(f"more than the {self.n_frames} frames announced were written to {self.path}")
@@ -142,6 +160,10 @@ class TrajectoryWriter:
     def close(self, log: dict | None) -> None:
         """Check that every frame arrived, write the log (1-D ``step``, ``potential_energy``,
         ``shear_stress`` and the power keys, transient included) and close the file."""
+        with HDF5_LOCK:
+            self._close(log)
+
+    def _close(self, log: dict | None) -> None:
         if self._pending:
             self._flush(final=True)
         if self.written != self.n_frames:
@@ -152,10 +174,14 @@ class TrajectoryWriter:
             self._variable("log_strain", "f8", ("log",))[:] = log_strain
             for name in ("potential_energy", "shear_stress", *self._power):
                 self._variable(f"log_{name}", "f8", ("log",))[:] = np.asarray(log[name], dtype=np.float64)
-        self.abort()
+        self._close_file()
 
     def abort(self) -> None:
         """Close the file as it is (idempotent)."""
+        with HDF5_LOCK:
+            self._close_file()
+
+    def _close_file(self) -> None:
         if self._nc is not None:
             nc, self._nc = self._nc, None
             nc.close()

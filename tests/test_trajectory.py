@@ -231,6 +231,26 @@ def test_a_background_commit_error_is_raised_by_the_next_call(tmp_path, monkeypa
     run.unlock()
 
 
+def test_the_writer_holds_xarrays_hdf5_lock(tmp_path):
+    """A run writes its file from a background thread: its HDF5 calls wait while xarray reads."""
+    import threading
+
+    from xarray.backends.locks import HDF5_LOCK
+
+    writer = trajectory.TrajectoryWriter(tmp_path / "t.nc", SPEC, 7.5, np.ones(5), 1)
+    block = dict(step=np.array([0]), position=np.zeros((1, 5, 2)), image=np.zeros((1, 5, 2), dtype=np.int64),
+                 potential_energy=np.zeros(1), shear_stress=np.zeros(1),
+                 **{k: np.zeros(1) for k in trajectory.POWER_KEYS})
+    done = threading.Event()
+    with HDF5_LOCK:  # as xarray holds it while reading a file
+        thread = threading.Thread(target=lambda: (writer.add(block), done.set()))
+        thread.start()
+        assert not done.wait(0.5)
+    thread.join(10)
+    assert done.is_set() and writer.written == 1
+    writer.abort()
+
+
 def test_groups_after_the_checkpoint_are_discarded(tmp_path):
     run = trajectory.PartialRun(tmp_path / "t.nc")
     run.lock()
