@@ -94,15 +94,15 @@ def observe_kernel(positions, warm, shift, model, stepping, pairs, settings, spa
     radii = model.radii
     box_length = model.box_length
     row_start, partners, first, buffers = pairs
-    forces = np.empty_like(positions)
-    _, energy, virial_xy, _ = system_forces_jit(positions, radii, box_length, shift, row_start, partners, model.law,
-                                                forces)
     xy = np.empty((2, positions.shape[0]))
     xy[0] = positions[:, 0]
     xy[1] = positions[:, 1]
-    scratch = np.empty((5, forces_module.BLOCK))
+    scratch = np.empty((7, forces_module.BLOCK))
     m = 0
     if stepping.contact_model:  # as solve.contact_velocities, keeping the contact count
+        forces = np.empty_like(positions)
+        _, energy, virial_xy, _ = system_forces_jit(positions, radii, box_length, shift, row_start, partners,
+                                                    model.law, forces)
         deep, m = solve.contact_system(xy[0], xy[1], first, partners, model, shift, scratch, space.diag, space.rhs,
                                        buffers.contact_i, buffers.contact_j)
         for i in range(w.shape[0]):
@@ -112,9 +112,9 @@ def observe_kernel(positions, warm, shift, model, stepping, pairs, settings, spa
         if it < 0:
             return NOT_CONVERGED, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0
         drag = model.b0
-    else:  # b = 1: w = F, all of it drag toward u
-        deep = forces_module.list_forces(xy[0], xy[1], radii, box_length, shift, first, partners, model.law, w,
-                                         scratch)
+    else:  # b = 1: w = F, all of it drag toward u; the energy and virial from the same pass
+        deep, energy, virial_xy = forces_module.list_forces_observed(xy[0], xy[1], radii, box_length, shift, first,
+                                                                     partners, model.law, w, scratch)
         it = 0
         drag = 1.0
     contact, drag_total, viscous, smallest = contact_power(

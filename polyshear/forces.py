@@ -188,6 +188,60 @@ def list_forces(x, y, radii, box_length, shift, first, partners, law, forces, sc
     return deep
 
 
+
+@numba.njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
+def _block_terms_observed(dx, dy, sigma, m, box_length, shift, durian, fx, fy, e, v):
+    """`_block_terms`' fx, fy (the same expressions) and, per pair, the energy and
+    x_ij F_ij,y terms as `system_forces_jit` forms them (exact zeros unless d² < σ², its test)."""
+    half = 0.5 * box_length
+    inverse = 1.0 / box_length
+    deep = 0
+    for q in range(m):
+        x = dx[q]
+        y = dy[q]
+        s = sigma[q]
+        x, y = box.minimum_image_wrapped(x, y, box_length, half, inverse, shift)
+        d2 = x * x + y * y
+        d = np.sqrt(d2)
+        overlap = np.maximum(s - d, 0.0)
+        scale = overlap / (d * (durian * s + 1.0 - durian))  # as `_block_terms` (its bits)
+        fx[q] = scale * x
+        fy[q] = scale * y
+        law_scale = s if durian > 0.5 else 1.0  # σ exactly (durian * s + 1 - durian rounds)
+        counted = d2 < s * s
+        e[q] = 0.5 * overlap * overlap / law_scale if counted else 0.0
+        v[q] = x * ((overlap / law_scale) / d * y) if counted else 0.0
+        deep += overlap > 0.5 * s
+    return deep
+
+
+@numba.njit(cache=True, error_model="numpy")
+def list_forces_observed(x, y, radii, box_length, shift, first, partners, law, forces, scratch):
+    """`list_forces` (the same bits) with the energy and Σ x_ij F_ij,y of `system_forces_jit`
+    (the same bits: its terms, summed in its pair order) from the same pass: what a
+    mean-field observation needs (`polyshear.dissipation.observe_kernel`). ``scratch`` is
+    (7, BLOCK). Returns (deep pairs, energy, virial)."""
+    pair_force = forces.reshape(forces.size).view(np.complex128)
+    pair_force[:] = 0.0
+    dx, dy, sigma, fx, fy, e, v = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], scratch[5], scratch[6]
+    block = scratch.shape[1]
+    count = partners.shape[0]
+    deep = 0
+    energy = 0.0
+    virial_xy = 0.0
+    durian = 1.0 if law == 0 else 0.0
+    for p0 in range(0, count, block):
+        m = min(block, count - p0)
+        gather_block(x, y, radii, first, partners, p0, m, dx, dy, sigma)
+        deep += _block_terms_observed(dx, dy, sigma, m, box_length, shift, durian, fx, fy, e, v)
+        for q in range(m):
+            f = complex(fx[q], fy[q])
+            pair_force[first[p0 + q]] += f
+            pair_force[partners[p0 + q]] -= f
+            energy += e[q]
+            virial_xy += v[q]
+    return deep, energy, virial_xy
+
 def system_forces(positions, radii, box_length, shift, contact_law="durian", pairs=None):
     """Forces (N, 2), energy per particle and shear stress σ_xy of a configuration.
 

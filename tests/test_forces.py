@@ -115,3 +115,33 @@ def test_step_kernel_forces_equal_brute_force_alpha_10(fraction, law):
                        forces.law_code(law), got, np.empty((5, 64)))
     want, _, _ = reference.forces_energy_stress(positions, radii, box_length, shift, law)
     np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-12)
+
+
+@st.composite
+def overlapping_placements(draw):
+    """Disks of radii in [1, α] placed uniformly at area fraction φ (many overlaps), a shift and a law."""
+    n = draw(st.integers(2, 60))
+    alpha = draw(st.sampled_from([1.0, 3.0, 10.0]))
+    radii = np.array(draw(st.lists(st.floats(1.0, alpha), min_size=n, max_size=n)))
+    phi = draw(st.sampled_from([0.5, 0.93, 1.2]))
+    box_length = max(float(np.sqrt(np.pi * np.sum(radii**2) / phi)), 4.0 * (alpha + neighbors.DEFAULT_SKIN) + 1.0)
+    unit = st.floats(0.0, 1.0, exclude_max=True)
+    positions = np.array(draw(st.lists(st.tuples(unit, unit), min_size=n, max_size=n))) * box_length
+    shift = draw(unit) * box_length
+    return radii, positions % box_length, box_length, shift, draw(laws)
+
+
+@given(overlapping_placements())
+def test_the_observing_pass_has_the_bits_of_list_forces_and_system_forces(placement):
+    radii, positions, box_length, shift, law = placement
+    row_start, partners = neighbors.build(positions, radii, box_length, shift)
+    first = neighbors.row_of_pairs(row_start)
+    x, y, code = positions[:, 0].copy(), positions[:, 1].copy(), forces.law_code(law)
+    w, w_observed, f = np.empty_like(positions), np.empty_like(positions), np.empty_like(positions)
+    deep = forces.list_forces(x, y, radii, box_length, shift, first, partners, code, w, np.empty((5, 16)))
+    _, energy, virial, _ = forces.system_forces_jit(positions, radii, box_length, shift, row_start, partners, code, f)
+    got = forces.list_forces_observed(x, y, radii, box_length, shift, first, partners, code, w_observed,
+                                      np.empty((7, 16)))
+    same_bits = lambda a, b: np.float64(a).tobytes() == np.float64(b).tobytes() or np.isnan(a) and np.isnan(b)  # noqa: E731
+    assert got[0] == deep and same_bits(got[1], energy) and same_bits(got[2], virial)  # coincident disks: NaN
+    np.testing.assert_array_equal(w_observed, w)
