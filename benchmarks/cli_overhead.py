@@ -42,9 +42,11 @@ file), and the main thread's CPU time outside the calls beside them.
 the steps: from a sheared state (mean-field, N = ``--n``), ``--samples`` calls of
 ``steps_per_frame`` steps with ``observe=True`` (a run's calls), the same calls without
 observing, and one call of all the steps, interleaved round by round (CPU time, medians of
-per-round ratios to the one call).
+per-round ratios to the one call); then, in a fresh process per tree and round, the fixed
+cost of an observing and of a plain call, 2 T(1 step) − T(2 steps) from pairs of calls back
+to back, in steps of the same process.
 
-    python benchmarks/cli_overhead.py --calls [--samples 40] [--rounds 15]
+    python benchmarks/cli_overhead.py --calls [--samples 40] [--rounds 15] [--pairs 900] [--baseline /tmp/old_sim]
 """
 
 from __future__ import annotations
@@ -299,20 +301,42 @@ def calls(n: int, frames: int, rounds: int) -> None:
         ratios = [t / o for t, o in zip(times[kind], times["one call"])]
         print(f"| {kind} | {statistics.median(times[kind]):.3f} | {statistics.median(ratios):.3f} | "
               f"{min(ratios):.3f}-{max(ratios):.3f} |")
-    # the fixed cost of a call, 2 T(1 step) - T(2 steps), from pairs of calls back to back (machine drift cancels)
-    s, integ, pairs = state.copy(), Integrator(spec, radii, box_length), []
-    integ.advance(s, 1, observe=True)
-    for _ in range(200 * rounds):
-        one = time.perf_counter()
-        integ.advance(s, 1, observe=True)
-        two = time.perf_counter()
-        integ.advance(s, 2, observe=True)
-        pairs.append((two - one, time.perf_counter() - two))
-    fixed = statistics.median(2 * a - b for a, b in pairs)
-    step = statistics.median(b - a for a, b in pairs)
-    print(f"\nfixed cost of an observing call (2 T(1 step) - T(2 steps), median of {len(pairs)} pairs, wall): "
-          f"{1e6 * fixed:.0f} µs; a step {1e6 * step:.0f} µs; a call per sample of {per} steps: "
-          f"{fixed / (per * step):.2%} of its steps")
+
+
+def fixed_worker(n: int, pairs: int) -> dict:
+    """The fixed cost of an observing and of a plain call, 2 T(1 step) − T(2 steps), from
+    pairs of calls back to back (the machine's drift cancels), and a step (wall, medians)."""
+    spec, radii, box_length, integ, state = sheared_mean_field(n, 16)
+    out = {}
+    for _ in range(3):  # interleaved blocks of both kinds
+        for observe in (True, False):
+            for _ in range(pairs // 3):
+                one = time.perf_counter()
+                integ.advance(state, 1, observe=observe)
+                two = time.perf_counter()
+                integ.advance(state, 2, observe=observe)
+                out.setdefault(observe, []).append((two - one, time.perf_counter() - two))
+    fixed = {k: statistics.median(2 * a - b for a, b in v) for k, v in out.items()}
+    return dict(observing=fixed[True], plain=fixed[False], step=statistics.median(b - a for a, b in out[True]),
+                steps_per_frame=spec.steps_per_frame)
+
+
+def fixed_costs(trees: dict, args) -> None:
+    runs = {name: [] for name in trees}
+    for k in range(args.rounds):
+        for name in (list(trees) if k % 2 == 0 else list(trees)[::-1]):
+            runs[name].append(spawn(trees[name], "fixed", args.n, 0.0, "", ["--frames", str(args.pairs)]))
+        print(f"  fixed-cost round {k + 1}/{args.rounds} done", file=sys.stderr, flush=True)
+    per = runs["new"][0]["steps_per_frame"]
+    print(f"\nN = {args.n}, mean-field: a call's fixed cost, 2 T(1 step) − T(2 steps) over {args.pairs} pairs of "
+          f"calls per kind, in steps of the same process; medians of {args.rounds} rounds (one process per tree "
+          "and round)\n")
+    print(f"| tree | observing call, steps | plain call, steps | a step µs | an observing call per {per} steps |"
+          "\n|---|---|---|---|---|")
+    for name, rows in runs.items():
+        med = lambda f, rows=rows: statistics.median(f(r) for r in rows)  # noqa: E731
+        print(f"| {name} | {med(lambda r: r['observing'] / r['step']):.2f} | {med(lambda r: r['plain'] / r['step']):.2f} | "
+              f"{1e6 * med(lambda r: r['step']):.0f} | {med(lambda r: r['observing'] / r['step']) / per:.2%} |")
 
 
 def spawn(tree: Path, model: str, n: int, strain: float, order: str, extra=()) -> dict:
@@ -336,6 +360,7 @@ def main() -> None:
     parser.add_argument("--calls", action="store_true", help="time a call per sample against one call, in-process")
     parser.add_argument("--samples", type=int, default=40, help="--calls: samples (calls) per round")
     parser.add_argument("--frames", type=int, default=400, help="--commits: frames per round")
+    parser.add_argument("--pairs", type=int, default=900, help="--calls: pairs of calls per kind for the fixed cost")
     parser.add_argument("--group", type=int, default=50, help="--commits: frames per commit")
     parser.add_argument("--worker", help=argparse.SUPPRESS)
     parser.add_argument("--order", default="cs", help=argparse.SUPPRESS)
@@ -343,16 +368,20 @@ def main() -> None:
     if args.worker == "commits":
         print(json.dumps(commit_worker(args.n, args.frames, args.group)))
         return
+    if args.worker == "fixed":
+        print(json.dumps(fixed_worker(args.n, args.frames)))
+        return
     if args.worker and args.worker.startswith("loop:"):
         print(json.dumps(loop_worker(args.worker.split(":", 1)[1], args.n, args.strain)))
         return
     if args.worker:
         print(json.dumps(worker(args.worker, args.n, args.strain, args.order)))
         return
+    trees = {"new": HERE} | ({"old": args.baseline.resolve()} if args.baseline else {})
     if args.calls:
         calls(args.n, args.samples, args.rounds)
+        fixed_costs(trees, args)
         return
-    trees = {"new": HERE} | ({"old": args.baseline.resolve()} if args.baseline else {})
     if args.commits:
         commits(trees, args)
         return
