@@ -10,7 +10,10 @@ other submodule) loads only what that module imports, not xarray and netCDF4. Th
 modules) or on first use of `polyshear.open_trajectory`.
 """
 
+from polyshear import kernel_cache as _kernel_cache
 from polyshear.version import __version__
+
+_kernel_cache.refresh()  # before any kernel module loads its cached code
 
 __all__ = ["InputError", "SimulationSpec", "__version__", "open_trajectory"]
 _SUBMODULES = ("analysis", "box", "export", "paired", "plots", "schema", "simulate", "sizes", "spec", "trajectory", "validate")
