@@ -117,19 +117,25 @@ _FAST = {"nsz"}
 
 
 @numba.njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
+def _pair_force(x, y, s, box_length, half, inverse, shift, durian):
+    """One gathered pair: its minimum-image separation, d², d, overlap and force scale."""
+    x, y = box.minimum_image_wrapped(x, y, box_length, half, inverse, shift)
+    d2 = x * x + y * y
+    d = np.sqrt(d2)
+    overlap = np.maximum(s - d, 0.0)
+    # magnitude overlap / σ (durian) or overlap (harmonic), along r_ij / d
+    scale = overlap / (d * (durian * s + 1.0 - durian))
+    return x, y, d2, d, overlap, scale
+
+
+@numba.njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
 def _block_terms(dx, dy, sigma, m, box_length, shift, durian, fx, fy):
     half = 0.5 * box_length
     inverse = 1.0 / box_length
     deep = 0
     for q in range(m):
-        x = dx[q]
-        y = dy[q]
         s = sigma[q]
-        x, y = box.minimum_image_wrapped(x, y, box_length, half, inverse, shift)
-        d = np.sqrt(x * x + y * y)
-        overlap = np.maximum(s - d, 0.0)
-        # magnitude overlap / σ (durian) or overlap (harmonic), along r_ij / d
-        scale = overlap / (d * (durian * s + 1.0 - durian))
+        x, y, _, _, overlap, scale = _pair_force(dx[q], dy[q], s, box_length, half, inverse, shift, durian)
         fx[q] = scale * x
         fy[q] = scale * y
         dy[q] = y
@@ -191,26 +197,20 @@ def list_forces(x, y, radii, box_length, shift, first, partners, law, forces, sc
 
 @numba.njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
 def _block_terms_observed(dx, dy, sigma, m, box_length, shift, durian, fx, fy, e, v):
-    """`_block_terms`' fx, fy (the same expressions) and, per pair, the energy and
-    x_ij F_ij,y terms as `system_forces_jit` forms them (exact zeros unless d² < σ², its test)."""
+    """`_block_terms`' fx, fy and, per pair, the energy and x_ij F_ij,y terms as
+    `system_forces_jit` forms them (zeros unless d² < σ², its test)."""
     half = 0.5 * box_length
     inverse = 1.0 / box_length
     deep = 0
     for q in range(m):
-        x = dx[q]
-        y = dy[q]
         s = sigma[q]
-        x, y = box.minimum_image_wrapped(x, y, box_length, half, inverse, shift)
-        d2 = x * x + y * y
-        d = np.sqrt(d2)
-        overlap = np.maximum(s - d, 0.0)
-        scale = overlap / (d * (durian * s + 1.0 - durian))  # as `_block_terms` (its bits)
+        x, y, d2, d, overlap, scale = _pair_force(dx[q], dy[q], s, box_length, half, inverse, shift, durian)
         fx[q] = scale * x
         fy[q] = scale * y
         law_scale = s if durian > 0.5 else 1.0  # σ exactly (durian * s + 1 - durian rounds)
-        counted = d2 < s * s
-        e[q] = 0.5 * overlap * overlap / law_scale if counted else 0.0
-        v[q] = x * ((overlap / law_scale) / d * y) if counted else 0.0
+        counted = np.float64(d2 < s * s)  # a multiply, not a branch: the loop stays SIMD (x 1.0 is exact)
+        e[q] = 0.5 * overlap * overlap / law_scale * counted
+        v[q] = x * ((overlap / law_scale) / d * y) * counted
         deep += overlap > 0.5 * s
     return deep
 
