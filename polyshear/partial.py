@@ -200,10 +200,10 @@ class PartialRun:
         self._lock_fd = fd
 
     def unlock(self) -> None:
-        # the commit in flight finishes first (a Ctrl-C during this short wait is dropped: the
-        # run is ending anyway); its error, if any, was the caller's to see, or the caller is
-        # already failing for another reason
-        with interrupts.held(), contextlib.suppress(Exception):
+        # the commit in flight finishes before the lock goes. Its error, if any, was the
+        # caller's to see, or the caller is already failing for another reason. A Ctrl-C
+        # here (a disk that hangs) leaves at once with the lock held until the process ends.
+        with contextlib.suppress(Exception):
             self.wait()
         if self._committer is not None:
             self._committer.shutdown()
@@ -274,9 +274,13 @@ class PartialRun:
 
     def wait(self) -> None:
         """Block until the commit handed to the background thread is on disk; raise its error."""
-        future, self._in_flight = self._in_flight, None
+        future = self._in_flight
         if future is not None:
-            future.result()
+            try:
+                future.result()
+            finally:  # kept if the wait itself was interrupted
+                if future.done():
+                    self._in_flight = None
 
     def _commit_now(self, samples: dict[int, dict], checkpoint: dict) -> None:
         first, last = min(samples), max(samples)

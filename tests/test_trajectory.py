@@ -10,7 +10,7 @@ from hypothesis.extra import numpy as hnp
 
 from polyshear import atomic, box, schema, trajectory
 from polyshear import partial as partial_module
-from polyshear.errors import InputError
+from polyshear.errors import InputError, RunLocked
 from polyshear.spec import SimulationSpec
 
 SPEC = SimulationSpec(alpha=2.0, n=5, strain_rate=1e-2, strain=0.5, record_every=0.01, transient=0.1, dt=0.1)
@@ -229,6 +229,26 @@ def test_a_background_commit_error_is_raised_by_the_next_call(tmp_path, monkeypa
     run.wait()  # the error was raised once; nothing is in flight
     assert int(run.checkpoint()["next_sample"]) == 1  # what was committed stays the record
     run.unlock()
+
+
+def test_a_ctrl_c_while_waiting_for_a_hung_commit_leaves_with_the_lock_held(tmp_path, monkeypatch):
+    import signal
+    import threading
+
+    run = trajectory.PartialRun(tmp_path / "t.nc")
+    run.lock()
+    run.start(SPEC, np.ones(5), np.zeros((5, 2)), 7.5)
+    disk, original = threading.Event(), partial_module._save_npz
+    monkeypatch.setattr(partial_module, "_save_npz", lambda path, arrays: disk.wait(30) and original(path, arrays))
+    run.commit({0: dict(step=np.int64(0))}, dict(step=np.int64(0)), wait=False)  # the disk hangs
+    threading.Timer(0.3, signal.pthread_kill, (threading.main_thread().ident, signal.SIGINT)).start()
+    with pytest.raises(KeyboardInterrupt):
+        run.unlock()
+    with pytest.raises(RunLocked):  # nobody else may write the folder meanwhile
+        trajectory.PartialRun(tmp_path / "t.nc").lock()
+    disk.set()  # the disk comes back: the commit completes, then the lock can go
+    run.unlock()
+    assert int(run.checkpoint()["next_sample"]) == 1
 
 
 def test_the_writer_holds_xarrays_hdf5_lock(tmp_path):
