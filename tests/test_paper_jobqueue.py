@@ -54,6 +54,15 @@ def test_bad_cluster_input_is_one_line_exit_2(tmp_path, args, text):
     assert not (tmp_path / "out" / "numbers.json").exists()
 
 
+def test_the_cluster_class_leaves_ctrl_c_alone():
+    """dask_jobqueue's import sets SIGINT to sys.exit() (status 0, no message); ours puts it back."""
+    code = ("import signal; from polyshear.paper import jobqueue; before = signal.getsignal(signal.SIGINT); "
+            "jobqueue.cluster_class('slurm'); jobqueue.cluster_class('local'); "
+            "print(signal.getsignal(signal.SIGINT) is before is signal.default_int_handler)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "True", out.stderr
+
+
 def test_missing_dask_jobqueue_is_named(monkeypatch):
     monkeypatch.setitem(sys.modules, "dask_jobqueue", None)
     with pytest.raises(InputError, match=r"polyshear\[cluster\]"):

@@ -242,8 +242,12 @@ def test_a_ctrl_c_while_waiting_for_a_hung_commit_leaves_with_the_lock_held(tmp_
     monkeypatch.setattr(partial_module, "_save_npz", lambda path, arrays: disk.wait(30) and original(path, arrays))
     run.commit({0: dict(step=np.int64(0))}, dict(step=np.int64(0)), wait=False)  # the disk hangs
     threading.Timer(0.3, signal.pthread_kill, (threading.main_thread().ident, signal.SIGINT)).start()
-    with pytest.raises(KeyboardInterrupt):
-        run.unlock()
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)  # whatever an earlier import set
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run.unlock()
+    finally:
+        signal.signal(signal.SIGINT, previous)
     with pytest.raises(RunLocked):  # nobody else may write the folder meanwhile
         trajectory.PartialRun(tmp_path / "t.nc").lock()
     disk.set()  # the disk comes back: the commit completes, then the lock can go

@@ -17,6 +17,8 @@ from __future__ import annotations
 import contextlib
 import logging
 import re
+import signal
+import threading
 
 from polyshear.errors import InputError
 
@@ -53,6 +55,10 @@ def cluster_class(kind: str):
     """The dask-jobqueue cluster class of ``kind`` (one of `KINDS`)."""
     if kind not in KINDS:
         raise InputError(f"--cluster {kind!r}: choose one of {', '.join(KINDS)}")
+    # importing dask_jobqueue (its runner module) sets SIGINT to sys.exit(): a Ctrl-C would
+    # then end the command with status 0 and no message; the handler is put back
+    main = threading.current_thread() is threading.main_thread()
+    handler = signal.getsignal(signal.SIGINT) if main else None
     try:
         if kind == "local":
             from dask_jobqueue.local import LocalCluster as cls
@@ -62,6 +68,9 @@ def cluster_class(kind: str):
             cls = getattr(dask_jobqueue, KINDS[kind])
     except ImportError:
         raise InputError("--cluster needs dask-jobqueue: pip install 'polyshear[cluster]'") from None
+    finally:
+        if main and handler is not None:
+            signal.signal(signal.SIGINT, handler)
     return cls
 
 
