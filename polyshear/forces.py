@@ -194,7 +194,6 @@ def list_forces(x, y, radii, box_length, shift, first, partners, law, forces, sc
     return deep
 
 
-
 @numba.njit(cache=True, error_model="numpy", fastmath=_FAST, inline="always")
 def _block_terms_observed(dx, dy, sigma, m, box_length, shift, durian, fx, fy, e, v):
     """`_block_terms`' fx, fy and, per pair, the energy and x_ij F_ij,y terms as
@@ -241,6 +240,7 @@ def list_forces_observed(x, y, radii, box_length, shift, first, partners, law, f
             energy += e[q]
             virial_xy += v[q]
     return deep, energy, virial_xy
+
 
 def system_forces(positions, radii, box_length, shift, contact_law="durian", pairs=None):
     """Forces (N, 2), energy per particle and shear stress σ_xy of a configuration.

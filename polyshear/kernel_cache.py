@@ -13,8 +13,9 @@ is only ever replaced whole) is left alone.
 from __future__ import annotations
 
 import hashlib
-import os
 from pathlib import Path
+
+from polyshear import atomic
 
 PACKAGE = Path(__file__).resolve().parent
 RECORD = "numba-kernels.sha256"  # in the package's top __pycache__
@@ -42,9 +43,7 @@ def refresh(package: Path = PACKAGE) -> bool:
         for path in package.glob("**/__pycache__/*.nb[ic]"):
             path.unlink(missing_ok=True)
         record.parent.mkdir(exist_ok=True)
-        temporary = record.with_name(f".{RECORD}.{os.getpid()}.tmp")
-        temporary.write_text(digest)
-        os.replace(temporary, record)
+        atomic.write_text(record, digest)
     except OSError:
         return False
     return True

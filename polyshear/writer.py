@@ -6,6 +6,7 @@ there and in ``data_schema/``.
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import netCDF4
@@ -70,6 +71,15 @@ def write_trajectory(path, spec: SimulationSpec, box_length: float, radii, frame
     return Path(path)
 
 
+def _holding_hdf5_lock(method):
+    """``method`` run holding xarray's ``HDF5_LOCK`` (not reentrant: methods call only unlocked helpers)."""
+    @functools.wraps(method)
+    def locked(self, *args, **kwargs):
+        with HDF5_LOCK:
+            return method(self, *args, **kwargs)
+    return locked
+
+
 class TrajectoryWriter:
     """The finished file written as its frames arrive: `add` blocks of consecutive frames
     (buffered into whole chunks, so that no chunk is written twice), then
@@ -80,15 +90,15 @@ class TrajectoryWriter:
     hold: HDF5 is not thread-safe, and a run writes from a background thread
     (`polyshear.partial`) while other threads of the process may be reading."""
 
+    @_holding_hdf5_lock
     def __init__(self, path, spec: SimulationSpec, box_length: float, radii, n_frames: int, power: bool = True,
                  log: bool = True):
         self._nc = None
-        with HDF5_LOCK:
-            try:
-                self._create(path, spec, box_length, radii, n_frames, power, log)
-            except BaseException:  # a half-made file is closed, not left open
-                self._close_file()
-                raise
+        try:
+            self._create(path, spec, box_length, radii, n_frames, power, log)
+        except BaseException:  # a half-made file is closed, not left open
+            self._close_file()
+            raise
 
     def _create(self, path, spec, box_length, radii, n_frames, power, log) -> None:
         self.path, self.spec, self.box_length, self.n_frames = Path(path), spec, float(box_length), int(n_frames)
@@ -124,12 +134,9 @@ class TrajectoryWriter:
                 var.setncattr("coordinates", " ".join(mine))
         return var
 
+    @_holding_hdf5_lock
     def add(self, block: dict) -> None:
         """Frames ``block`` (dict of arrays with a leading frame axis, as `write_trajectory`'s)."""
-        with HDF5_LOCK:
-            self._add(block)
-
-    def _add(self, block: dict) -> None:
         count = np.asarray(block["step"]).shape[0]
         if self.written + sum(b[0] for b in self._pending) + count > self.n_frames:
             raise InputError(f"more than the {self.n_frames} frames announced were written to {self.path}")
@@ -157,13 +164,10 @@ class TrajectoryWriter:
                 var[sl] = joined[name][lo:hi]
             self.written += hi - lo
 
+    @_holding_hdf5_lock
     def close(self, log: dict | None) -> None:
         """Check that every frame arrived, write the log (1-D ``step``, ``potential_energy``,
         ``shear_stress`` and the power keys, transient included) and close the file."""
-        with HDF5_LOCK:
-            self._close(log)
-
-    def _close(self, log: dict | None) -> None:
         if self._pending:
             self._flush(final=True)
         if self.written != self.n_frames:
@@ -176,10 +180,10 @@ class TrajectoryWriter:
                 self._variable(f"log_{name}", "f8", ("log",))[:] = np.asarray(log[name], dtype=np.float64)
         self._close_file()
 
+    @_holding_hdf5_lock
     def abort(self) -> None:
         """Close the file as it is (idempotent)."""
-        with HDF5_LOCK:
-            self._close_file()
+        self._close_file()
 
     def _close_file(self) -> None:
         if self._nc is not None:
