@@ -462,12 +462,10 @@ def warm_start_table(cases=((2500, 0.1, 200), (2500, 0.4, 200), (10_000, 0.4, 10
         past = [[state.nonaffine_velocity.copy()] for _ in variants]
         its = [[] for _ in variants]
         changed, own, previous = [], [], None
-        space, counts = solve.workspace("gauss-seidel", n, box_length), np.zeros(n + 1, np.int64)
+        space = solve.workspace("gauss-seidel", n, box_length)
         for _ in range(steps):
             diag, rhs, contacts = integ.contact_system(state)
             ci, cj = contacts[:, 0].astype(np.uint32), contacts[:, 1].astype(np.uint32)
-            by_j_i, by_j_j = np.empty_like(ci), np.empty_like(cj)
-            gauss_seidel.transpose(ci, cj, n, counts, by_j_i, by_j_j)
             a = sparse_system(diag, contacts)
             change = None if previous is None else a - previous
             changed.append(change is not None and change.nnz > 0)
@@ -487,8 +485,8 @@ def warm_start_table(cases=((2500, 0.1, 200), (2500, 0.4, 200), (10_000, 0.4, 10
                         w[:, c] += d @ np.linalg.lstsq(gram, d.T @ r[:, c], rcond=None)[0]
                 if exact and changed[-1]:  # the response to -(A_n - A_{n-1}) w, solved directly
                     w += scipy.sparse.linalg.splu(a.tocsc()).solve(np.ascontiguousarray(-(change @ w)))
-                its[k].append(gauss_seidel.solve_gauss_seidel(ci, cj, by_j_i, by_j_j, diag, rhs, w, space,
-                                                              spec.solver_tolerance, 1000))
+                its[k].append(gauss_seidel.solve_gauss_seidel(ci, cj, diag, rhs, w, space, spec.solver_tolerance,
+                                                              1000))
                 h.append(w)
                 del h[:-5]
             integ.advance(state, 1)

@@ -8,7 +8,6 @@ repetition), CPU time of this thread, median of rounds:
 - list build (`neighbors.build_kernel` + `row_of_pairs`), per step = per build / steps
   per build (the builds of the warm-up run);
 - force + system assembly (`solve.contact_system`);
-- the contacts grouped by j (`gauss_seidel.transpose`, the Gauss–Seidel solve's set-up);
 - the solve (`solve_gauss_seidel` from the step's warm start, its iterations beside it);
 - the move with its checks (`motion.move_checked`);
 - the Lees–Edwards bookkeeping and rebuild bound (offset, image crossing, `motion.largest`).
@@ -39,7 +38,7 @@ from scale import BASE, tiled, tiles_for  # noqa: E402
 from polyshear import box, motion, neighbors, solve  # noqa: E402
 from polyshear import forces as forces_module  # noqa: E402
 from polyshear.dynamics import Integrator, State  # noqa: E402
-from polyshear.solve.gauss_seidel import solve_gauss_seidel, transpose  # noqa: E402
+from polyshear.solve.gauss_seidel import solve_gauss_seidel  # noqa: E402
 
 
 @numba.njit(cache=False)
@@ -81,17 +80,11 @@ def _assemblies(reps, x, y, first, partners, model, shift, scratch, diag, rhs, c
 
 
 @numba.njit(cache=False)
-def _transposes(reps, ci, cj, n, counts, bi, bj):
-    for _ in range(reps):
-        transpose(ci, cj, n, counts, bi, bj)
-
-
-@numba.njit(cache=False)
-def _solves(reps, ci, cj, bi, bj, diag, rhs, w, warm, space, tol):
+def _solves(reps, ci, cj, diag, rhs, w, warm, space, tol):
     it = 0
     for _ in range(reps):
         w[:, :] = warm
-        it += solve_gauss_seidel(ci, cj, bi, bj, diag, rhs, w, space, tol, 20000)
+        it += solve_gauss_seidel(ci, cj, diag, rhs, w, space, tol, 20000)
     return it
 
 
@@ -165,12 +158,9 @@ def profile(n: int, rounds: int, rates: dict) -> tuple:
                                           space.diag, space.rhs, ci, cj), reps, rounds)
     m = _assemblies(1, xy[0], xy[1], first, partners, integ._model, shift, scratch, space.diag, space.rhs, ci, cj)
     ci, cj = ci[:m].copy(), cj[:m].copy()
-    bi, bj = np.empty(m, np.uint32), np.empty(m, np.uint32)
-    counts = space.gauss_seidel.counts
-    t_tr = cpu_per(lambda r: _transposes(r, ci, cj, n, counts, bi, bj), reps, rounds)
     w, warm = np.empty((n, 2)), state.nonaffine_velocity.copy()
-    iterations = _solves(1, ci, cj, bi, bj, space.diag, space.rhs, w, warm, space, spec.solver_tolerance)
-    t_solve = cpu_per(lambda r: _solves(r, ci, cj, bi, bj, space.diag, space.rhs, w, warm, space,
+    iterations = _solves(1, ci, cj, space.diag, space.rhs, w, warm, space, spec.solver_tolerance)
+    t_solve = cpu_per(lambda r: _solves(r, ci, cj, space.diag, space.rhs, w, warm, space,
                                         spec.solver_tolerance), reps, rounds)
     xy_next, squares = np.empty_like(xy), np.empty(n)
     t_move = cpu_per(lambda r: _moves(r, xy, xy_next, warm, spec.dt_used, spec.strain_rate, box_length, 1e30,
@@ -188,7 +178,6 @@ def profile(n: int, rounds: int, rates: dict) -> tuple:
          f"~2.5 candidate pair tests per listed pair ({pairs} listed), 1 build / {steps_per_build:.0f} steps"),
         ("force + system assembly", t_asm, max(pairs * rates["pair"], (pairs * 8 + n * 56 + m * 8) / bw),
          f"{pairs} listed pairs at the pair rate; list 8 B/pair, disks 56 B, contacts 8 B"),
-        ("contacts grouped by j", t_tr, (m * 24 + n * 16) / bw, f"{m} contacts, 24 B each"),
         (f"solve ({iterations} it here, {it_step:.2f}/step in the run)", t_solve,
          iterations * (2 * m * 40 + n * 16 * 14) / bw + (m * 40 + n * 16 * 6) / bw,
          "per iteration 2 sweeps of 40 B/contact + 14 vector passes of 16 B/disk"),

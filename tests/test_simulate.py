@@ -185,14 +185,16 @@ def test_sigkill_at_many_moments_then_resume_equals_uninterrupted(tmp_path, refe
     assert_same_trajectory(out, reference)
 
 
-@pytest.mark.parametrize("checkpoint_every, kills", [(0.0, (1, 9, 20)), (0.03, (1, 3, 5))])
+@pytest.mark.parametrize("checkpoint_every, kills", [(0.0, (1, 9, 20)), (0.12, (1, 3, 5))])
 def test_sigkill_at_unplanned_moments_then_resume(tmp_path, reference, checkpoint_every, kills):
     """Kills from outside, at moments the code does not choose; with commits of one sample or of groups
-    (advances slowed to 10 ms so that groups hold a few samples and many groups follow the kills)."""
+    (advances slowed to 20 ms so that groups hold about six samples and groups follow the kills; a
+    group stays a single sample only if a sample's other work takes 100 ms, as under a loaded machine
+    the old 10 ms / 0.03 s once did). Each run's first group is one sample (loading the kernels)."""
     out = tmp_path / "t.nc"
     sizes = set()
     for groups_on_disk in kills:
-        proc = run_driver(out, SPEC, "slow:10", wait_for_groups=groups_on_disk, checkpoint_every=checkpoint_every)
+        proc = run_driver(out, SPEC, "slow:20", wait_for_groups=groups_on_disk, checkpoint_every=checkpoint_every)
         assert proc.returncode == -signal.SIGKILL
         assert not out.exists()
         sizes |= {b - a + 1 for a, b, _ in trajectory.PartialRun(out).groups()}

@@ -136,17 +136,6 @@ def test_the_geometric_systems_use_the_coarse_correction(graph):
     assert two_level.build_coarse(np.ascontiguousarray(positions.T), BOX, shift, ci, cj, diag, space)
 
 
-@given(graph=contact_graphs())
-def test_transpose_groups_the_same_contacts_by_their_second_disk(graph):
-    n, contacts, _ = graph
-    pairs = contacts.astype(np.uint32)
-    by_j_i, by_j_j = np.empty(len(pairs), np.uint32), np.empty(len(pairs), np.uint32)
-    gauss_seidel.transpose(np.ascontiguousarray(pairs[:, 0]), np.ascontiguousarray(pairs[:, 1]), n,
-                           np.empty(n + 1, np.int64), by_j_i, by_j_j)
-    assert np.all(np.diff(by_j_j.astype(np.int64)) >= 0)
-    assert sorted(zip(by_j_i.tolist(), by_j_j.tolist())) == sorted(map(tuple, pairs.tolist()))
-
-
 @given(graph=sheared_contacts())
 def test_the_coarse_matrix_is_the_galerkin_product_of_the_contact_matrix(graph):
     n, contacts, b0, positions, shift = graph

@@ -6,8 +6,7 @@ rhs_i = F_i + γ̇ Σ_j Δy_ji x̂ (`polyshear.dynamics`). Only touching pairs e
 order, so the system does not depend on when the list was built.
 
 ``Model`` holds what the assembly needs besides the positions and the pair list;
-``PairBuffers`` the per-pair scratch of the step loop: the contacts (i, j) in list order and
-the same contacts grouped by j (`polyshear.solve.gauss_seidel.transpose`), uint32.
+``PairBuffers`` the per-pair scratch of the step loop: the contacts (i, j) in list order, uint32.
 """
 
 from __future__ import annotations
@@ -21,7 +20,7 @@ from polyshear import forces as forces_module
 
 # radii (N,), box side L, law code (forces.LAWS), background drag b0 (units of b), strain rate γ̇
 Model = namedtuple("Model", "radii box_length law b0 rate")
-PairBuffers = namedtuple("PairBuffers", "contact_i contact_j by_j_i by_j_j")
+PairBuffers = namedtuple("PairBuffers", "contact_i contact_j")
 Model.__doc__ = """The contact model's constants.
 
 Parameters
@@ -43,8 +42,6 @@ Parameters
 ----------
 contact_i, contact_j : numpy.ndarray
     The touching pairs in list order.
-by_j_i, by_j_j : numpy.ndarray
-    The same pairs grouped by j (Gauss–Seidel's transpose).
 """
 
 
@@ -62,8 +59,7 @@ def pair_buffers(count):
     PairBuffers
     """
     m = max(count, 1)
-    return PairBuffers(np.empty(m, dtype=np.uint32), np.empty(m, dtype=np.uint32), np.empty(m, dtype=np.uint32),
-                       np.empty(m, dtype=np.uint32))
+    return PairBuffers(np.empty(m, dtype=np.uint32), np.empty(m, dtype=np.uint32))
 
 
 @numba.njit(cache=True, error_model="numpy")

@@ -15,7 +15,7 @@ import numpy as np
 
 from polyshear.errors import InputError
 from polyshear.solve.assembly import PairBuffers, contact_system
-from polyshear.solve.gauss_seidel import solve_gauss_seidel, transpose
+from polyshear.solve.gauss_seidel import solve_gauss_seidel
 from polyshear.solve.jacobi import solve_jacobi
 from polyshear.solve.two_level import SWEEPS, build_coarse, solve_two_level
 from polyshear.solve.workspace import GAUSS_SEIDEL, TWO_LEVEL, settings, workspace
@@ -56,11 +56,8 @@ def solve_contacts(xy, box_length, shift, buffers, m, w, settings, space):
     contact_i = buffers.contact_i[:m]
     contact_j = buffers.contact_j[:m]
     if settings.preconditioner == GAUSS_SEIDEL:
-        by_j_i = buffers.by_j_i[:m]
-        by_j_j = buffers.by_j_j[:m]
-        transpose(contact_i, contact_j, w.shape[0], space.gauss_seidel.counts, by_j_i, by_j_j)
-        return solve_gauss_seidel(contact_i, contact_j, by_j_i, by_j_j, space.diag, space.rhs, w, space,
-                                  settings.tol, settings.max_iter)
+        return solve_gauss_seidel(contact_i, contact_j, space.diag, space.rhs, w, space, settings.tol,
+                                  settings.max_iter)
     if settings.preconditioner == TWO_LEVEL and build_coarse(xy, box_length, shift, contact_i, contact_j,
                                                              space.diag, space.coarse):
         return solve_two_level(contact_i, contact_j, space.diag, space.rhs, w, space, SWEEPS, settings.tol,
@@ -154,7 +151,7 @@ def solve_system(diag, rhs, contacts, warm, preconditioner: str, tol: float, *, 
     if preconditioner == "two-level" and (positions is None or not box_length > 0):
         raise InputError("the two-level preconditioner needs the positions and the box side")
     m = len(contacts)
-    buffers = PairBuffers(*(np.empty(max(m, 1), np.uint32) for _ in range(4)))
+    buffers = PairBuffers(*(np.empty(max(m, 1), np.uint32) for _ in range(2)))
     buffers.contact_i[:m] = contacts[:, 0]
     buffers.contact_j[:m] = contacts[:, 1]
     space = workspace(preconditioner, n, box_length)

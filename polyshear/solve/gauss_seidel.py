@@ -21,15 +21,16 @@ over the contacts: ‖r‖² is predicted as κ ρ (ρ = r̂ᵀ D r̂, κ their 
 check) and r is formed only once the prediction meets the goal (cheaper than carrying r
 along: docs/performance.md, "Preconditioners").
 
-Both triangular solves are flat loops over the contacts that scatter (x_j += ... x_i):
-the forward one over the contacts in list order (i ascending), the backward one over a
-transposed copy (grouped by j by `transpose`, walked from the end), each row's value
-recomputed from its finished sum where it is used. A loop over rows that gathers instead
-keeps each row's sum in memory between contacts (a store-to-load chain) or mispredicts
-its short variable trip counts (measured slower: docs/performance.md, "Preconditioners").
+Both triangular solves are flat loops over the contacts in list order (i ascending, j
+ascending within a row), each row's value recomputed from its finished sum where it is
+used: the forward one walks the list from the start and scatters (h_j += ... h_i), the
+backward one walks it from the end and gathers (g_i += ... g_j). Walked from the end, the
+list adds each g_i's terms in decreasing j, the order of a copy grouped by j walked from
+the end, so the bits are those of that transposed sweep without building the copy
+(docs/performance.md, "Preconditioners"). A loop over rows with short variable trip
+counts mispredicts (measured slower, same section).
 
-``GaussSeidelSpace``: row counts (N + 1,) int64 for `transpose` and the solver's
-vectors (5, N, 2).
+``GaussSeidelSpace``: the solver's vectors (5, N, 2).
 
 Vectors are (N, 2) float64 handled as complex128 (x + iy): one 16-byte access per disk,
 componentwise the same arithmetic.
@@ -43,37 +44,19 @@ from collections import namedtuple
 import numba
 import numpy as np
 
-GaussSeidelSpace = namedtuple("GaussSeidelSpace", "counts vectors")
+GaussSeidelSpace = namedtuple("GaussSeidelSpace", "vectors")
 
 
 def gauss_seidel_space(n: int) -> GaussSeidelSpace:
     """Scratch of the Gauss–Seidel solve for n disks (n = 0: not used)."""
-    return GaussSeidelSpace(np.zeros(n + 1, dtype=np.int64), np.zeros((5, n, 2)))
-
-
-@numba.njit(cache=True)
-def transpose(contact_i, contact_j, n, counts, by_j_i, by_j_j):
-    """The contacts grouped by j (increasing), i increasing within a group, into
-    ``by_j_i``, ``by_j_j`` (m,) uint32; ``counts`` (n + 1,) int64 is scratch."""
-    for k in range(n + 1):
-        counts[k] = 0
-    for c in range(contact_j.shape[0]):
-        counts[contact_j[c] + 1] += 1
-    for k in range(n):
-        counts[k + 1] += counts[k]
-    for c in range(contact_j.shape[0]):
-        j = contact_j[c]
-        slot = counts[j]
-        counts[j] = slot + 1
-        by_j_i[slot] = contact_i[c]
-        by_j_j[slot] = j
+    return GaussSeidelSpace(np.zeros((5, n, 2)))
 
 
 @numba.njit(cache=True, error_model="numpy")
-def solve_gauss_seidel(contact_i, contact_j, by_j_i, by_j_j, diag, rhs, w, space, tol, max_iter):
+def solve_gauss_seidel(contact_i, contact_j, diag, rhs, w, space, tol, max_iter):
     """PCG under symmetric Gauss–Seidel for D w - adjacency w = rhs, from w in place.
 
-    ``by_j_i``, ``by_j_j`` are the contacts as `transpose` groups them. Stops at
+    The contacts are sorted as the pair list sorts them (i ascending, then j). Stops at
     ‖r‖ <= tol·‖rhs‖ (r = C r̂ from the recursively updated r̂); returns the iteration
     count, or -1 if it did not converge. ``space`` is a `polyshear.solve.workspace.Workspace`:
     ``space.inverse`` (N,) receives 1 / diag, ``space.gauss_seidel.vectors`` is scratch.
@@ -82,8 +65,6 @@ def solve_gauss_seidel(contact_i, contact_j, by_j_i, by_j_j, diag, rhs, w, space
     ----------
     contact_i, contact_j : numpy.ndarray
         The m contacts.
-    by_j_i, by_j_j : numpy.ndarray
-        The contacts grouped by j.
     diag : numpy.ndarray
         D (N,).
     rhs : numpy.ndarray
@@ -156,12 +137,13 @@ def solve_gauss_seidel(contact_i, contact_j, by_j_i, by_j_j, diag, rhs, w, space
     # more pass over the contacts) only when the prediction meets the goal
     ratio = r2 / rho
     for it in range(1, max_iter + 1):
-        # backward: t = C⁻ᵀ p̂, i.e. t_j = (p̂_j + Σ_{k>j} t_k) / d_j
+        # backward: t = C⁻ᵀ p̂, i.e. t_i = (p̂_i + Σ_{j>i} t_j) / d_i; g_j is final here (row j > i
+        # came earlier in this walk)
         for c in range(m - 1, -1, -1):
-            j = by_j_j[c]
+            j = contact_j[c]
             a = inverse[j]
             v = ph[j] + g[j]
-            g[by_j_i[c]] += complex(v.real * a, v.imag * a)
+            g[contact_i[c]] += complex(v.real * a, v.imag * a)
         # forward: y = C⁻¹ (p̂ - D t) = C⁻¹ (-g)
         for c in range(m):
             i = contact_i[c]
