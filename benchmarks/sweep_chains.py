@@ -11,8 +11,10 @@ order) is timed beside variants that keep its loads and stores but change one th
 and the backward sweep as the solver walks it (the list from the end, gathering into g_i)
 beside the transposed copy it replaced (grouped by j, walked from the end, scattering),
 with the transpose's own cost; both must give the same bits. It also counts the levels of
-the forward sweep's dependency graph (rows that could run side by side). CPU time of this
-thread, rounds interleaved, medians; ratios are of the same round.
+the forward sweep's dependency graph (rows that could run side by side), and splits the
+whole solve (`solve_gauss_seidel` from the step's warm start) into its set-up and its cost
+per iteration by capping the iterations at 0, 1, 2 and 4 (tolerance 0: none stops early).
+CPU time of this thread, rounds interleaved, medians; ratios are of the same round.
 
     python benchmarks/sweep_chains.py [--n 2500] [--rounds 9]
 """
@@ -35,6 +37,7 @@ from step_profile import _assemblies  # noqa: E402
 from polyshear import box, neighbors  # noqa: E402
 from polyshear import forces as forces_module  # noqa: E402
 from polyshear.dynamics import Integrator, State  # noqa: E402
+from polyshear.solve.gauss_seidel import solve_gauss_seidel  # noqa: E402
 
 
 @numba.njit(cache=False)
@@ -115,8 +118,16 @@ def _levels(ci, cj, n):
     return level
 
 
+@numba.njit(cache=False)
+def _capped_solves(ci, cj, diag, rhs, w, warm, space, cap, reps):
+    for _ in range(reps):
+        w[:, :] = warm
+        solve_gauss_seidel(ci, cj, diag, rhs, w, space, 0.0, cap)
+
+
 def sheared_contacts(n: int):
-    """The contacts (list order) and diagonal of a contact step on `step_profile.py`'s state."""
+    """The contacts (list order), the system and the warm start of a contact step on
+    `step_profile.py`'s state, and the solver's workspace."""
     radii, positions, box_length = tiled(tiles_for(n))
     spec = BASE.replace(n=n)
     integ, state = Integrator(spec, radii, box_length), State.at_rest(positions)
@@ -129,7 +140,7 @@ def sheared_contacts(n: int):
     ci, cj = np.empty(len(partners), np.uint32), np.empty(len(partners), np.uint32)
     m = _assemblies(1, xy[0], xy[1], neighbors.row_of_pairs(row_start), partners, integ._model, shift,
                     np.empty((5, forces_module.BLOCK)), space.diag, space.rhs, ci, cj)
-    return ci[:m].copy(), cj[:m].copy(), space.diag.copy()
+    return ci[:m].copy(), cj[:m].copy(), space.diag.copy(), space.rhs.copy(), state.nonaffine_velocity.copy(), space
 
 
 def main() -> None:
@@ -137,7 +148,7 @@ def main() -> None:
     parser.add_argument("--n", type=int, default=2500)
     parser.add_argument("--rounds", type=int, default=9)
     args = parser.parse_args()
-    ci, cj, diag = sheared_contacts(args.n)
+    ci, cj, diag, rhs, warm, space = sheared_contacts(args.n)
     n, m = diag.size, ci.size
     inverse = 1.0 / diag
     rng = np.random.default_rng(0)
@@ -161,6 +172,11 @@ def main() -> None:
                                                                                     g_transposed, k),
         "the transpose itself (before; once per step)": lambda k: _transposes(ci, cj, n, counts, by_j_i, by_j_j, k),
     }
+    w = np.empty_like(warm)
+    caps = (0, 1, 2, 4)
+    for cap in caps:
+        cases[f"whole solve, at most {cap} iterations"] = (
+            lambda k, cap=cap: _capped_solves(ci, cj, diag, rhs, w, warm, space, cap, max(1, k // 10)))
     for call in cases.values():
         call(1)
     times = {name: [] for name in cases}
@@ -169,7 +185,7 @@ def main() -> None:
         for name in names:
             start = time.thread_time()
             cases[name](reps)
-            times[name].append((time.thread_time() - start) / reps * 1e6)
+            times[name].append((time.thread_time() - start) / (max(1, reps // 10) if "whole" in name else reps) * 1e6)
     base = np.array(times["forward sweep, as the solver"])
     back = np.array(times["backward, the list walked from the end (the solver)"])
     level = _levels(ci, cj, n)
@@ -180,6 +196,8 @@ def main() -> None:
     print("|---|---|---|---|")
     for name, t in times.items():
         t = np.array(t)
+        if name.startswith("whole"):
+            continue
         ref = back if name.startswith("backward") or name.startswith("the transpose") else base
         ratio = t / ref
         print(f"| {name} | {statistics.median(t):.1f} | {statistics.median(t) * 1e3 / m:.2f} | "
@@ -188,6 +206,11 @@ def main() -> None:
     print(f"store of h_j to the first load of h_j: median {np.median(distance):.0f} contacts "
           f"(10 % under {np.percentile(distance, 10):.0f}, 90 % under {np.percentile(distance, 90):.0f})")
     print(f"forward sweep's dependency graph: {level.max() + 1} levels, {n / (level.max() + 1):.1f} rows per level")
+    capped = [statistics.median(times[f"whole solve, at most {cap} iterations"]) for cap in caps]
+    per_iteration = (capped[-1] - capped[1]) / (caps[-1] - caps[1])
+    print(f"\nwhole solve capped at {', '.join(map(str, caps))} iterations: "
+          f"{' / '.join(f'{t:.1f}' for t in capped)} µs: set-up {capped[0]:.1f} µs (r = b - A w, C^-1 r), "
+          f"{per_iteration:.1f} µs per iteration (between 1 and {caps[-1]})")
 
 
 if __name__ == "__main__":
