@@ -21,7 +21,8 @@ Tables (medians of repeated timed chunks, after a warm-up that includes compilat
 4. Contact solve: warm start, preconditioner and tolerance, each switched alone from
    the default; 4b background drag; 4c iterations under a two-level (coarse-grid)
    preconditioner and 4d on steps where the contact set changed, and what better warm
-   starts buy (both at tolerance 1e-4).
+   starts buy (both at tolerance 1e-4; ``--only warm --warm-tolerance 1e-3`` runs 4d alone at
+   the default tolerance).
 5. Largest stable dt per model (short runs at growing dt until UnstableError).
 6. Verlet skin: pairs in the list against rebuilds.
 0. With ``--baseline REV``: before / after, the package at git revision REV (exported
@@ -433,7 +434,7 @@ def two_level_table(sizes):
         print(f"{n:>7} {pcg(lambda r: r / diag[:, None]):>7}   " + "; ".join(cells))
 
 
-def warm_start_table(cases=((2500, 0.1, 200), (2500, 0.4, 200), (10_000, 0.4, 100))):
+def warm_start_table(cases=((2500, 0.1, 200), (2500, 0.4, 200), (10_000, 0.4, 100)), tolerance=1e-4):
     """Where the contact solve's iterations go: steps whose contact set changed against
     steps whose did not, under better warm starts than the last w, each carrying its own
     history along one default trajectory (the package's Gauss–Seidel PCG and stopping rule;
@@ -445,7 +446,7 @@ def warm_start_table(cases=((2500, 0.1, 200), (2500, 0.4, 200), (10_000, 0.4, 10
     from polyshear.solve import gauss_seidel
 
     print("\n## 4d. contact solve: CG iterations on steps with and without a change of the contact set,"
-          " by warm start (from strain 0.3, tolerance 1e-4, Gauss–Seidel)")
+          f" by warm start (from strain 0.3, tolerance {tolerance:g}, Gauss–Seidel)")
     print(f"{'N':>6} {'dt':>4} {'changed':>8}  {'warm start':>58} {'all':>6} {'changed':>8} {'unchanged':>10}")
     # (name, changes of w to project on, block side of the coefficients or None, exact response)
     variants = (("the last w (the default)", 0, None, False),
@@ -454,7 +455,7 @@ def warm_start_table(cases=((2500, 0.1, 200), (2500, 0.4, 200), (10_000, 0.4, 10
                 ("+ along its last 3 changes", 3, None, False),
                 ("+ that, and the exact response to new and lost contacts", 3, None, True))
     for n, dt, steps in cases:
-        spec = SimulationSpec(n=n, dissipation="contact", dt=dt, solver_tolerance=1e-4)
+        spec = SimulationSpec(n=n, dissipation="contact", dt=dt, solver_tolerance=tolerance)
         radii, positions, box_length = cached_packing(SimulationSpec(n=n))
         integ = Integrator(spec, radii, box_length)
         state = State.at_rest(positions)
@@ -571,7 +572,9 @@ def main() -> None:
     docs.add_argument("--check-docs", action="store_true", help="check table 1 against the docs (see above)")
     parser.add_argument("--docs", type=Path, default=DOCS, help="the Markdown file with the table's block")
     parser.add_argument("--no-lammps", action="store_true")
-    parser.add_argument("--only", choices=["scaling", "lammps", "solver", "dt", "skin"], nargs="*")
+    parser.add_argument("--only", choices=["scaling", "lammps", "solver", "warm", "dt", "skin"], nargs="*")
+    parser.add_argument("--warm-tolerance", type=float, default=1e-4,
+                        help="solver tolerance of table 4d (--only warm runs that table alone)")
     parser.add_argument("--baseline", metavar="REV", help="also time the package at this git revision (table 0)")
     parser.add_argument("--baseline-sizes", type=int, nargs="+", default=[2500, 10_000], help="N of table 0")
     parser.add_argument("--baseline-rounds", type=int, default=3, help="rounds of table 0")
@@ -602,7 +605,9 @@ def main() -> None:
         solver_table(2500)
         background_drag_table(2500)
         two_level_table([1000, 2500, 10_000])
-        warm_start_table()
+        warm_start_table(tolerance=args.warm_tolerance)
+    if "warm" in only and "solver" not in only:
+        warm_start_table(tolerance=args.warm_tolerance)
     if "dt" in only:
         stable_dt_table(1000, 3000)
     if "skin" in only:
