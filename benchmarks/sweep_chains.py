@@ -41,31 +41,22 @@ from polyshear.solve.gauss_seidel import solve_gauss_seidel  # noqa: E402
 
 
 @numba.njit(cache=False)
-def _forward(ci, cj, inverse, r, h, reps):
+def _forward(ci, cj, inverse, r, h, sums, reps):
+    """h_j += (r_i + sums_i) / d_i over the contacts: ``sums`` is h (the solver's sweep) or
+    another array (the same loop without its store-to-load dependency)."""
     for _ in range(reps):
         for k in range(h.shape[0]):
             h[k] = 0.0
         for c in range(ci.shape[0]):
             i = ci[c]
             a = inverse[i]
-            v = r[i] + h[i]
-            h[cj[c]] += complex(v.real * a, v.imag * a)
-
-
-@numba.njit(cache=False)
-def _forward_no_chain(ci, cj, inverse, r, h, other, reps):
-    for _ in range(reps):
-        for k in range(h.shape[0]):
-            h[k] = 0.0
-        for c in range(ci.shape[0]):
-            i = ci[c]
-            a = inverse[i]
-            v = r[i] + other[i]
+            v = r[i] + sums[i]
             h[cj[c]] += complex(v.real * a, v.imag * a)
 
 
 @numba.njit(cache=False)
 def _backward_walk(ci, cj, inverse, p, g, reps):
+    """g_i += t_j walking (ci, cj) from the end: the list itself, or its copy grouped by j."""
     for _ in range(reps):
         for k in range(g.shape[0]):
             g[k] = 0.0
@@ -96,18 +87,6 @@ def _transpose(ci, cj, n, counts, by_j_i, by_j_j):
 def _transposes(ci, cj, n, counts, by_j_i, by_j_j, reps):
     for _ in range(reps):
         _transpose(ci, cj, n, counts, by_j_i, by_j_j)
-
-
-@numba.njit(cache=False)
-def _backward_transposed(by_j_i, by_j_j, inverse, p, g, reps):
-    for _ in range(reps):
-        for k in range(g.shape[0]):
-            g[k] = 0.0
-        for c in range(by_j_j.shape[0] - 1, -1, -1):
-            j = by_j_j[c]
-            a = inverse[j]
-            v = p[j] + g[j]
-            g[by_j_i[c]] += complex(v.real * a, v.imag * a)
 
 
 @numba.njit(cache=False)
@@ -160,16 +139,15 @@ def main() -> None:
     _transpose(ci, cj, n, counts, by_j_i, by_j_j)
     g_walk, g_transposed = np.zeros(n, np.complex128), np.zeros(n, np.complex128)
     _backward_walk(ci, cj, inverse, r, g_walk, 1)
-    _backward_transposed(by_j_i, by_j_j, inverse, r, g_transposed, 1)
+    _backward_walk(by_j_i, by_j_j, inverse, r, g_transposed, 1)
     same = np.array_equal(g_walk.view(np.int64), g_transposed.view(np.int64))
     reps = max(20, int(5e6 / m))
     cases = {
-        "forward sweep, as the solver": lambda k: _forward(ci, cj, inverse, r, h, k),
-        "forward, no chain (sum read from another array)": lambda k: _forward_no_chain(ci, cj, inverse, r, h, other, k),
-        "forward, contacts shuffled": lambda k: _forward(si, sj, inverse, r, h, k),
+        "forward sweep, as the solver": lambda k: _forward(ci, cj, inverse, r, h, h, k),
+        "forward, no chain (sum read from another array)": lambda k: _forward(ci, cj, inverse, r, h, other, k),
+        "forward, contacts shuffled": lambda k: _forward(si, sj, inverse, r, h, h, k),
         "backward, the list walked from the end (the solver)": lambda k: _backward_walk(ci, cj, inverse, r, g_walk, k),
-        "backward, over a transposed copy (before)": lambda k: _backward_transposed(by_j_i, by_j_j, inverse, r,
-                                                                                    g_transposed, k),
+        "backward, over a transposed copy (before)": lambda k: _backward_walk(by_j_i, by_j_j, inverse, r, g_transposed, k),
         "the transpose itself (before; once per step)": lambda k: _transposes(ci, cj, n, counts, by_j_i, by_j_j, k),
     }
     w = np.empty_like(warm)

@@ -11,7 +11,7 @@ from hypothesis import given
 import reference
 from polyshear import box, dynamics
 from polyshear.dynamics import Integrator, State
-from polyshear.solve import gauss_seidel, solve_system, two_level
+from polyshear.solve import solve_system, two_level
 from polyshear.spec import PRECONDITIONERS, SimulationSpec
 
 BOX = 64.0  # 8 blocks per side: the smallest box where the two-level preconditioner is used
