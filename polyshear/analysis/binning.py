@@ -14,12 +14,17 @@ the expensive one runs over long arrays rather than over one row of cells at a t
    0 < r < r_max), the θ bin of both directions from a polynomial arctangent (flagged
    when within ``ANGLE_GUARD`` of an edge), both Cartesian bins, v·r̂ of both directions
    and sin 2θ;
-3. adds, over the accepted candidates only; a flagged pair's θ bin is first settled by
-   the exact test against the edge table (which side of the edge d lies on).
+3. adds, over the accepted candidates only, the polar grid's and the Cartesian grids' in
+   loops of their own; a flagged pair's θ bin is first settled by the exact test against
+   the edge table (which side of the edge d lies on). As one loop over both, the adds kept
+   too many arrays live for the registers and ran 1.2-1.9x slower; indices are unsigned
+   (no negative-index wrap) and a disk of one class skips its class loop
+   (docs/performance.md, "Analysis: what one frame costs").
 
 The order of the adds into every accumulator entry is the pair order of a row-by-row
 traversal (a ascending, rows, images, k ascending), and every value is computed by the
-same expressions, so the sums are those of a single pass over the pairs.
+same expressions, so the sums are those of a single pass over the pairs (the polar and the
+Cartesian grids are separate arrays, so their loops' order between them does not matter).
 """
 
 from __future__ import annotations
@@ -172,6 +177,7 @@ def bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative, 
     sc1 = np.empty(n, dtype=np.int64)
     sxy = np.zeros(n, dtype=np.bool_)
     first_polar = np.full(n, -1, dtype=np.int64)
+    one_xy = np.full(n, -1, dtype=np.int64)  # the Cartesian offset of a disk with one class, which has a grid
     n_q = class_idx.shape[0]
     q_polar = np.empty(n_q, dtype=np.int64)
     q_xy = np.empty(n_q, dtype=np.int64)
@@ -188,12 +194,15 @@ def bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative, 
             first_polar[k] = q_polar[class_ptr[o]]
             # class_idx is sorted per disk: its first class says whether it has a Cartesian grid
             sxy[k] = class_idx[class_ptr[o]] < n_xy_classes
+            if class_ptr[o + 1] - class_ptr[o] == 1:
+                one_xy[k] = q_xy[class_ptr[o]]
     cap = BUFFER
     g_dx = np.empty(cap)
     g_dy = np.empty(cap)
     g_k = np.empty(cap, dtype=np.int64)
     g = np.empty((7, cap), dtype=np.int64)  # bins, offsets, kept candidates, near-edge flags
     gv = np.empty((5, cap))  # v·r̂ both ways, sin 2θ, the candidate's displacement
+    g_vx, g_vy = gv[3], gv[4]
     cs = box_length / nc
     inv_nc = 1.0 / nc
     rv2 = rmax2 = r_max * r_max
@@ -231,24 +240,25 @@ def bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative, 
                 while k0 < k1:  # copied in pieces that fit; a full buffer is binned, in order
                     take = min(k1 - k0, cap - cnt)
                     for c in range(take):
-                        k = k0 + c
-                        g_dx[cnt + c] = sx[k] + ox
-                        g_dy[cnt + c] = sy[k] + oy
-                        g_k[cnt + c] = k
-                        gv[3, cnt + c] = svx[k]
-                        gv[4, cnt + c] = svy[k]
+                        k = np.uint64(k0 + c)
+                        slot = np.uint64(cnt + c)
+                        g_dx[slot] = sx[k] + ox
+                        g_dy[slot] = sy[k] + oy
+                        g_k[slot] = k0 + c
+                        g_vx[slot] = svx[k]
+                        g_vy[slot] = svy[k]
                     cnt += take
                     k0 += take
                     if cnt == cap:
-                        _flush(a, cnt, g_dx, g_dy, g_k, g, gv, svx, svy, sc0, sc1, sxy, first_polar, q_polar,
+                        _flush(a, cnt, g_dx, g_dy, g_k, g, gv, svx, svy, sc0, sc1, sxy, one_xy, first_polar, q_polar,
                                q_xy, relative, with_polar, n_theta, edge_cos, edge_sin, polar, xy, par)
                         cnt = 0
-        _flush(a, cnt, g_dx, g_dy, g_k, g, gv, svx, svy, sc0, sc1, sxy, first_polar, q_polar,
+        _flush(a, cnt, g_dx, g_dy, g_k, g, gv, svx, svy, sc0, sc1, sxy, one_xy, first_polar, q_polar,
                q_xy, relative, with_polar, n_theta, edge_cos, edge_sin, polar, xy, par)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _flush(a, cnt, g_dx, g_dy, g_k, g, gv, svx, svy, sc0, sc1, sxy, first_polar, q_polar, q_xy,
+def _flush(a, cnt, g_dx, g_dy, g_k, g, gv, svx, svy, sc0, sc1, sxy, one_xy, first_polar, q_polar, q_xy,
            relative, with_polar, n_theta, edge_cos, edge_sin, polar, xy, par):
     """Loops 2 and 3 of the module docstring over the ``cnt`` buffered candidates of disk a."""
     g_ir, g_pf, g_pb, g_cf, g_cb, keep, g_near = g[0], g[1], g[2], g[3], g[4], g[5], g[6]
@@ -265,48 +275,79 @@ def _flush(a, cnt, g_dx, g_dy, g_k, g, gv, svx, svy, sc0, sc1, sxy, first_polar,
     for c in range(cnt):
         keep[n_keep] = c
         n_keep += np.int64(g_ir[c] >= 0)
-    a0, a1 = sc0[a], sc1[a]
-    a_first = first_polar[a]
-    a_xy = sxy[a]
+    # the polar and the Cartesian adds in loops of their own (each accumulator still gets its
+    # terms in pair order): one loop over both kept too many arrays live for the registers
+    if with_polar:
+        _polar_adds(n_keep, keep, g_k, g_ir, g_pf, g_pb, g_near, g_dx, g_dy, g_vf, g_vb, g_s2, first_polar[a],
+                    sc0[a], sc1[a], first_polar, sc0, sc1, q_polar, n_theta, inv_dth, edge_cos, edge_sin, polar)
+    _xy_adds(n_keep, keep, g_k, g_cf, g_cb, svx, svy, svx[a], svy[a], relative, sxy[a], one_xy[a], sc0[a], sc1[a],
+             sxy, one_xy, sc0, sc1, q_xy, xy)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _polar_adds(n_keep, keep, g_k, g_ir, g_pf, g_pb, g_near, g_dx, g_dy, g_vf, g_vb, g_s2, a_first, a0, a1,
+                first_polar, sc0, sc1, q_polar, n_theta, inv_dth, edge_cos, edge_sin, polar):
+    """The polar grid's adds of the kept candidates: a → k then k → a, pair by pair
+    (unsigned indices: no negative-index wrap to compute)."""
+    half = n_theta // 2
     even = n_theta % 2 == 0
     for h in range(n_keep):
-        c = keep[h]
-        k = g_k[c]
-        s2 = g_s2[c] if with_polar else 0.0
-        pf = g_pf[c] if with_polar else 0
-        pb = g_pb[c] if with_polar else 0
-        if with_polar and g_near[c]:  # within the guard of an edge: the exact test
+        c = np.uint64(keep[h])
+        pf = g_pf[c]
+        pb = g_pb[c]
+        if g_near[c]:  # within the guard of an edge: the exact test
             it = _near_edge_bin(g_dx[c], g_dy[c], inv_dth, n_theta, edge_cos, edge_sin)
             pf = (g_ir[c] * n_theta + it) * 3
-            pb = (g_ir[c] * n_theta + (it + n_theta // 2 if it < n_theta // 2 else it - n_theta // 2)) * 3
-        if not even and with_polar:
-            it_back = _angle_bin_exact(-g_dx[c], -g_dy[c], n_theta, edge_cos, edge_sin)
-            pb = (g_ir[c] * n_theta + it_back) * 3
-        cell = g_cf[c]
-        if a_first >= 0:  # a is the reference, k the neighbour at +d
-            if with_polar:
-                _add3(polar, a_first + pf, g_vf[c], s2)
-                for q in range(a0 + 1, a1):
-                    _add3(polar, q_polar[q] + pf, g_vf[c], s2)
-            if a_xy and cell >= 0:
-                vx = svx[k] - vxi if relative else svx[k]
-                vy = svy[k] - vyi if relative else svy[k]
-                for q in range(a0, a1):
-                    if q_xy[q] >= 0:
-                        _add3(xy, q_xy[q] + cell, vx, vy)
+            pb = (g_ir[c] * n_theta + (it + half if it < half else it - half)) * 3
+        if not even:
+            pb = (g_ir[c] * n_theta + _angle_bin_exact(-g_dx[c], -g_dy[c], n_theta, edge_cos, edge_sin)) * 3
+        s2 = g_s2[c]
+        if a_first >= 0:
+            v = g_vf[c]
+            _add3(polar, a_first + pf, v, s2)
+            for q in range(a0 + 1, a1):
+                _add3(polar, q_polar[np.uint64(q)] + pf, v, s2)
+        k = np.uint64(g_k[c])
         b_first = first_polar[k]
-        if b_first >= 0:  # k is the reference, a the neighbour at −d
-            if with_polar:
-                _add3(polar, b_first + pb, g_vb[c], s2)
-                for q in range(sc0[k] + 1, sc1[k]):
-                    _add3(polar, q_polar[q] + pb, g_vb[c], s2)
-            if sxy[k] and cell >= 0:
-                vx = vxi - svx[k] if relative else vxi
-                vy = vyi - svy[k] if relative else vyi
-                back = g_cb[c]
+        if b_first >= 0:
+            v = g_vb[c]
+            _add3(polar, b_first + pb, v, s2)
+            for q in range(sc0[k] + 1, sc1[k]):
+                _add3(polar, q_polar[np.uint64(q)] + pb, v, s2)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _xy_adds(n_keep, keep, g_k, g_cf, g_cb, svx, svy, vxi, vyi, relative, a_xy, a_one, a0, a1, sxy, one_xy, sc0,
+             sc1, q_xy, xy):
+    """The Cartesian grids' adds of the kept candidates: a → k then k → a, pair by pair."""
+    for h in range(n_keep):
+        c = np.uint64(keep[h])
+        cell = g_cf[c]
+        if cell < 0:
+            continue
+        k = np.uint64(g_k[c])
+        if a_xy:  # a is the reference, k the neighbour at +d
+            vx = svx[k] - vxi if relative else svx[k]
+            vy = svy[k] - vyi if relative else svy[k]
+            if a_one >= 0:  # one class (the common case): no loop
+                _add3(xy, a_one + cell, vx, vy)
+            else:
+                for q in range(a0, a1):
+                    o = q_xy[np.uint64(q)]
+                    if o >= 0:
+                        _add3(xy, o + cell, vx, vy)
+        if sxy[k]:  # k is the reference, a the neighbour at −d
+            vx = vxi - svx[k] if relative else vxi
+            vy = vyi - svy[k] if relative else vyi
+            back = g_cb[c]
+            b_one = one_xy[k]
+            if b_one >= 0:
+                _add3(xy, b_one + back, vx, vy)
+            else:
                 for q in range(sc0[k], sc1[k]):
-                    if q_xy[q] >= 0:
-                        _add3(xy, q_xy[q] + back, vx, vy)
+                    o = q_xy[np.uint64(q)]
+                    if o >= 0:
+                        _add3(xy, o + back, vx, vy)
 
 
 @numba.njit(cache=True, nogil=True)
