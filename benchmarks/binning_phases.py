@@ -1,0 +1,108 @@
+"""Where the pair binning's time goes: its loops cut off one after another, and its adds moved.
+
+Variants of `polyshear.analysis.binning` are made from its source (written to a temporary
+folder, compiled without Numba's cache) and timed on `bench_analysis.py`'s frame (N = 2500,
+α = 10, r_max 40) against the package's kernel, rounds interleaved, CPU time, medians:
+
+- **gather only**: each buffer of candidates returns before the geometry;
+- **+ geometry**: returns before the list of kept candidates;
+- **+ kept list**: returns before the adds;
+- **adds into L1**: every add lands in the first 32 KB of its accumulator (the same
+  instructions, accumulators that stay in L1: how much the adds' cache misses cost);
+- **one store per add**: each add is a single store (no read-modify-write chain).
+
+The last two give wrong sums, on purpose; the others bin nothing. Two jobs:
+``cartesian`` (every disk a reference, one 80 × 80 grid over ±40, no polar grid: freud's
+job) and ``classes`` (`analyze`'s 10 radius bins + 2 ranges, the default grids).
+
+    python benchmarks/binning_phases.py [--rounds 7]
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import bench_analysis  # noqa: E402
+
+from polyshear.analysis import binning, fields  # noqa: E402
+
+ADD = '''    u = np.uint64(base)
+    acc[u] += 1.0
+    acc[u + np.uint64(1)] += a
+    acc[u + np.uint64(2)] += b'''
+CUTS = {  # variant: (text to find, text to put in its place)
+    "gather only": ("    g_ir, g_pf, g_pb, g_cf, g_cb, keep, g_near = g[0]",
+                    "    if cnt >= 0:\n        return\n    g_ir, g_pf, g_pb, g_cf, g_cb, keep, g_near = g[0]"),
+    "+ geometry": ("    n_keep = 0\n", "    if cnt >= 0:\n        return\n    n_keep = 0\n"),
+    "+ kept list": ("    if with_polar:\n        _polar_adds(", "    if cnt >= 0:\n        return\n    if with_polar:\n        _polar_adds("),
+    "adds into L1": (ADD, ADD.replace("u = np.uint64(base)", "u = np.uint64(base) & np.uint64(4095)")),
+    "one store per add": (ADD, "    acc[np.uint64(base) + np.uint64(1)] = a"),
+}
+
+
+def variant(name: str, folder: Path):
+    """The binning module with one cut or change, imported from ``folder``."""
+    old, new = CUTS[name]
+    source = Path(binning.__file__).read_text()
+    if source.count(old) != 1:
+        raise SystemExit(f"binning.py changed: the cut for {name!r} no longer matches once")
+    path = folder / f"binning_{len(list(folder.iterdir()))}.py"
+    path.write_text(source.replace(old, new).replace("cache=True", "cache=False"))
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=7)
+    args = parser.parse_args()
+    pos, disp, radius, L = bench_analysis.paper_frame()
+    shift = 0.37 * L
+    edges = np.geomspace(radius.min(), radius.max(), 11)
+    jobs = {
+        "cartesian": (fields.reference_classes(radius, [(0.0, radius.max())]),
+                      fields.FieldGrid(r_max=bench_analysis.R_MAX, xy_extent=bench_analysis.R_MAX, n_xy=80,
+                                       polar=False)),
+        "classes": (fields.reference_classes(radius, [(0.80, 0.84), (2.0, 2.8)], edges), fields.FieldGrid()),
+    }
+    package = binning.bin_pairs_frames
+    with tempfile.TemporaryDirectory() as tmp:
+        kernels = {"the package": package} | {name: variant(name, Path(tmp)).bin_pairs_frames for name in CUTS}
+        for job, (classes, grid) in jobs.items():
+            def run(kernel):
+                binning.bin_pairs_frames = kernel  # fields.bin_pairs looks it up at call time
+                try:
+                    fields.bin_pairs(pos, disp, L, [shift], classes, grid)
+                finally:
+                    binning.bin_pairs_frames = package
+            for kernel in kernels.values():
+                run(kernel)  # compile
+            times = {name: [] for name in kernels}
+            for k in range(args.rounds):
+                for name in (list(kernels) if k % 2 == 0 else reversed(list(kernels))):
+                    start = time.thread_time()
+                    run(kernels[name])
+                    times[name].append(time.thread_time() - start)
+            base = np.array(times["the package"])
+            print(f"\n{job}: one frame, N = {len(radius)}, {args.rounds} interleaved rounds, CPU time, medians\n")
+            print("| kernel | ms | share of the package's time (range) |")
+            print("|---|---|---|")
+            for name, t in times.items():
+                share = np.array(t) / base
+                print(f"| {name} | {statistics.median(t) * 1e3:.1f} | {np.median(share):.2f} "
+                      f"({share.min():.2f}-{share.max():.2f}) |")
+
+
+if __name__ == "__main__":
+    main()
