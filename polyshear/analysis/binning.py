@@ -280,8 +280,8 @@ def _flush(a, cnt, g_dx, g_dy, g_k, g, gv, svx, svy, sc0, sc1, sxy, one_xy, firs
     if with_polar:
         _polar_adds(n_keep, keep, g_k, g_ir, g_pf, g_pb, g_near, g_dx, g_dy, g_vf, g_vb, g_s2, first_polar[a],
                     sc0[a], sc1[a], first_polar, sc0, sc1, q_polar, n_theta, inv_dth, edge_cos, edge_sin, polar)
-    _xy_adds(n_keep, keep, g_k, g_cf, g_cb, svx, svy, svx[a], svy[a], relative, sxy[a], one_xy[a], sc0[a], sc1[a],
-             sxy, one_xy, sc0, sc1, q_xy, xy)
+    _xy_adds(n_keep, keep, g_k, g_cf, g_cb, svx, svy, vxi, vyi, relative, sxy[a], one_xy[a], sc0[a], sc1[a], sxy,
+             one_xy, sc0, sc1, q_xy, xy)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
