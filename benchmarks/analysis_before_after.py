@@ -11,6 +11,7 @@ so a changing machine load hits both alike) and times, in CPU seconds of that pr
 - the like-for-like Cartesian job of `bench_analysis.py` (every disk a reference, one
   80 × 80 grid over ±40, no polar grid) on the same windows, and freud's AABBQuery with
   three weighted histogram2d doing that job (once per round, in the new tree's process);
+- D²_min (`d2min.d2min_frame`, the default neighbour factor) on the same windows;
 - the whole `accumulate` (every analysis, one dask thread) over the trajectory, per window.
 
 Prints the medians of the per-round ratios old / new as a Markdown table. The trajectory
@@ -52,8 +53,10 @@ edges = pipeline.default_radius_edges(radius, 10)
 paper = fields.reference_classes(radius, pipeline.default_ranges(radius, "exponential"), edges)
 everyone = fields.reference_classes(radius, [(0.0, radius.max())])
 cart = fields.FieldGrid(r_max=40, xy_extent=40, n_xy=80, polar=False)
+from polyshear.analysis import d2min
 jobs = {"binning": lambda: fields.bin_pairs(pos, na, L, off, paper, fields.FieldGrid()),
-        "cartesian": lambda: fields.bin_pairs(pos, na, L, off, everyone, cart)}
+        "cartesian": lambda: fields.bin_pairs(pos, na, L, off, everyone, cart),
+        "d2min": lambda: [d2min.d2min_frame(pos[w], na[w], radius, L, float(off[w])) for w in range(n_win)]}
 out = {}
 for name, fn in jobs.items():
     fn()  # compilation or cache load
@@ -111,7 +114,7 @@ def main():
           f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores, trajectory {args.traj.name}\n")
     print("| job | before ms | after ms | before / after (median of rounds) | range |")
     print("|---|---|---|---|---|")
-    for job in ("binning", "cartesian", "accumulate"):
+    for job in ("binning", "cartesian", "d2min", "accumulate"):
         old = [r["old"][job] for r in rounds]
         new = [r["new"][job] for r in rounds]
         ratio = [o / n for o, n in zip(old, new)]

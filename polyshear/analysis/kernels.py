@@ -20,8 +20,8 @@ index; a row reached across the top (bottom) boundary holds images shifted by +s
 so its x range is taken around x_i ∓ s. Every visited cell carries its own image vector,
 so the separation is computed exactly, never folded; with rv ≤ L/2 at most one image of
 each j lies within rv (every lattice vector of the sheared box is at least L long), so no
-pair is counted twice. One extra cell of margin on every side guards the cell
-assignment against rounding.
+pair is counted twice. The binning adds one extra cell of margin on every side against
+the rounding of the cell assignment; D²_min widens its bounds by 1e-9 L instead.
 """
 
 from __future__ import annotations
@@ -82,18 +82,25 @@ def d2min_frame(pos, disp, radius, box_length, shift, factor, nc, out, n_neigh):
     cap = NEIGHBOUR_CAP
     nb = np.empty(cap, dtype=np.int64)
     d0 = np.empty((cap, 2))
+    # the rows and columns of cells that can hold a neighbour, widened by ``slack`` for the
+    # rounding of the cell assignment: no cell margin, the circle's chord per row
+    # (docs/performance.md, "D²_min's cells"); the cells kept are visited in the same order
+    slack = 1e-9 * box_length
     for i in range(n):
         xi, yi = pos[i, 0], pos[i, 1]
         rv = factor * (radius[i] + r_big)
         cnt = 0
-        row_lo = int(math.floor((yi - rv) / cs)) - 1
-        row_hi = int(math.floor((yi + rv) / cs)) + 1
+        row_lo = int(math.floor((yi - rv - slack) / cs))
+        row_hi = int(math.floor((yi + rv + slack) / cs))
         for ry_u in range(row_lo, row_hi + 1):
             cross = floor_div(ry_u, inv_nc)
             ry = ry_u - cross * nc
             xs = xi - cross * shift
-            col_lo = int(math.floor((xs - rv) / cs)) - 1
-            col_hi = int(math.floor((xs + rv) / cs)) + 1
+            band_lo = ry_u * cs - yi  # the row's y band relative to disk i
+            dymin = max(max(band_lo, -(band_lo + cs)) - slack, 0.0)  # never above a disk's |dy| there
+            half = math.sqrt(max(rv * rv - dymin * dymin, 0.0)) + slack
+            col_lo = int(math.floor((xs - half) / cs))
+            col_hi = int(math.floor((xs + half) / cs))
             for rx_u in range(col_lo, col_hi + 1):
                 m = floor_div(rx_u, inv_nc)
                 cell = ry * nc + (rx_u - m * nc)
