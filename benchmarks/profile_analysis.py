@@ -5,7 +5,8 @@
 Times (CPU time of this thread, medians of ``--repeat``) every part of `accumulate`'s work
 for one window of a real N = 2500 trajectory (default: a short mean-field run made with
 ``python -m polyshear simulate`` if the file is missing), then the whole `accumulate`
-(one dask thread) per window; what the parts leave over is Python and dask overhead.
+(one dask thread) per window, read lazily from the file and again from frames already in
+memory; what the parts leave over is Python and dask overhead.
 
 The floors come from the work each part must do, at rates measured in the same run:
 
@@ -160,6 +161,14 @@ def main():
     t = time.process_time()
     acc = pipeline.accumulate(short, opts, num_workers=1)
     t_all = (time.process_time() - t) / acc["n_windows"]
+    # the same from frames already in memory: what the whole spends beyond reading
+    in_memory = short.load()
+    pipeline.accumulate(in_memory.isel(frame=slice(0, 3)), opts, num_workers=1)  # its kernels' signatures
+    t = time.process_time()
+    pipeline.accumulate(in_memory, opts, num_workers=1)
+    t_memory = (time.process_time() - t) / acc["n_windows"]
+    tasks = len(pipeline.plan_chunks(acc["n_windows"], opts.n_blocks,
+                                     pipeline.windows_per_task(opts.chunk_windows, n)))
 
     # floors: bytes / bandwidth, flops / flop rate, adds at the scatter rate
     frame_bytes = n * 2 * (8 + 8)
@@ -198,7 +207,9 @@ def main():
     row("per-size msd (squares, bincount)", t_msd, fl_msd, f"{n} disks")
     parts = t_read + t_unwrap + t_bin + t_d2 + t_msd
     row("whole accumulate per window (1 dask thread)", t_all, fl_read + fl_unwrap + fl_bin + fl_d2 + fl_msd,
-        f"parts above sum to {parts * 1e6:.0f}")
+        f"parts above sum to {parts * 1e6:.0f}; {acc['n_windows']} windows in {tasks} tasks")
+    row("  the same from frames in memory (no reading)", t_memory, fl_unwrap + fl_bin + fl_d2 + fl_msd,
+        f"parts above less reading: {(parts - t_read) * 1e6:.0f}")
     print(f"One analysed window, N = {n}, L = {L:.1f}, {args.traj.name}; CPU time of one thread, medians of "
           f"{args.repeat}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores.")
     print(f"Machine, this run: copy bandwidth {bandwidth / 1e9:.1f} GB/s, multiply-add loop {flop_rate / 1e9:.1f} "
