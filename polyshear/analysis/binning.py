@@ -16,10 +16,9 @@ the expensive one runs over long arrays rather than over one row of cells at a t
    and sin 2θ;
 3. adds, over the accepted candidates only, the polar grid's and the Cartesian grids' in
    loops of their own; a flagged pair's θ bin is first settled by the exact test against
-   the edge table (which side of the edge d lies on). As one loop over both, the adds kept
-   too many arrays live for the registers and ran 1.2-1.9x slower; indices are unsigned
-   (no negative-index wrap) and a disk of one class skips its class loop
-   (docs/performance.md, "Analysis: what one frame costs").
+   the edge table (which side of the edge d lies on). One loop over both kept too many
+   arrays live for the registers; indices are unsigned (no negative-index wrap) and a disk
+   of one class skips its class loop (docs/performance.md, "The adds in loops of their own").
 
 The order of the adds into every accumulator entry is the pair order of a row-by-row
 traversal (a ascending, rows, images, k ascending), and every value is computed by the

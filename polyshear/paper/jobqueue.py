@@ -69,7 +69,7 @@ def cluster_class(kind: str):
     except ImportError:
         raise InputError("--cluster needs dask-jobqueue: pip install 'polyshear[cluster]'") from None
     finally:
-        if main and handler is not None:
+        if handler is not None:  # None off the main thread, where signals cannot be set
             signal.signal(signal.SIGINT, handler)
     return cls
 
