@@ -1,6 +1,7 @@
 """Where one analysed frame's time goes, part by part, beside the floor of each part.
 
     python benchmarks/profile_analysis.py [--traj RUN.nc] [--windows 8] [--repeat 5]
+    python benchmarks/profile_analysis.py --task-windows 50 [--long-traj RUN.nc] [--rounds 5]
 
 Times (CPU time of this thread, medians of ``--repeat``) every part of `accumulate`'s work
 for one window of a real N = 2500 trajectory (default: a short mean-field run made with
@@ -19,12 +20,18 @@ A part's floor is the larger of its bytes over the bandwidth and its flops over 
 rate (for the binning: or its adds at the scatter rate; for reading: or inflating the
 frame's zlib-1 bytes): a lower bound, not a target.
 Prints a Markdown table.
+
+``--task-windows W`` instead compares, at the task size of a paper-scale ``analyze`` (W = 50
+windows per dask task), the work of one task with its parts, interleaved round by round
+(CPU ms per window, medians): the task function on W windows held in memory, the pair
+binning and D²_min of the same windows, and `accumulate` over 4W windows read lazily from
+the file in tasks of W (one dask thread). The trajectory (default: a mean-field run to strain
+1.5, 261 frames, made if missing) must hold 4W + 1 frames.
 """
 
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import subprocess
 import sys
@@ -88,12 +95,68 @@ def machine_rates(repeat):
     return bandwidth, flops, t / idx.size
 
 
-def ensure_trajectory(path: Path) -> Path:
+def ensure_trajectory(path: Path, strain: float = 0.7) -> Path:
     if not path.exists():
         path.parent.mkdir(parents=True, exist_ok=True)
-        subprocess.run([sys.executable, "-m", "polyshear", "simulate", "--dissipation", "mean-field", "--strain", "0.7",
+        subprocess.run([sys.executable, "-m", "polyshear", "simulate", "--dissipation", "mean-field", "--strain", str(strain),
                         "--out", str(path), "--seed", "3", "--no-progress"], check=True)
     return path
+
+
+def task_table(path: Path, w: int, rounds: int) -> None:
+    """``--task-windows``: one paper-sized task against its parts (module docstring)."""
+    ds = open_trajectory(path, chunks={"frame": w})
+    if ds.sizes["frame"] < 4 * w + 1:
+        raise SystemExit(f"{path} holds {ds.sizes['frame']} frames; --task-windows {w} needs {4 * w + 1}")
+    L = float(ds.attrs["box_length"])
+    radius = ds["radius"].values
+    opts = pipeline.AnalysisOptions(chunk_windows=w, n_blocks=1)
+    edges = pipeline.default_radius_edges(radius, 10)
+    classes = fields.reference_classes(radius, pipeline.default_ranges(radius, "exponential"), edges)
+    bin_of = np.searchsorted(edges, radius, side="right") - 1
+    bin_of[(bin_of < 0) | (bin_of >= edges.size - 1)] = -1
+    sl = slice(w, 2 * w + 1)  # a task away from the start
+    pos, img, off = ds["position"][sl].values, ds["image"][sl].values, ds["le_offset"][sl].values
+    strain = ds["strain"].values[sl]
+    starts, ends = np.arange(w), np.arange(1, w + 1)
+    u = box.unwrap(pos, img, L, off)
+    na = nonaffine.nonaffine_from_unwrapped(u[starts], u[ends], strain[ends] - strain[starts])
+    p0, s0 = np.ascontiguousarray(pos[:-1]), np.ascontiguousarray(off[:-1])
+    four = ds.isel(frame=slice(0, 4 * w + 1))
+
+    def task():
+        pipeline._chunk_sums(pos, img, off, strain, starts, ends, radius, bin_of, edges.size - 1, L, classes,
+                             opts.grid, opts.affine_y, opts.relative, opts.d2min_factor)
+
+    def binning():
+        fields.bin_pairs(p0, na, L, s0, classes, opts.grid)
+
+    def d2():
+        for k in range(w):
+            d2min_mod.d2min_frame(p0[k], na[k], radius, L, float(s0[k]))
+
+    def whole():
+        pipeline.accumulate(four, opts, num_workers=1)
+
+    jobs = [("one task's function, frames in memory", task, w, T), ("  pair binning of its windows", binning, w, T),
+            ("  D2min of its windows", d2, w, T),
+            (f"accumulate from the file, 4 tasks of {w} (process CPU)", whole, 4 * w, time.process_time)]
+    for _, fn, _, _ in jobs:
+        fn()  # compiled and warm
+    times = {name: [] for name, *_ in jobs}
+    for r in range(rounds):
+        for name, fn, per, clock in jobs[r % len(jobs):] + jobs[:r % len(jobs)]:
+            t = clock()
+            fn()
+            times[name].append((clock() - t) / per * 1e3)
+    print(f"Paper-sized tasks: {w} windows per task, N = {radius.size}, {path.name}; CPU ms per window, medians of "
+          f"{rounds} interleaved rounds; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores.\n")
+    print("| job | ms per window | range | / task function |")
+    print("|---|---|---|---|")
+    ref = float(np.median(times[jobs[0][0]]))
+    for name, v in times.items():
+        m = float(np.median(v))
+        print(f"| {name} | {m:.1f} | {min(v):.1f}-{max(v):.1f} | {m / ref:.2f} |")
 
 
 def main():
@@ -101,8 +164,13 @@ def main():
     p.add_argument("--traj", type=Path, default=Path("/tmp/polyshear-ab/mf2500.nc"))
     p.add_argument("--windows", type=int, default=8)
     p.add_argument("--repeat", type=int, default=5)
+    p.add_argument("--task-windows", type=int, default=0, help="compare one task of this many windows with its parts")
+    p.add_argument("--long-traj", type=Path, default=Path("/tmp/polyshear-ab/mf2500-long.nc"))
+    p.add_argument("--rounds", type=int, default=5)
     args = p.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+    if args.task_windows:
+        return task_table(ensure_trajectory(args.long_traj, strain=1.5), args.task_windows, args.rounds)
     ds = open_trajectory(ensure_trajectory(args.traj), chunks={"frame": 50})
     W = args.windows
     L = float(ds.attrs["box_length"])

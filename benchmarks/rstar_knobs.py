@@ -13,7 +13,6 @@ and printed as a Markdown table; a last block does the same at 40 bins.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 from pathlib import Path
 
 import numpy as np

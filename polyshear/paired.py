@@ -38,6 +38,7 @@ from polyshear.version import __version__
 from polyshear.analysis import fits, pipeline
 from polyshear.dynamics import Integrator, State, UnstableError
 from polyshear.errors import InputError
+from polyshear.stats import block_jackknife
 from polyshear.trajectory import spec_of
 
 # settings that would change the disks or the box rather than how they are moved
@@ -178,7 +179,7 @@ def _compare(specs, variants, accs, results, opts, frames, seconds, iterations, 
 
     def paired(stat, key, name):
         a, b = accs[name]["sums"][key], ref_acc["sums"][key]
-        return pipeline.jackknife(lambda t: stat(t[0], t[1]), np.stack([a.sum(0), b.sum(0)]), np.stack([a, b], 1))
+        return block_jackknife(lambda t: stat(t[0], t[1]), np.stack([a.sum(0), b.sum(0)]), np.stack([a, b], 1))
 
     rows = {k: [] for k in ("msd", "msd_error", "a2_far", "a2_far_error", "msd_change", "msd_change_error", "a2_far_change",
                             "a2_far_change_error")}

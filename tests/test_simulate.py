@@ -1,7 +1,6 @@
 """The run loop: schedule, the written file, and exact resume after SIGKILL at many moments."""
 
 import json
-import os
 import signal
 import subprocess
 import sys

@@ -42,7 +42,6 @@ def test_fraction_above_1p7_at_alpha10_is_about_nine_percent():
 @given(alpha=st.floats(1.0, 30.0), n=st.integers(2, 500), seed=st.integers(0, 2**32 - 1))
 def test_samples_have_unit_mean_and_stay_in_support(alpha, n, seed):
     r = sizes.sample(n, "exponential", alpha, np.random.default_rng(seed))
-    m = sizes.moments("exponential", alpha)
     assert r.mean() == pytest.approx(1.0, rel=1e-12)
     # rescaling to unit mean moves the support by the sample's mean error only
     assert r.max() / r.min() <= alpha * (1 + 1e-9)

@@ -9,7 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from polyshear import stats
-from polyshear.analysis import fits, pipeline
+from polyshear.analysis import fits
 
 
 @st.composite
@@ -55,9 +55,6 @@ def test_leave_one_run_out_error_matches_a_brute_force_reference(groups):
 def test_block_jackknife_matches_the_same_reference(groups):
     _, err = stats.block_jackknife(ratio, groups.sum(0), groups)
     np.testing.assert_allclose(err, brute_jackknife(groups), rtol=1e-9, atol=1e-9)
-    # the pipeline's own copy (what `analyze` uses today) agrees
-    _, err_pipe = pipeline.jackknife(ratio, groups.sum(0), groups)
-    np.testing.assert_allclose(err_pipe, err, rtol=1e-12, atol=1e-12)
 
 
 @st.composite
@@ -75,9 +72,8 @@ def test_the_jackknife_of_a_mean_is_its_textbook_standard_error(blocks):
     # with no factor √(B/(B−1)) times too big — both fail here
     means = blocks[:, 1] / blocks[:, 0]
     want = np.std(means, ddof=1) / np.sqrt(len(means))
-    for jk in (stats.block_jackknife, pipeline.jackknife):
-        _, err = jk(ratio, blocks.sum(0), blocks)
-        assert float(err) == pytest.approx(want, rel=1e-9, abs=1e-12)
+    _, err = stats.block_jackknife(ratio, blocks.sum(0), blocks)
+    assert float(err) == pytest.approx(want, rel=1e-9, abs=1e-12)
 
 
 @given(groups=grouped_sums(min_groups=1, max_groups=2))

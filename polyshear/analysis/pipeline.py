@@ -27,6 +27,7 @@ import numpy as np
 import xarray as xr
 
 from polyshear import box, results, sizes
+from polyshear.stats import block_jackknife
 from polyshear.analysis import d2min as d2min_mod
 from polyshear.analysis import fields, fits, nonaffine
 from polyshear.analysis.compute import compute_tasks
@@ -285,20 +286,6 @@ def shared_radius_edges(distribution: str, alpha: float, n_bins: int) -> np.ndar
     return np.geomspace(m["r_min"] / 1.1, m["r_max"] * 1.1, int(n_bins) + 1)
 
 
-def jackknife(stat, total, blocks):
-    """(statistic of the total, jackknife standard error) for stat(sums) over leave-one-block-out sums."""
-    value = stat(total)
-    b = blocks.shape[0]
-    if b < 2:
-        return value, np.full_like(np.asarray(value, dtype=float), np.nan)
-    loo = np.stack([np.asarray(stat(total - blocks[k]), dtype=float) for k in range(b)])
-    finite = np.all(np.isfinite(loo), axis=0)
-    filled = np.where(finite, loo, 0.0)
-    err = np.sqrt((b - 1) / b * ((filled - filled.mean(axis=0)) ** 2).sum(axis=0))
-    err = np.where(finite, err, np.nan)
-    return value, err
-
-
 def results_dataset(acc: dict, options: AnalysisOptions, attrs: dict, source: str = "",
                     weights: str = "counts") -> xr.Dataset:
     """The results Dataset (``data_schema/results.json``) from `accumulate`'s block sums.
@@ -346,23 +333,23 @@ def results_dataset(acc: dict, options: AnalysisOptions, attrs: dict, source: st
     range_mean = np.array([radius[(radius >= lo) & (radius <= hi)].mean() for lo, hi in ranges])
     ref_radius = np.concatenate([range_mean, radius_mean])
 
-    msd, msd_err = jackknife(lambda t: fits.bin_means(t)[..., 0], total["msd"], blocks["msd"])
-    d2, d2_err = jackknife(lambda t: fits.bin_means(t)[..., 0], total["d2min"], blocks["d2min"])
+    msd, msd_err = block_jackknife(lambda t: fits.bin_means(t)[..., 0], total["msd"], blocks["msd"])
+    d2, d2_err = block_jackknife(lambda t: fits.bin_means(t)[..., 0], total["d2min"], blocks["d2min"])
     if weights == "counts":
         beta, beta_err, prefactor = fits.power_law_count_weighted(radius_mean, msd, disk_count)
     else:
         beta, beta_err, prefactor = fits.power_law(radius_mean, msd, msd_err)
 
-    field_mean, field_err = jackknife(lambda t: fits.bin_means(t)[..., 0], total["polar"], blocks["polar"])
+    field_mean, field_err = block_jackknife(lambda t: fits.bin_means(t)[..., 0], total["polar"], blocks["polar"])
     a2, a2_se, _ = fits.fit_a2(total["polar"])
-    _, a2_jk = jackknife(lambda t: fits.fit_a2(t)[0], total["polar"], blocks["polar"])
+    _, a2_jk = block_jackknife(lambda t: fits.fit_a2(t)[0], total["polar"], blocks["polar"])
 
     def far(t):
         return fits.far_field(fits.fit_a2(t)[0], r_c, ref_radius, options.far_offset, options.far_max)[0]
 
-    a2_far, a2_far_err = jackknife(far, total["polar"], blocks["polar"])
+    a2_far, a2_far_err = block_jackknife(far, total["polar"], blocks["polar"])
     far_bins = fits.far_field(a2, r_c, ref_radius, options.far_offset, options.far_max)[1]
-    xy_mean, xy_err = jackknife(fits.bin_means, total["xy"], blocks["xy"])
+    xy_mean, xy_err = block_jackknife(fits.bin_means, total["xy"], blocks["xy"])
 
     bin_far, bin_far_err = a2_far[n_named:], a2_far_err[n_named:]
     if weights == "counts":
@@ -381,7 +368,7 @@ def results_dataset(acc: dict, options: AnalysisOptions, attrs: dict, source: st
 
     error_note = ""
     if np.isfinite(rstar) and s["polar"].shape[0] >= 2:
-        _, rstar_err = jackknife(rstar_of, total["polar"], blocks["polar"])
+        _, rstar_err = block_jackknife(rstar_of, total["polar"], blocks["polar"])
         rstar_err = float(rstar_err)
         if not np.isfinite(rstar_err):
             error_note = "R* is missing from some leave-one-block-out samples: no jackknife error"
