@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from polyshear.analysis import fields
@@ -40,6 +40,53 @@ def test_a_dense_frame_that_overflows_the_kernels_buffer_equals_the_reference(re
     classes = fields.reference_classes(radius, [(0.5, 1.0), (0.8, 2.0)], [0.5, 1.2, 2.5])
     fast = fields.bin_pairs(pos, disp, L, [3.7], classes, grid, relative)
     slow = fields.bin_pairs_reference(pos, disp, L, 3.7, classes, grid, relative)
+    for key in fast:
+        np.testing.assert_array_equal(fast[key][..., 0], slow[key][..., 0])
+        np.testing.assert_allclose(fast[key], slow[key], rtol=1e-9, atol=1e-12)
+
+
+@st.composite
+def wrapped_frames(draw, max_disks=60):
+    """Positions in [0, L)², displacements and radii of 2 to ``max_disks`` disks.
+
+    Each disk k is moved off the drawn point by a fixed sub-1e-3 offset of its own (golden-
+    ratio steps), so that the simple values Hypothesis favours (0, 1, ...) do not put pairs
+    exactly on bin edges, where kernel and reference may break the tie differently.
+    """
+    n = draw(st.integers(2, max_disks))
+    coordinate = st.floats(0.0, L, exclude_max=True, allow_nan=False)
+    pos = np.array(draw(st.lists(st.tuples(coordinate, coordinate), min_size=n, max_size=n)))
+    k = np.arange(1, n + 1)
+    pos = (pos + 1e-3 * np.column_stack([(k * 0.6180339887498949) % 1, (k * 0.4142135623730951) % 1])) % L
+    disp = np.array(draw(st.lists(st.tuples(st.floats(-1, 1), st.floats(-1, 1)), min_size=n, max_size=n)))
+    radius = np.array(draw(st.lists(st.floats(0.5, 2.5), min_size=n, max_size=n)))
+    return pos, disp, radius
+
+
+def _clear_of_bin_edges(pos, shift, grid, gap=1e-9):
+    """True unless a pair's separation lies within ``gap`` of a bin edge (r, θ, x or y), where
+    the kernel and the reference may round to different sides (ties, not a difference)."""
+    for i in range(len(pos)):
+        d = minimum_image_array(np.delete(pos, i, axis=0) - pos[i], L, shift)
+        r = np.hypot(d[:, 0], d[:, 1])
+        near = lambda x, w: np.abs(x / w - np.round(x / w)) * w < gap  # noqa: E731
+        theta = np.arctan2(d[:, 1], d[:, 0])
+        if (np.any(r < gap) or np.any(near(r, grid.r_max / grid.n_r)) or np.any(near(theta, 2 * np.pi / grid.n_theta))
+                or np.any(near(d, 2 * grid.xy_extent / grid.n_xy)) or np.any(np.abs(r - grid.r_max) < gap)):
+            return False
+    return True
+
+
+@given(frame=wrapped_frames(), shift=st.floats(0, L, exclude_max=True), r_max=st.floats(8.5, L / 2))
+def test_a_reach_up_to_half_the_box_equals_the_reference(frame, shift, r_max):
+    # r_max = L/2 is analyze's default in a box under 80 <R>: a row's span of cells is then
+    # wider than the box, and every pair near |dx| = r_max must still be found once
+    pos, disp, radius = frame
+    grid = fields.FieldGrid(r_max=r_max, n_r=5, n_theta=12, xy_extent=6.0, n_xy=8)
+    assume(_clear_of_bin_edges(pos, shift, grid))
+    classes = fields.reference_classes(radius, [(0.0, 3.0)], [0.5, 1.5, 2.5])
+    fast = fields.bin_pairs(pos, disp, L, [shift], classes, grid)
+    slow = fields.bin_pairs_reference(pos, disp, L, shift, classes, grid)
     for key in fast:
         np.testing.assert_array_equal(fast[key][..., 0], slow[key][..., 0])
         np.testing.assert_allclose(fast[key], slow[key], rtol=1e-9, atol=1e-12)
