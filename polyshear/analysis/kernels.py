@@ -20,8 +20,9 @@ index; a row reached across the top (bottom) boundary holds images shifted by +s
 so its x range is taken around x_i ∓ s. Every visited cell carries its own image vector,
 so the separation is computed exactly, never folded; with rv ≤ L/2 at most one image of
 each j lies within rv (every lattice vector of the sheared box is at least L long), so no
-pair is counted twice. The binning adds one extra cell of margin on every side against
-the rounding of the cell assignment; D²_min widens its bounds by 1e-9 L instead.
+pair is counted twice (a row whose span is wider than the box visits some disks as two
+images, and only one of them can lie within rv). Both kernels widen the bounds of the
+cells they visit by 1e-9 L against the rounding of the cell assignment.
 """
 
 from __future__ import annotations
