@@ -226,8 +226,11 @@ def test_ctrl_c_during_start_up_is_one_line_and_status_130(tmp_path):
     import time
 
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-c", "import runpy, locale"], check=True)
-    python = time.perf_counter() - t0  # the interpreter's own start-up: no program can catch a signal there
+    subprocess.run([sys.executable, "-c", "import runpy, locale, polyshear"], check=True, cwd=tmp_path)
+    # the interpreter's start-up and the package's own import (runpy imports it before
+    # __main__ runs): no program can catch a signal there, and on a loaded machine it takes
+    # longer than the 0.2 s of margin below
+    python = time.perf_counter() - t0
     # (a later Ctrl-C may land after the run finished: the next test)
     for delay in (python + 0.2, python + 1.0):
         proc = subprocess.Popen([sys.executable, "-m", "polyshear", "simulate", *TINY, "--quiet", "--out",
