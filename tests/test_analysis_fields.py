@@ -65,14 +65,18 @@ def wrapped_frames(draw, max_disks=60):
 
 def _clear_of_bin_edges(pos, shift, grid, gap=1e-9):
     """True unless a pair's separation lies within ``gap`` of a bin edge (r, θ, x or y), where
-    the kernel and the reference may round to different sides (ties, not a difference)."""
+    the kernel and the reference may round to different sides (ties, not a difference).
+    The r edges include 0 and r_max."""
+
+    def near(x, width):
+        return np.any(np.abs(x / width - np.round(x / width)) * width < gap)
+
     for i in range(len(pos)):
         d = minimum_image_array(np.delete(pos, i, axis=0) - pos[i], L, shift)
         r = np.hypot(d[:, 0], d[:, 1])
-        near = lambda x, w: np.abs(x / w - np.round(x / w)) * w < gap  # noqa: E731
         theta = np.arctan2(d[:, 1], d[:, 0])
-        if (np.any(r < gap) or np.any(near(r, grid.r_max / grid.n_r)) or np.any(near(theta, 2 * np.pi / grid.n_theta))
-                or np.any(near(d, 2 * grid.xy_extent / grid.n_xy)) or np.any(np.abs(r - grid.r_max) < gap)):
+        if (near(r, grid.r_max / grid.n_r) or near(theta, 2 * np.pi / grid.n_theta)
+                or near(d, 2 * grid.xy_extent / grid.n_xy)):
             return False
     return True
 

@@ -33,7 +33,7 @@ import math
 import numba
 import numpy as np
 
-from polyshear.analysis.kernels import build_cells, floor_div
+from polyshear.analysis.kernels import SLACK, build_cells, floor_div, reach_columns, reach_rows
 from polyshear.errors import InputError
 
 BUFFER = 512  # candidates binned per flush: the buffers (~60 KB) stay in cache
@@ -204,35 +204,27 @@ def bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative, 
     g_vx, g_vy = gv[3], gv[4]
     cs = box_length / nc
     inv_nc = 1.0 / nc
-    rv2 = rmax2 = r_max * r_max
+    rmax2 = r_max * r_max
     inv_dr = n_r / r_max
     inv_dth = n_theta / (2.0 * math.pi)
     inv_dxy = n_xy / (2.0 * xy_extent)
     par = np.array([rmax2, inv_dr, inv_dth, xy_extent, inv_dxy, n_r, n_xy])
-    # the rows and columns of cells that can hold a pair, widened by ``slack`` for the
-    # rounding of the cell assignment (as D²_min's: no cell margin); the cells kept are
-    # visited in the same order, so the adds and their order are those of a wider scan
-    slack = 1e-9 * box_length
+    # only the cells that can hold a pair, in the same order as a wider scan, so the adds
+    # and their order are those of that scan
+    slack = SLACK * box_length
     for a in range(n):
         xi, yi = sx[a], sy[a]
-        row_lo = int(math.floor((yi - r_max - slack) / cs))
-        row_hi = int(math.floor((yi + r_max + slack) / cs))
+        row_lo, row_hi = reach_rows(yi, r_max, cs, slack)
         cnt = 0
         for ry_u in range(row_lo, row_hi + 1):
             cross = floor_div(ry_u, inv_nc)  # image count in y of this row
             ry = ry_u - cross * nc
-            # nearest |dy| between disk a and this row, to trim the x range to the circle
-            band_lo = ry_u * cs - yi
-            dymin = max(max(band_lo, -(band_lo + cs)) - slack, 0.0)  # never above a disk's |dy| there
-            if dymin * dymin > rv2:
-                continue
-            half = math.sqrt(rv2 - dymin * dymin) + slack
-            xs = xi - cross * shift
-            col_lo = int(math.floor((xs - half) / cs))
             # a span wider than the box visits some disks twice, as two images: with
             # r_max <= L/2 at most one of them lies within r_max (cutting the span to one
             # box width dropped pairs near |dx| = r_max when r_max was close to L/2)
-            col_hi = int(math.floor((xs + half) / cs))
+            col_lo, col_hi = reach_columns(ry_u, xi - cross * shift, yi, r_max, cs, slack)
+            if col_hi < col_lo:
+                continue
             oy = cross * box_length - yi
             for m in range(floor_div(col_lo, inv_nc), floor_div(col_hi, inv_nc) + 1):
                 rx_a = max(col_lo - m * nc, 0)

@@ -59,6 +59,28 @@ def floor_div(i, inv_n):
     return int(math.floor((i + 0.5) * inv_n))
 
 
+SLACK = 1e-9  # of L: the reach's cell bounds are widened by this against the cell assignment's rounding
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def reach_rows(y, rv, cs, slack):
+    """Unwrapped rows (lo, hi) of cells of side cs that a disk at height y reaches within rv."""
+    return int(math.floor((y - rv - slack) / cs)), int(math.floor((y + rv + slack) / cs))
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def reach_columns(ry_u, x, y, rv, cs, slack):
+    """Unwrapped columns (lo, hi) of row ry_u under the chord of the circle of radius rv
+    around (x, y) at the row's nearest height, widened by slack; hi < lo for a row beyond
+    rv. No cell margin: the cells left out hold no disk within rv."""
+    band_lo = ry_u * cs - y
+    dymin = max(max(band_lo, -(band_lo + cs)) - slack, 0.0)  # never above a disk's |dy| there
+    if dymin * dymin > rv * rv:
+        return 0, -1
+    half = math.sqrt(rv * rv - dymin * dymin) + slack
+    return int(math.floor((x - half) / cs)), int(math.floor((x + half) / cs))
+
+
 @numba.njit(cache=True, nogil=True)
 def d2min_frame(pos, disp, radius, box_length, shift, factor, nc, out, n_neigh):
     """Falk–Langer D²_min of every disk, per neighbour; fills out (N,) and n_neigh (N,).
@@ -83,25 +105,18 @@ def d2min_frame(pos, disp, radius, box_length, shift, factor, nc, out, n_neigh):
     cap = NEIGHBOUR_CAP
     nb = np.empty(cap, dtype=np.int64)
     d0 = np.empty((cap, 2))
-    # the rows and columns of cells that can hold a neighbour, widened by ``slack`` for the
-    # rounding of the cell assignment: no cell margin, the circle's chord per row
-    # (docs/performance.md, "D²_min's cells"); the cells kept are visited in the same order
-    slack = 1e-9 * box_length
+    # only the cells that can hold a neighbour, in the same order (docs/performance.md,
+    # "D²_min's cells")
+    slack = SLACK * box_length
     for i in range(n):
         xi, yi = pos[i, 0], pos[i, 1]
         rv = factor * (radius[i] + r_big)
         cnt = 0
-        row_lo = int(math.floor((yi - rv - slack) / cs))
-        row_hi = int(math.floor((yi + rv + slack) / cs))
+        row_lo, row_hi = reach_rows(yi, rv, cs, slack)
         for ry_u in range(row_lo, row_hi + 1):
             cross = floor_div(ry_u, inv_nc)
             ry = ry_u - cross * nc
-            xs = xi - cross * shift
-            band_lo = ry_u * cs - yi  # the row's y band relative to disk i
-            dymin = max(max(band_lo, -(band_lo + cs)) - slack, 0.0)  # never above a disk's |dy| there
-            half = math.sqrt(max(rv * rv - dymin * dymin, 0.0)) + slack
-            col_lo = int(math.floor((xs - half) / cs))
-            col_hi = int(math.floor((xs + half) / cs))
+            col_lo, col_hi = reach_columns(ry_u, xi - cross * shift, yi, rv, cs, slack)
             for rx_u in range(col_lo, col_hi + 1):
                 m = floor_div(rx_u, inv_nc)
                 cell = ry * nc + (rx_u - m * nc)
