@@ -13,7 +13,11 @@ on the tiled N = 160 000 packing for a short run (3 frames, the transient 0) and
 its peak resident set (``ru_maxrss``) beside that of the same process before the command
 (Python, imports and the packing).
 
-    python benchmarks/scale.py [--sizes 2500 40000 160000] [--rounds 3] [--rss]
+``--tolerances`` adds contact rows at other solver tolerances, timed in the same rounds
+(the contact / mean-field ratio of each beside the default's, and its CG iterations per step),
+for the tolerance trade of docs/performance.md ("Tolerance").
+
+    python benchmarks/scale.py [--sizes 2500 40000 160000] [--rounds 3] [--rss] [--tolerances 2e-3 5e-3]
 """
 
 from __future__ import annotations
@@ -54,23 +58,35 @@ def tiles_for(n: int) -> int:
     return k
 
 
-def per_particle(sizes, rounds: int) -> dict:
+def per_particle(sizes, rounds: int, tolerances=(), preshear: float = 0.0) -> tuple[dict, dict]:
+    """(ns per particle-step, CG iterations per step) by (N, model); a model "contact TOL" is
+    the contact model at solver tolerance TOL. ``preshear``: every model starts from the
+    state the default contact model reaches at this strain (0: from rest)."""
     runs = {}
+    models = ["mean-field", "contact"] + [f"contact {t:g}" for t in tolerances]
     for n in sizes:
         radii, positions, box_length = tiled(tiles_for(n))
-        for model in ("mean-field", "contact"):
-            spec = BASE.replace(n=n, dissipation=model)
-            integ, state = Integrator(spec, radii, box_length), State.at_rest(positions)
-            integ.advance(state, 200)  # compile, leave the rest state
+        start = State.at_rest(positions)
+        if preshear > 0:
+            shear = BASE.replace(n=n)
+            Integrator(shear, radii, box_length).advance(start, int(round(preshear / shear.strain_per_step)))
+        for model in models:
+            spec = BASE.replace(n=n, dissipation=model.split()[0])
+            if " " in model:
+                spec = spec.replace(solver_tolerance=float(model.split()[1]))
+            integ, state = Integrator(spec, radii, box_length), start.copy()
+            integ.advance(state, 200)  # compile, leave the starting state
             # whole chunks of rebuilds (one every ~100 steps): at least 150 steps
-            steps = max(150, int(2e8 / n / (4 if model == "contact" else 1) / 40))
-            runs[n, model] = dict(integ=integ, state=state, steps=steps, times=[])
+            steps = max(150, int(2e8 / n / (4 if model != "mean-field" else 1) / 40))
+            runs[n, model] = dict(integ=integ, state=state, steps=steps, times=[], iterations=[])
     for _ in range(rounds):
         for (n, model), run in runs.items():
             start = time.thread_time()
             run["integ"].advance(run["state"], run["steps"])
             run["times"].append((time.thread_time() - start) / run["steps"] / n * 1e9)
-    return {key: statistics.median(run["times"]) for key, run in runs.items()}
+            run["iterations"].append(run["integ"].solver_iterations / run["steps"])
+    return ({key: statistics.median(run["times"]) for key, run in runs.items()},
+            {key: statistics.mean(run["iterations"]) for key, run in runs.items()})
 
 
 def rss_worker(n: int) -> None:
@@ -92,19 +108,32 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[2500, 40000, 160000])
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--rss", action="store_true")
+    parser.add_argument("--tolerances", type=float, nargs="*", default=[],
+                        help="also the contact model at these solver tolerances, in the same rounds")
+    parser.add_argument("--preshear", type=float, default=0.0,
+                        help="start every model from the default contact run's state at this strain (default 0: rest)")
     parser.add_argument("--rss-worker", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.rss_worker:
         rss_worker(args.rss_worker)
         return
-    cost = per_particle(args.sizes, args.rounds)
-    print(f"\n{args.rounds} rounds, medians, CPU time; defaults (dt {BASE.dt}, tolerance {BASE.solver_tolerance:g})\n")
+    cost, iterations = per_particle(args.sizes, args.rounds, args.tolerances, args.preshear)
+    print(f"\n{args.rounds} rounds, medians, CPU time; defaults (dt {BASE.dt}, tolerance {BASE.solver_tolerance:g}); "
+          f"from {'strain ' + format(args.preshear, 'g') if args.preshear > 0 else 'rest'}\n")
     print("| N | mean-field ns/particle-step | vs N = 2500 | contact ns/particle-step | vs N = 2500 | contact / mean-field |")
     print("|---|---|---|---|---|---|")
     for n in args.sizes:
         mf, ct = cost[n, "mean-field"], cost[n, "contact"]
         print(f"| {n} | {mf:.1f} | {mf / cost[args.sizes[0], 'mean-field']:.2f} | {ct:.1f} | "
               f"{ct / cost[args.sizes[0], 'contact']:.2f} | {ct / mf:.2f} |")
+    if args.tolerances:
+        print("\n| N | solver tolerance | CG iterations per step | contact ns/particle-step | contact / mean-field |")
+        print("|---|---|---|---|---|")
+        for n in args.sizes:
+            mf = cost[n, "mean-field"]
+            for t in [BASE.solver_tolerance] + list(args.tolerances):
+                key = (n, "contact") if t == BASE.solver_tolerance else (n, f"contact {t:g}")
+                print(f"| {n} | {t:g} | {iterations[key]:.2f} | {cost[key]:.1f} | {cost[key] / mf:.2f} |")
     if args.rss:
         n = max(args.sizes)
         proc = subprocess.run([sys.executable, __file__, "--rss-worker", str(n)], capture_output=True, text=True,
