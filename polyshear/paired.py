@@ -98,7 +98,7 @@ def paired_windows(ds: xr.Dataset, variants: dict, n_windows: int = 30,
     frames = _start_frames(ds, spec, specs, int(n_windows), window_frames)
     integrators = {name: Integrator(v, radii, L) for name, v in specs.items()}
     tight = Integrator(spec.replace(solver_tolerance=WARM_START_TOLERANCE), radii, L)
-    ends = {name: ([], []) for name in specs}
+    ends = {name: ([], [], []) for name in specs}  # positions, images, strain at the window's end
     starts = ([], [], [])
     seconds = dict.fromkeys(specs, 0.0)
     unstable = {}  # variant -> message: such a variant has no outputs
@@ -118,6 +118,9 @@ def paired_windows(ds: xr.Dataset, variants: dict, n_windows: int = 30,
                 continue
             state = start.copy()
             state.step = int(round(strain / v.strain_per_step))
+            # at another dt the variant's strain can round to the other side of an integer
+            # from the recorded one: its images must follow its own offset (u unchanged)
+            box.advance_strain(state.images, strain, state.step * v.strain_per_step)
             t = time.perf_counter()
             try:
                 integrators[name].advance(state, steps[name])
@@ -128,6 +131,7 @@ def paired_windows(ds: xr.Dataset, variants: dict, n_windows: int = 30,
             iterations[name] += integrators[name].solver_iterations
             ends[name][0].append(state.positions)
             ends[name][1].append(state.images)
+            ends[name][2].append(state.step * v.strain_per_step)
         bar.update(1)
     bar.close()
 
@@ -145,7 +149,9 @@ def paired_windows(ds: xr.Dataset, variants: dict, n_windows: int = 30,
 
 def _pairs_dataset(starts, ends, radii, L, window, attrs) -> xr.Dataset:
     """Frames (start_0, end_0, start_1, end_1, ...) with a bookkeeping strain that puts
-    each pair one window apart; offsets are those of the true strains."""
+    each pair one window apart; offsets are those of the true strains, an end's its run's
+    own (start + window can round below an integer the run's own strain reached, and its
+    images were counted with that strain's offset)."""
     pos0, img0, strain0 = starts
     k = len(strain0)
     position = np.empty((2 * k, len(radii), 2))
@@ -154,7 +160,7 @@ def _pairs_dataset(starts, ends, radii, L, window, attrs) -> xr.Dataset:
     position[0::2], position[1::2] = np.array(pos0), np.array(ends[0])
     image[0::2], image[1::2] = np.array(img0), np.array(ends[1])
     offset[0::2] = [box.offset(s, L) for s in strain0]
-    offset[1::2] = [box.offset(s + window, L) for s in strain0]
+    offset[1::2] = [box.offset(s, L) for s in ends[2]]
     return xr.Dataset({"position": (("frame", "particle", "spatial"), position),
                        "image": (("frame", "particle", "spatial"), image),
                        "le_offset": ("frame", offset), "strain": ("frame", np.arange(2 * k) * window),

@@ -75,3 +75,31 @@ def test_an_unstable_variant_is_reported_not_raised(traj):
     assert np.all(np.isnan(out["msd_change"].sel(variant="huge dt")))
     with pytest.raises(InputError, match="reference variant"):
         paired_windows(traj, {"huge dt": huge, "reference": {}}, n_windows=3, options=OPTS)
+
+
+@pytest.fixture(scope="module")
+def through_strain_five(tmp_path_factory):
+    # mean-field (no solve: a window re-run at the recorded settings is the recorded one);
+    # frames 4.9 .. 5.02 at 25 steps of 2e-4 each: the frame at 4.995 plus the window 0.005
+    # rounds to 4.999999999999999, while the run's own strain reaches 5.0 and its images
+    # were counted with the offset of 5.0 (0, not L)
+    spec = SimulationSpec(n=150, alpha=3.0, strain_rate=5e-4, strain=5.02, transient=4.9, dissipation="mean-field")
+    path = run_simulation(spec, tmp_path_factory.mktemp("paired5") / "t.nc", progress=False)
+    return open_trajectory(path)
+
+
+def test_a_window_ending_on_a_whole_strain_keeps_its_images(through_strain_five):
+    traj = through_strain_five
+    strain = traj["strain"].values
+    assert any(np.floor(a + 0.005) != np.floor(b) for a, b in zip(strain[:-1], strain[1:]))  # the case is there
+    # at dt 0.28 (27.8 steps of 1.39e-4 a frame) the frame at 5.0 is step 36 000 of strain 4.999999999999999
+    variants = {"recorded": {}, "half dt": {"dt": 0.2}, "dt 0.28": {"dt": 0.28}}
+    shorter = SimulationSpec(dissipation="mean-field", strain_rate=5e-4, dt=0.28).strain_per_step
+    assert any(np.floor(s) != np.floor(round(s / shorter) * shorter) for s in strain)
+    out = paired_windows(traj, variants, n_windows=1000, options=OPTS)
+    direct = analyze(traj, OPTS)
+    assert out.attrs["n_windows"] == direct["block_windows"].values.sum()
+    np.testing.assert_allclose(out["msd"].sel(variant="recorded"), direct["msd"], rtol=1e-9)
+    # other dt: their own strain at each window's start and end, the displacements a dt error away
+    for name in ("half dt", "dt 0.28"):
+        np.testing.assert_allclose(out["msd"].sel(variant=name), direct["msd"], rtol=0.05)
