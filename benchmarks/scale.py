@@ -58,10 +58,12 @@ def tiles_for(n: int) -> int:
     return k
 
 
-def per_particle(sizes, rounds: int, tolerances=(), preshear: float = 0.0) -> tuple[dict, dict]:
+def per_particle(sizes, rounds: int, tolerances=(), preshear: float = 0.0,
+                 preconditioner: str | None = None) -> tuple[dict, dict]:
     """(ns per particle-step, CG iterations per step) by (N, model); a model "contact TOL" is
-    the contact model at solver tolerance TOL. ``preshear``: every model starts from the
-    state the default contact model reaches at this strain (0: from rest)."""
+    the contact model at solver tolerance TOL (under ``preconditioner``, default the spec's).
+    ``preshear``: every model starts from the state the default contact model reaches at
+    this strain (0: from rest)."""
     runs = {}
     models = ["mean-field", "contact"] + [f"contact {t:g}" for t in tolerances]
     for n in sizes:
@@ -73,7 +75,8 @@ def per_particle(sizes, rounds: int, tolerances=(), preshear: float = 0.0) -> tu
         for model in models:
             spec = BASE.replace(n=n, dissipation=model.split()[0])
             if " " in model:
-                spec = spec.replace(solver_tolerance=float(model.split()[1]))
+                spec = spec.replace(solver_tolerance=float(model.split()[1]),
+                                    preconditioner=preconditioner or spec.preconditioner)
             integ, state = Integrator(spec, radii, box_length), start.copy()
             integ.advance(state, 200)  # compile, leave the starting state
             # whole chunks of rebuilds (one every ~100 steps): at least 150 steps
@@ -110,6 +113,7 @@ def main() -> None:
     parser.add_argument("--rss", action="store_true")
     parser.add_argument("--tolerances", type=float, nargs="*", default=[],
                         help="also the contact model at these solver tolerances, in the same rounds")
+    parser.add_argument("--preconditioner", help="of the --tolerances rows (default: the spec's)")
     parser.add_argument("--preshear", type=float, default=0.0,
                         help="start every model from the default contact run's state at this strain (default 0: rest)")
     parser.add_argument("--rss-worker", type=int, help=argparse.SUPPRESS)
@@ -117,7 +121,7 @@ def main() -> None:
     if args.rss_worker:
         rss_worker(args.rss_worker)
         return
-    cost, iterations = per_particle(args.sizes, args.rounds, args.tolerances, args.preshear)
+    cost, iterations = per_particle(args.sizes, args.rounds, args.tolerances, args.preshear, args.preconditioner)
     print(f"\n{args.rounds} rounds, medians, CPU time; defaults (dt {BASE.dt}, tolerance {BASE.solver_tolerance:g}); "
           f"from {'strain ' + format(args.preshear, 'g') if args.preshear > 0 else 'rest'}\n")
     print("| N | mean-field ns/particle-step | vs N = 2500 | contact ns/particle-step | vs N = 2500 | contact / mean-field |")
@@ -127,6 +131,8 @@ def main() -> None:
         print(f"| {n} | {mf:.1f} | {mf / cost[args.sizes[0], 'mean-field']:.2f} | {ct:.1f} | "
               f"{ct / cost[args.sizes[0], 'contact']:.2f} | {ct / mf:.2f} |")
     if args.tolerances:
+        print(f"\n--tolerances rows under {args.preconditioner or BASE.preconditioner}; the first row of each N is "
+              f"the default ({BASE.preconditioner})")
         print("\n| N | solver tolerance | CG iterations per step | contact ns/particle-step | contact / mean-field |")
         print("|---|---|---|---|---|")
         for n in args.sizes:

@@ -32,6 +32,7 @@ def main() -> None:
     parser.add_argument("trajectory")
     parser.add_argument("--windows", type=int, default=60)
     parser.add_argument("--tolerances", type=float, nargs="+", default=[1e-3, 3e-3, 1e-2])
+    parser.add_argument("--preconditioner", help="of the runs at the tolerances (default: the trajectory's)")
     args = parser.parse_args()
     ds = open_trajectory(args.trajectory)
     spec = spec_of(ds)
@@ -39,7 +40,8 @@ def main() -> None:
         raise SystemExit("the tolerance is the contact model's: give a contact-model trajectory")
     L, radii = float(ds.attrs["box_length"]), np.asarray(ds["radius"].values, dtype=np.float64)
     tight = Integrator(spec.replace(solver_tolerance=TIGHT), radii, L)
-    runs = {t: Integrator(spec.replace(solver_tolerance=t), radii, L) for t in args.tolerances}
+    loose = spec.replace(preconditioner=args.preconditioner) if args.preconditioner else spec
+    runs = {t: Integrator(loose.replace(solver_tolerance=t), radii, L) for t in args.tolerances}
     frames = np.unique(np.linspace(0, ds.sizes["frame"] - 2, args.windows).round().astype(int))
     got = {t: {k: [] for k in FIELDS} for t in args.tolerances}
     ref = {t: {k: [] for k in FIELDS} for t in args.tolerances}
@@ -56,7 +58,8 @@ def main() -> None:
                 got[t][k].append(getattr(mine, k))
                 ref[t][k].append(getattr(best, k))
     print(f"\n{args.trajectory}: N = {spec.n}, alpha = {spec.alpha:g}, {spec.distribution}; {len(frames)} states, "
-          f"one frame ({spec.steps_per_frame} steps) each at the tolerance, then observe against a {TIGHT:g} solve\n")
+          f"one frame ({spec.steps_per_frame} steps) each at the tolerance ({loose.preconditioner}), then observe "
+          f"against a {TIGHT:g} solve\n")
     run_error = {}
     for k in FIELDS:  # the recorded run's own error of its mean: 10 strain blocks
         x = np.asarray(ds[k].values, dtype=np.float64)
