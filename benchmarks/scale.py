@@ -137,9 +137,10 @@ def main() -> None:
         print("|---|---|---|---|---|")
         for n in args.sizes:
             mf = cost[n, "mean-field"]
-            for t in [BASE.solver_tolerance] + list(args.tolerances):
-                key = (n, "contact") if t == BASE.solver_tolerance else (n, f"contact {t:g}")
-                print(f"| {n} | {t:g} | {iterations[key]:.2f} | {cost[key]:.1f} | {cost[key] / mf:.2f} |")
+            rows = [(f"{BASE.solver_tolerance:g} (default)", (n, "contact"))]
+            rows += [(f"{t:g}", (n, f"contact {t:g}")) for t in args.tolerances]
+            for label, key in rows:
+                print(f"| {n} | {label} | {iterations[key]:.2f} | {cost[key]:.1f} | {cost[key] / mf:.2f} |")
     if args.rss:
         n = max(args.sizes)
         proc = subprocess.run([sys.executable, __file__, "--rss-worker", str(n)], capture_output=True, text=True,
