@@ -94,8 +94,8 @@ def test_a_window_ending_on_a_whole_strain_keeps_its_images(through_strain_five)
     assert any(np.floor(a + 0.005) != np.floor(b) for a, b in zip(strain[:-1], strain[1:]))  # the case is there
     # at dt 0.28 (0.278 used: 36 steps of 1.39e-4 a frame) the frame at 5.0 is step 36 000, of strain 4.999999999999999
     variants = {"recorded": {}, "half dt": {"dt": 0.2}, "dt 0.28": {"dt": 0.28}}
-    shorter = SimulationSpec(dissipation="mean-field", strain_rate=5e-4, dt=0.28).strain_per_step
-    assert any(np.floor(s) != np.floor(round(s / shorter) * shorter) for s in strain)
+    per_step = SimulationSpec(dissipation="mean-field", strain_rate=5e-4, dt=0.28).strain_per_step
+    assert any(np.floor(s) != np.floor(round(s / per_step) * per_step) for s in strain)
     out = paired_windows(traj, variants, n_windows=1000, options=OPTS)
     direct = analyze(traj, OPTS)
     assert out.attrs["n_windows"] == direct["block_windows"].values.sum()
