@@ -20,6 +20,7 @@ import argparse
 import numpy as np
 
 from polyshear.dynamics import Integrator, State
+from polyshear.stats import block_jackknife
 from polyshear.trajectory import open_trajectory, spec_of
 
 FIELDS = ("input_power", "viscous_shear_stress", "dissipation_contact", "dissipation_drag")
@@ -61,10 +62,12 @@ def main() -> None:
           f"one frame ({spec.steps_per_frame} steps) each at the tolerance ({loose.preconditioner}), then observe "
           f"against a {TIGHT:g} solve\n")
     run_error = {}
-    for k in FIELDS:  # the recorded run's own error of its mean: 10 strain blocks
+    for k in FIELDS:  # the recorded run's own error of its mean: 10 strain blocks of (sum, count)
         x = np.asarray(ds[k].values, dtype=np.float64)
-        blocks = x[: x.size // BLOCKS * BLOCKS].reshape(BLOCKS, -1).mean(1)
-        run_error[k] = blocks.std(ddof=1) / np.sqrt(BLOCKS) / abs(x.mean())
+        x = x[: x.size // BLOCKS * BLOCKS].reshape(BLOCKS, -1)
+        blocks = np.stack([x.sum(1), np.full(BLOCKS, x.shape[1], dtype=np.float64)], axis=1)
+        mean, error = block_jackknife(lambda t: t[0] / t[1], blocks.sum(0), blocks)
+        run_error[k] = error / abs(mean)
     print("| tolerance | observable | mean change / mean (paired error) | rms change per sample | "
           "the run's error of its mean | change / run's error |")
     print("|---|---|---|---|---|---|")

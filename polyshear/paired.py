@@ -36,7 +36,7 @@ import xarray as xr
 from polyshear import box
 from polyshear.version import __version__
 from polyshear.analysis import fits, pipeline
-from polyshear.dynamics import Integrator, State, UnstableError
+from polyshear.dynamics import Integrator, State, UnstableError, strain as state_strain
 from polyshear.errors import InputError
 from polyshear.stats import block_jackknife
 from polyshear.trajectory import spec_of
@@ -110,7 +110,7 @@ def paired_windows(ds: xr.Dataset, variants: dict, n_windows: int = 30,
                       np.zeros((spec.n, 2)), int(ds["step"][f].values))
         if spec.dissipation == "contact":
             start.nonaffine_velocity[:] = tight.nonaffine_velocity(start)[0]
-        strain = start.step * spec.strain_per_step
+        strain = state_strain(spec, start)
         for lst, a in zip(starts, (start.positions, start.images, strain)):
             lst.append(a)
         for name, v in specs.items():
@@ -120,7 +120,7 @@ def paired_windows(ds: xr.Dataset, variants: dict, n_windows: int = 30,
             state.step = int(round(strain / v.strain_per_step))
             # at another dt the variant's strain can round to the other side of an integer
             # from the recorded one: its images must follow its own offset (u unchanged)
-            box.advance_strain(state.images, strain, state.step * v.strain_per_step)
+            box.advance_strain(state.images, strain, state_strain(v, state))
             t = time.perf_counter()
             try:
                 integrators[name].advance(state, steps[name])
@@ -131,7 +131,7 @@ def paired_windows(ds: xr.Dataset, variants: dict, n_windows: int = 30,
             iterations[name] += integrators[name].solver_iterations
             ends[name][0].append(state.positions)
             ends[name][1].append(state.images)
-            ends[name][2].append(state.step * v.strain_per_step)
+            ends[name][2].append(state_strain(v, state))
         bar.update(1)
     bar.close()
 
