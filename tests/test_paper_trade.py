@@ -41,9 +41,14 @@ def test_the_paired_preconditioner_rows_are_the_ones_the_preset_does_not_use(pre
     settings = presets.resolve("quick", TINY + [f"preconditioner={preconditioner}"])
     variants = dict(trade.paired_variants(settings))
     others = [p for p in ("jacobi", "two-level", "gauss-seidel") if p != preconditioner]
+    rows = {name.split()[0]: (name, changes) for name, changes in variants.items() if name.startswith("preconditioner=")}
+    assert sorted(rows) == sorted(f"preconditioner={other}" for other in others)
     for other in others:
-        assert variants[f"preconditioner={other}"]["preconditioner"] == other
-    assert sum(name.startswith("preconditioner=") for name in variants) == len(others)
+        name, changes = rows[f"preconditioner={other}"]
+        # at the preset's own step and tolerance, where the choice moves the truncation error
+        assert changes == {"preconditioner": other, "dt": settings.dt, "solver_tolerance": settings.solver_tolerance,
+                           "dissipation": "contact"}
+        assert name.endswith(f"(dt={settings.dt:g}, tolerance={settings.solver_tolerance:g})")
 
 
 def test_paired_section_in_the_markdown(paired):

@@ -26,9 +26,9 @@ different trajectories, so their difference is mostly run-to-run scatter. The ``
 step instead re-runs ``paired_windows`` windows of the preset's α = 10 (and bidisperse)
 trajectory from
 the same recorded states under each setting — every ``paired_dt`` and
-``paired_tolerance`` value, the other preconditioners, the mean-field model and the
-preset's own (dt, tolerance) — against the most accurate (smallest dt, tightest
-tolerance), with paired jackknife errors over the windows. A setting's bias shows up
+``paired_tolerance`` value, the mean-field model, the preset's own (dt, tolerance) and
+the other preconditioners at that same (dt, tolerance), where their truncation errors
+differ — against the most accurate (smallest dt, tightest tolerance), with paired jackknife errors over the windows. A setting's bias shows up
 there at a level far below the statistical error of a full run (which the table gives
 beside it, scaled from the windows to one run's analysed strain).
 
@@ -73,11 +73,13 @@ def paired_variants(settings: Settings) -> list:
     out += [[f"dt={v:g}", {**ref, "dt": v}] for v in sorted(set(s.paired_dt)) if v != dt0]
     out += [[f"solver_tolerance={v:g}", {**ref, "solver_tolerance": v}]
             for v in sorted(set(s.paired_tolerance)) if v != tol0]
-    # the reference uses the preset's preconditioner; each other one gets a row
-    out += [[f"preconditioner={p}", {**ref, "preconditioner": p}] for p in PRECONDITIONERS if p != s.preconditioner]
-    out += [["dissipation=mean-field", {"dt": dt0, "dissipation": "mean-field"}],
-            [f"preset (dt={s.dt:g}, tolerance={s.solver_tolerance:g})",
-             {"dt": s.dt, "solver_tolerance": s.solver_tolerance, "dissipation": "contact"}]]
+    preset = {"dt": s.dt, "solver_tolerance": s.solver_tolerance, "dissipation": "contact"}
+    at_preset = f"(dt={s.dt:g}, tolerance={s.solver_tolerance:g})"
+    out += [["dissipation=mean-field", {"dt": dt0, "dissipation": "mean-field"}], [f"preset {at_preset}", preset]]
+    # each preconditioner the preset does not use, at the preset's own (dt, tolerance): at the
+    # reference's tight tolerance they all reach the same solution (docs/paper.md, "The trade study")
+    out += [[f"preconditioner={p} {at_preset}", {**preset, "preconditioner": p}]
+            for p in PRECONDITIONERS if p != s.preconditioner]
     return out
 
 
