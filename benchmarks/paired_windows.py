@@ -3,6 +3,7 @@ outputs, measured free of sampling noise (`polyshear.paired`), and what each cos
 
     python benchmarks/paired_windows.py [TRAJECTORY.nc] [--windows 30] [--only tolerance]
         [--tolerances 1e-6 1e-3 3e-3 1e-2]
+    python benchmarks/paired_windows.py TRAJECTORY.nc --preset-step alpha10 [--against OLD.nc]
 
 Without a trajectory, one is simulated first (α = 10, N = 2500, φ = 0.93, γ̇ = 1e-4,
 strain 0.7 after the 0.2 transient, the spec's dt 0.4 and tolerance 1e-3; ~2 min). From ``--windows``
@@ -14,6 +15,12 @@ reference, each beside its paired jackknife error. The last line scales the
 reference's own statistical errors of ⟨Δr²_NA⟩(R) and ⟨A₂,far⟩ to a full paper run
 (1960 windows): a change far below them cannot move R*. ``--tolerances`` replaces the
 tolerance knob's values (the first is its reference); ``--only`` runs the named knobs.
+
+``--preset-step SYSTEM`` runs instead the paper preset's own ``paired`` step for that system
+(`polyshear.paper.trade.paired_variants`, the preset's windows and analysis settings) on a
+trajectory of that preset and prints its wall time and the rows of ``trade.md``'s paired
+table; ``--against`` an earlier run's output of that step (``cache/paired/KEY.nc``) adds
+each shared row's relative change.
 """
 
 from __future__ import annotations
@@ -60,7 +67,11 @@ def main() -> None:
     parser.add_argument("--windows", type=int, default=30)
     parser.add_argument("--only", nargs="+", choices=[k.split()[0] for k in KNOBS], help="run only these knobs")
     parser.add_argument("--tolerances", type=float, nargs="+", help="the tolerance knob's values, its reference first")
+    parser.add_argument("--preset-step", metavar="SYSTEM", help="the paper preset's paired step for SYSTEM")
+    parser.add_argument("--against", help="--preset-step: an earlier output of the step, to compare rows with")
     args = parser.parse_args()
+    if args.preset_step:
+        return preset_step(args.trajectory, args.preset_step, args.against)
     knobs = dict(KNOBS)
     if args.tolerances:
         knobs["tolerance (dt 0.4)"] = tolerance_knob(args.tolerances)
@@ -98,6 +109,39 @@ def main() -> None:
         print(f"(statistical errors in a full paper run, scaled from these windows: <dr2_NA> "
               f"{rms(ref['msd_error'] / ref['msd']) * scale:.1e} relative, <A2,far> {rms(ref['a2_far_error']) * scale:.1e})")
     print(f"\ncost: wall seconds per unit strain relative to the first table's {base}")
+
+
+def preset_step(trajectory: str, system: str, against: str | None) -> None:
+    import time
+
+    import xarray as xr
+
+    from polyshear.paper import presets, steps, trade
+
+    settings = presets.resolve("paper", [])
+    step = steps.analysis(settings, "paired", system, {"variants": trade.paired_variants(settings),
+                                                         "n_windows": settings.paired_windows})
+    out = Path(tempfile.mkdtemp()) / "paired.nc"
+    start = time.perf_counter()
+    steps.paired(step.params, [trajectory], out)
+    print(f"the paper preset's paired step, {system}: {time.perf_counter() - start:.1f} s wall")
+    with xr.open_dataset(out) as ds:
+        table = trade.paired_table(ds.load())
+    old = {}
+    if against:
+        with xr.open_dataset(against) as ds:
+            old = {r["variant"]: r for r in trade.paired_table(ds.load())["rows"]}
+    keys = ("msd_change", "msd_change_error", "a2_far_change", "a2_far_change_error")
+    print(f"run's errors: <dr2_NA> {table['run_msd_error']:.3e} relative, <A2,far> {table['run_a2_far_error']:.3e}")
+    print("| row | cost / reference | CG it / step | d<dr2_NA> (err) | d<A2,far> (err) | against the earlier run |")
+    print("|---|---|---|---|---|---|")
+    for r in table["rows"]:
+        was = old.get(r["variant"])
+        moved = "" if was is None or r["variant"] == "reference" else ", ".join(
+            f"{k} {100 * (r[k] / was[k] - 1):+.2f} %" for k in keys if was[k])
+        print(f"| {r['variant']} | {r['cost_relative']:.4f} | {r['solver_iterations']:.2f} | "
+              f"{r['msd_change']:.2e} ({r['msd_change_error']:.2e}) | "
+              f"{r['a2_far_change']:.2e} ({r['a2_far_change_error']:.2e}) | {moved} |")
 
 
 if __name__ == "__main__":

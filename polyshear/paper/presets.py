@@ -111,8 +111,8 @@ class Settings:
     trade_seeds: int = 4            # independent runs pooled (seeds 0 .. trade_seeds-1)
     # paired windows (polyshear.paired): the same recorded states re-run under each value
     paired_dt: tuple = (0.05, 0.1, 0.2, 0.4, 0.8)
-    # the reference's 1e-6 is ~250x closer to an exact solve than the smallest dt change
-    # it measures, at half the cost of 1e-8 (docs/paper.md, "The trade study")
+    # the reference's 1e-6 is >= 27x closer to an exact solve than the smallest change the
+    # tables measure, at half the cost of 1e-8 (docs/paper.md, "The trade study")
     paired_tolerance: tuple = (1e-6, 1e-4, 1e-3)
     paired_windows: int = 30
 
