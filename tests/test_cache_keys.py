@@ -10,6 +10,8 @@ they survive modules being moved or split.
 
 import ast
 import shutil
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -140,3 +142,74 @@ def test_a_step_function_edit_changes_its_own_kind_only(copy, state):
     indent = " " * fn.body[-1].col_offset
     lines.insert(fn.body[-1].end_lineno, f"{indent}_edited = 1\n")
     assert changed_kinds(copy, STEPS, "".join(lines), base) == {"snapshot"}
+
+
+TINY = ["n=150", "strain=0.3", "strain_rate=1e-2", "transient=0.1", "r_max=8", "far_offset=2", "field_extent=5",
+        "size_bins=6", "n_blocks=4", "jamming_n=64", "jamming_seeds=1", "disk_frames=2", "paired_dt=0.1,0.2",
+        "paired_tolerance=1e-6,1e-4", "paired_windows=2"]
+
+
+def run_traced(fn, *args) -> set:
+    """The package modules whose Python code runs while ``fn(*args)`` runs (this thread)."""
+    seen = set()
+    importing = [0]  # module bodies running: what runs inside them is an import, not the step's work
+
+    def profile(frame, event, arg):
+        if frame.f_code.co_name == "<module>":
+            importing[0] += {"call": 1, "return": -1}.get(event, 0)
+        elif event == "call" and not importing[0]:
+            name = frame.f_globals.get("__name__", "")
+            if name == codegraph.PACKAGE or name.startswith(codegraph.PACKAGE + "."):
+                seen.add(name + ":" + frame.f_code.co_name)
+
+    previous = sys.getprofile()
+    sys.setprofile(profile)
+    try:
+        fn(*args)
+    finally:
+        sys.setprofile(previous)
+    return seen
+
+
+def test_every_module_a_step_runs_is_in_its_fingerprint(tmp_path):
+    # the keys leave the package version out (polyshear.paper.cache): this is what makes
+    # that safe. One real step of every kind the paper's figures need, each traced on its own.
+    import dask
+
+    from polyshear.paper import catalog, make, presets
+    from polyshear.paper.paths import Layout
+
+    layout = Layout(tmp_path)
+    settings = presets.resolve("quick", TINY)
+    plans = make.plan(list(catalog.ALL), settings)
+    every = pipeline.closure([s for named in plans.values() for s in named.values()])
+    first = {}
+    for step in every:  # in dependency order
+        first.setdefault(step.kind, step)
+    assert {"simulate", "accumulate", "results", "paired", "jamming", "dissipation", "simulate_above_jamming",
+            "snapshot"} <= set(first)
+    tree = codegraph.Tree(cache.ROOT)
+    outside = {}
+    for kind, step in first.items():
+        fn = pipeline.KINDS[kind].fn
+        allowed = codegraph.function_closure(tree, fn.__module__, fn.__name__)[1] | {fn.__module__}
+        pipeline.run(list(step.inputs), layout, progress=False)
+        out = tmp_path / "traced" / f"{kind}{step.data(layout).suffix}"
+        out.parent.mkdir(exist_ok=True)
+        start = time.perf_counter()
+        with dask.config.set(scheduler="synchronous"):
+            ran = run_traced(fn, step.params, [s.data(layout) for s in step.inputs], out)
+        print(kind, round(time.perf_counter() - start, 1), "s traced")
+        ran_outside = sorted(r for r in ran if r.split(":")[0] not in allowed)
+        if ran_outside:
+            outside[kind] = ran_outside
+    assert not outside, outside
+
+
+def test_the_tracer_sees_the_functions_a_call_runs_but_not_imports():
+    from polyshear import box
+
+    assert "polyshear.box:offset" in run_traced(box.offset, 0.3, 10.0)
+    # what a module's body runs (an import's work) is not counted
+    body = compile("from polyshear import box\nbox.offset(0.3, 10.0)\n", "imported.py", "exec")
+    assert not run_traced(exec, body, {"__name__": "imported"})

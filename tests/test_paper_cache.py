@@ -29,12 +29,26 @@ def test_changed_value_changes_key(params, delta):
     assert cache.step_key("k", params) != cache.step_key("k", changed)
 
 
-def test_key_depends_on_kind_inputs_and_version(monkeypatch):
+def test_key_depends_on_kind_inputs_and_the_computing_libraries(monkeypatch):
     base = cache.step_key("a", {"x": 1}, ("k1",))
     assert base != cache.step_key("b", {"x": 1}, ("k1",))
     assert base != cache.step_key("a", {"x": 1}, ("k2",))
-    monkeypatch.setattr(cache, "__version__", "9.9.9")
-    assert base != cache.step_key("a", {"x": 1}, ("k1",))
+    assert set(cache.LIBRARIES) == set(cache.COMPUTING) and cache.LIBRARIES["numba"]
+    for name in cache.COMPUTING:
+        monkeypatch.setitem(cache.LIBRARIES, name, cache.LIBRARIES[name] + ".post1")
+        assert base != cache.step_key("a", {"x": 1}, ("k1",)), name
+        monkeypatch.undo()
+
+
+def test_the_package_version_is_not_in_the_key(monkeypatch):
+    # what a release changed is in the code fingerprints (tests/test_cache_keys.py), so a
+    # release that changes only the analyses keeps its simulations
+    hashed = []
+    canonical = cache.canonical_json
+    monkeypatch.setattr(cache, "canonical_json", lambda obj: hashed.append(obj) or canonical(obj))
+    cache.step_key("a", {"x": 1}, ("k1",), code="c")
+    assert set(hashed[0]) == {"kind", "params", "inputs", "code", "libraries"}
+    assert hashed[0]["libraries"] == cache.LIBRARIES
 
 
 def test_nan_is_refused():

@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+import polyshear
 from polyshear.paper import energy, energy_numbers
 from polyshear.spec import SimulationSpec
 
@@ -126,6 +127,7 @@ def test_fig5_and_numbers_from_simulated_runs(tmp_path):
     summary = make.make(settings, catalog.select(["fig5", "numbers"]), layout, progress=False)
     assert {p.name for p in summary.outputs} >= {"fig5.png", "fig5.pdf", "numbers.json", "numbers.md"}
     doc = json.loads(layout.numbers_json.read_text())
+    assert doc["steps_made_by"] == [polyshear.__version__]  # the versions of every entry it was drawn from
     for name, entry in doc["systems"].items():
         e = entry["energy"]
         assert 0.80 < e["phi_c"]["value"] < 0.90 and len(e["phi_c"]["per_seed"]) == 2, name

@@ -1,8 +1,8 @@
 """Content-addressed cache of pipeline steps.
 
 A step is identified by its kind, its parameters, the keys of the steps it reads and the
-code it runs: ``key = sha256(canonical JSON of {kind, params, inputs, polyshear version,
-code})[:20]``, ``code`` = `code_fingerprint` of the kind's step function: a hash of the
+code it runs: ``key = sha256(canonical JSON of {kind, params, inputs, code, libraries})[:20]``,
+``code`` = `code_fingerprint` of the kind's step function: a hash of the
 syntax trees (docstrings removed; comments never reach the tree) of exactly the code that
 function can run, read from the source by `polyshear.paper.codegraph.function_closure`:
 
@@ -18,6 +18,10 @@ whichever step functions reach it through the imports. An edit of a comment or
 docstring keeps every entry; a changed line of the simulator re-runs the simulations
 (and everything downstream), a changed analysis line only the analyses. A function
 defined outside the package (a test's toy kind) has the fingerprint "".
+``libraries`` are the versions of the libraries that compute (`LIBRARIES`): their bits can
+change with them. The package's own version is not in the key: the fingerprint already
+says what changed, so a release that only changes the analyses keeps its simulations.
+It is in every record (`polyshear.paper.steps`), as the version that made the entry.
 Canonical JSON: sorted keys, no spaces, NaN refused, so equal parameters give equal
 bytes. A changed parameter changes the key of that step and of everything downstream,
 and nothing else.
@@ -39,8 +43,25 @@ import json
 from pathlib import Path
 
 from polyshear.atomic import atomic_path, read_json, write_json, write_text  # noqa: F401  (the cache's writers)
+from importlib.metadata import PackageNotFoundError, version
+
 from polyshear.paper import codegraph
-from polyshear.version import __version__
+
+# the libraries whose arithmetic ends up in a step's bits (kernels, fits, reductions)
+COMPUTING = ("numpy", "scipy", "numba", "xarray", "dask")
+
+
+def _versions(names) -> dict:
+    found = {}
+    for name in names:
+        try:
+            found[name] = version(name)
+        except PackageNotFoundError:
+            found[name] = ""
+    return found
+
+
+LIBRARIES = _versions(COMPUTING)
 
 
 def canonical_json(obj) -> str:
@@ -100,9 +121,9 @@ def code_fingerprint(fn) -> str:
 
 
 def step_key(kind: str, params: dict, inputs: tuple[str, ...] = (), code: str = "") -> str:
-    """Hex key of a step: its kind, parameters, input keys, the package version and the
-    fingerprint ``code`` of its function (`code_fingerprint`)."""
-    text = canonical_json(dict(kind=kind, params=params, inputs=list(inputs), version=__version__, code=code))
+    """Hex key of a step: its kind, parameters, input keys, the fingerprint ``code`` of its
+    function (`code_fingerprint`) and the computing libraries' versions (`LIBRARIES`)."""
+    text = canonical_json(dict(kind=kind, params=params, inputs=list(inputs), code=code, libraries=LIBRARIES))
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
