@@ -112,7 +112,7 @@ def _make(settings: Settings, scenes: list[Scene], layout: Layout, client, progr
                     raise InputError(f"{scene.name} needs {r.step.describe()}, which {r.data.attrs['unstable']}")
         # the cache keeps entries across releases (polyshear.paper.cache): say which made them
         made_by = sorted({rec.get("polyshear_version", "unknown")
-                          for r in results.values() for rec in r.upstream.values()})
+                          for r in results.values() for rec in r.records.values()})
         provenance = dict(figure=scene.name, preset=settings.preset, polyshear_version=__version__,
                           steps_made_by=made_by, settings=settings.to_dict(),
                           steps={n: r.step.key for n, r in results.items()})
