@@ -56,6 +56,13 @@ def test_paired_section_in_the_markdown(paired):
     tab = dict(rows=[], statistics={}, target=trade.TARGET, per_run_strain=0.2, paired={"alpha10": trade.paired_table(result.data)})
     text = trade.markdown(tab, settings)
     assert "Paired windows, alpha10: 4 windows" in text and "| dissipation=mean-field |" in text
+    # a box of 150 disks is far under 8 coarse blocks per side: two-level's row is Jacobi's, and says so
+    assert tab["paired"]["alpha10"]["two_level_is_jacobi"] and "two-level ran as Jacobi here" in text
+    rows = {r["variant"].split()[0]: r for r in tab["paired"]["alpha10"]["rows"]}
+    assert rows["preconditioner=two-level"]["solver_iterations"] == rows["preconditioner=jacobi"]["solver_iterations"]
+    paper_box = result.data.copy()
+    paper_box.attrs["box_length"] = 102.7  # the paper's α = 10 box: 12 blocks per side
+    assert trade.paired_table(paper_box)["two_level_is_jacobi"] is False
 
 
 def test_synthetic_source_has_no_paired_step():

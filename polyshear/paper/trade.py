@@ -203,7 +203,11 @@ def paired_table(ds) -> dict:
                          a2_far_change=_rms(v["a2_far_change"]), a2_far_change_error=_rms(v["a2_far_change_error"])))
     run_windows = (float(ds.attrs["strain"]) - float(ds.attrs["transient"])) / window
     ref = ds.isel(variant=0)
-    return dict(rows=rows, n_windows=int(ds.attrs["n_windows"]), window=window,
+    from polyshear.solve.two_level import MIN_GRID, grid_side
+
+    # in a box under MIN_GRID blocks per side two-level runs as Jacobi (its rows then agree)
+    falls_back = grid_side(float(ds.attrs["box_length"])) < MIN_GRID if "box_length" in ds.attrs else None
+    return dict(rows=rows, n_windows=int(ds.attrs["n_windows"]), window=window, two_level_is_jacobi=falls_back,
                 run_msd_error=_rms(ref["msd_error"] / ref["msd"] * np.sqrt(ds.attrs["n_windows"] / run_windows)),
                 run_a2_far_error=_rms(ref["a2_far_error"] * np.sqrt(ds.attrs["n_windows"] / run_windows)))
 
@@ -339,6 +343,12 @@ def markdown(tab: dict, settings: Settings) -> str:
             lines.append(f"| {r['variant']} | {num(r['cost_relative'])} | {num(r['solver_iterations'])} "
                          f"| {num(r['msd_change'], '.2g')} ({num(r['msd_change_error'], '.2g')}) "
                          f"| {num(r['a2_far_change'], '.2g')} ({num(r['a2_far_change_error'], '.2g')}) |")
+        if paired.get("two_level_is_jacobi") and any(r["variant"].startswith("preconditioner=two-level")
+                                                     for r in paired["rows"]):
+            from polyshear.solve.two_level import BLOCK_SIDE, MIN_GRID
+
+            lines += ["", f"(two-level ran as Jacobi here: its coarse grid needs at least {MIN_GRID} blocks of "
+                      f"{BLOCK_SIDE:g} ⟨R⟩ per box side, `polyshear.solve.two_level`)"]
     return "\n".join(lines) + "\n"
 
 
