@@ -121,12 +121,13 @@ def preset_step(trajectory: str, system: str, against: str | None) -> None:
     settings = presets.resolve("paper", [])
     step = steps.analysis(settings, "paired", system, {"variants": trade.paired_variants(settings),
                                                          "n_windows": settings.paired_windows})
-    out = Path(tempfile.mkdtemp()) / "paired.nc"
-    start = time.perf_counter()
-    steps.paired(step.params, [trajectory], out)
-    print(f"the paper preset's paired step, {system}: {time.perf_counter() - start:.1f} s wall")
-    with xr.open_dataset(out) as ds:
-        table = trade.paired_table(ds.load())
+    with tempfile.TemporaryDirectory() as folder:
+        out = Path(folder) / "paired.nc"
+        start = time.perf_counter()
+        steps.paired(step.params, [trajectory], out)
+        print(f"the paper preset's paired step, {system}: {time.perf_counter() - start:.1f} s wall")
+        with xr.open_dataset(out) as ds:
+            table = trade.paired_table(ds.load())
     old = {}
     if against:
         with xr.open_dataset(against) as ds:

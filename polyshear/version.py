@@ -2,7 +2,13 @@
 
 from importlib.metadata import PackageNotFoundError, version
 
-try:
-    __version__ = version("polyshear")
-except PackageNotFoundError:  # running from a source tree that is not installed
-    __version__ = "0.0.0+unknown"
+
+def installed(name: str, missing: str = "") -> str:
+    """The installed version of distribution ``name``, or ``missing`` if it is not installed."""
+    try:
+        return version(name)
+    except PackageNotFoundError:
+        return missing
+
+
+__version__ = installed("polyshear", "0.0.0+unknown")  # "unknown": a source tree that is not installed

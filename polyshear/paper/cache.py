@@ -43,25 +43,12 @@ import json
 from pathlib import Path
 
 from polyshear.atomic import atomic_path, read_json, write_json, write_text  # noqa: F401  (the cache's writers)
-from importlib.metadata import PackageNotFoundError, version
-
 from polyshear.paper import codegraph
+from polyshear.version import installed
 
 # the libraries whose arithmetic ends up in a step's bits (kernels, fits, reductions)
 COMPUTING = ("numpy", "scipy", "numba", "xarray", "dask")
-
-
-def _versions(names) -> dict:
-    found = {}
-    for name in names:
-        try:
-            found[name] = version(name)
-        except PackageNotFoundError:
-            found[name] = ""
-    return found
-
-
-LIBRARIES = _versions(COMPUTING)
+LIBRARIES = {name: installed(name) for name in COMPUTING}
 
 
 def canonical_json(obj) -> str:

@@ -206,7 +206,7 @@ def paired_table(ds) -> dict:
     from polyshear.solve.two_level import MIN_GRID, grid_side
 
     # in a box under MIN_GRID blocks per side two-level runs as Jacobi (its rows then agree)
-    falls_back = grid_side(float(ds.attrs["box_length"])) < MIN_GRID if "box_length" in ds.attrs else None
+    falls_back = grid_side(float(ds.attrs["box_length"])) < MIN_GRID
     return dict(rows=rows, n_windows=int(ds.attrs["n_windows"]), window=window, two_level_is_jacobi=falls_back,
                 run_msd_error=_rms(ref["msd_error"] / ref["msd"] * np.sqrt(ds.attrs["n_windows"] / run_windows)),
                 run_a2_far_error=_rms(ref["a2_far_error"] * np.sqrt(ds.attrs["n_windows"] / run_windows)))
