@@ -97,7 +97,14 @@ def table(rows, header):
     print()
 
 
-def bench_frame(repeat, rounds):
+def reach_grid(r_max):
+    """analyze's default grid cut at ``r_max``: the same bins (width 1), the Cartesian field whole."""
+    default = fields.FieldGrid()
+    return fields.FieldGrid(r_max=r_max, n_r=max(1, round(default.n_r * r_max / default.r_max)),
+                            xy_extent=min(default.xy_extent, r_max), n_xy=default.n_xy)
+
+
+def bench_frame(repeat, rounds, reaches=()):
     """freud and the polyshear variants timed in interleaved rounds (a changing machine
     load then hits all alike); speed-ups are ratios of medians, and their spread over
     the rounds (freud's time of the round over the variant's median in that round)."""
@@ -113,6 +120,9 @@ def bench_frame(repeat, rounds):
         "polyshear fused kernel, same job (+ polar r,theta grid)": (lambda: fields.bin_pairs(pos, disp, L, [shift], everyone, grid), "xy"),
         "polyshear, analyze's classes (10 bins + 2 ranges)": (lambda: fields.bin_pairs(pos, disp, L, [shift], paper, fields.FieldGrid()), "polar"),
     }
+    reach_names = [f"analyze's classes, r_max = {r:g}" for r in reaches]
+    for name, r in zip(reach_names, reaches):
+        variants[name] = (lambda g=reach_grid(r): fields.bin_pairs(pos, disp, L, [shift], paper, g), "polar")
     freud_run = freud_baseline(pos, disp, L, shift)
     count, _, _ = freud_run()  # warm-up
     pairs = int(count.sum())
@@ -137,6 +147,8 @@ def bench_frame(repeat, rounds):
     rows = [["freud AABBQuery + 3 histogram2d (x,y field, all refs)", f"{tf * 1e3:.0f}", pairs,
              f"{pairs / tf / 1e6:.1f}", "1.0", f"{min(t_freud) * 1e3:.0f}-{max(t_freud) * 1e3:.0f} ms"]]
     for name in variants:
+        if name in reach_names:
+            continue
         t = float(np.median(np.concatenate(t_ours[name])))
         per_round = [t_freud[k] / np.median(t_ours[name][k]) for k in range(rounds)]
         rows.append([name, f"{t * 1e3:.1f}", binned[name], f"{binned[name] / t / 1e6:.1f}", f"{tf / t:.0f}",
@@ -148,6 +160,19 @@ def bench_frame(repeat, rounds):
           f"one core; {rounds} rounds of freud x1 + each polyshear variant x{repeat}, medians; "
           f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     table(rows, header + ["range over rounds"])
+    if reaches:
+        full = "polyshear, analyze's classes (10 bins + 2 ranges)"
+        t_full = float(np.median(np.concatenate(t_ours[full])))
+        rows = [[f"analyze's classes, r_max = {fields.FieldGrid().r_max:g}", f"{t_full * 1e3:.1f}", binned[full], "1.00",
+                 "1.00"]]
+        for name in reach_names:
+            t = float(np.median(np.concatenate(t_ours[name])))
+            per_round = [np.median(t_ours[name][k]) / np.median(t_ours[full][k]) for k in range(rounds)]
+            rows.append([name, f"{t * 1e3:.1f}", binned[name], f"{binned[name] / binned[full]:.2f}",
+                         f"{t / t_full:.2f} ({min(per_round):.2f}-{max(per_round):.2f})"])
+        print("A shorter reach (the trade study's r_max knob), same frame and rounds; pairs and time "
+              "relative to r_max = 40 (range: per-round ratios of medians):")
+        table(rows, ["method", "ms/frame", "pairs binned", "pairs / r_max 40", "time / r_max 40"])
 
 
 @numba.njit(nogil=True, cache=True)
@@ -238,9 +263,11 @@ def main():
     p.add_argument("--frame-only", action="store_true", help="only the one-frame comparison with freud")
     p.add_argument("--repeat", type=int, default=5, help="polyshear runs per round")
     p.add_argument("--rounds", type=int, default=5, help="freud runs (one per round)")
+    p.add_argument("--reaches", type=float, nargs="*", default=(),
+                   help="also analyze's classes at these r_max (the trade study's knob), in the same rounds")
     args = p.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    bench_frame(args.repeat, args.rounds)
+    bench_frame(args.repeat, args.rounds, tuple(args.reaches))
     if args.frame_only:
         return
     bench_workers()

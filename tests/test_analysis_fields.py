@@ -155,3 +155,35 @@ def test_bad_grids_are_refused(grid, match):
     pos, disp, radius = _frame(0, 5)
     with pytest.raises(InputError, match=match):
         fields.bin_pairs(pos, disp, L, [0.0], fields.reference_classes(radius, [(0, 9)]), grid)
+
+
+@given(frame=wrapped_frames(), shift=st.floats(0, L, exclude_max=True), relative=st.booleans())
+def test_a_class_that_repeats_another_is_binned_once_with_the_same_bits(frame, shift, relative):
+    """Bidisperse: the named ranges (each size ±1 %) hold the disks of the two radius bins.
+    Binned once and copied, every class has the bits it has when binned alone."""
+    pos, disp, radius = frame
+    radius = np.where(radius < 1.5, 1.0, 2.0)
+    sizes = np.unique(radius)
+    ranges = [(0.99 * s, 1.01 * s) for s in sizes]
+    edges = [0.5, 1.5, 2.5]
+    classes = fields.reference_classes(radius, ranges, edges)
+    _, copies = fields.distinct_classes(classes)
+    assert len(copies) == sizes.size  # every range repeats its bin (an empty bin repeats nothing)
+    both = fields.bin_pairs(pos, disp, L, [shift], classes, GRID, relative)
+    named = fields.bin_pairs(pos, disp, L, [shift], fields.reference_classes(radius, ranges), GRID, relative)
+    bins = fields.bin_pairs(pos, disp, L, [shift], fields.reference_classes(radius, (), edges), GRID, relative)
+    np.testing.assert_array_equal(both["xy"], named["xy"])
+    np.testing.assert_array_equal(both["polar"][:sizes.size], named["polar"])
+    np.testing.assert_array_equal(both["polar"][sizes.size:], bins["polar"])
+    slow = fields.bin_pairs_reference(pos, disp, L, shift, classes, GRID, relative)
+    np.testing.assert_allclose(both["polar"], slow["polar"], rtol=1e-9, atol=1e-12)
+
+
+def test_distinct_classes_leaves_distinct_classes_alone():
+    radius = np.array([0.6, 0.9, 1.4, 2.2])
+    classes = fields.reference_classes(radius, [(0.5, 1.5)], [0.5, 1.2, 2.5])
+    same, copies = fields.distinct_classes(classes)
+    assert same is classes and copies == []
+    # two empty bins repeat each other: the later one is copied (zeros either way)
+    empty = fields.reference_classes(radius, [], [0.1, 0.2, 0.3, 2.5])
+    assert fields.distinct_classes(empty)[1] == [(0, 1)]

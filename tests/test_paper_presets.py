@@ -63,6 +63,8 @@ def test_every_key_is_overridable():
         if f.name == "preset":
             continue
         value = getattr(s, f.name)
+        if value == ():  # empty: derived (the analysis knobs' values follow r_max and far_offset)
+            value = {"trade_r_max": s.r_max_values(), "trade_far_offset": s.far_offset_values()}[f.name]
         text = ",".join(map(str, value)) if isinstance(value, tuple) else str(value)
         assert getattr(presets.resolve("quick", [f"{f.name}={text}"]), f.name) == value
 

@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 
 from polyshear.paper import make, pipeline, presets, trade
@@ -88,3 +89,60 @@ def test_an_unstable_run_is_cached_reported_by_the_trade_and_stops_a_figure(tmp_
     assert again.count("computed") == 0  # the unstable outcome is cached like any result
     with pytest.raises(InputError, match="unstable"):
         make.make(presets.resolve("quick", [*TINY, "dt=8", "strain_rate=1e-4"]), catalog.select(["fig4a"]), layout, progress=False)
+
+
+SYNTH = ["source=synthetic", *TINY, "trade_seeds=2", "trade_far_offset=2,3"]
+
+
+def test_a_shorter_reach_bins_the_same_pairs_and_the_far_field_start_needs_no_new_pass(tmp_path):
+    """The r_max knob's polar sums are the first bins of the longer reach's (the same pairs:
+    only the cell size, and so the order of the adds, differs); the far_offset knob's result
+    reads the same accumulation and averages the far field from another start."""
+    from polyshear.paper import steps
+
+    layout = Layout(tmp_path)
+    settings = presets.resolve("quick", SYNTH)
+    knobs = trade.analysis_knobs(settings)
+    assert [v for v, _ in knobs["r_max"]] == [8.0, 6.0] and knobs["far_offset"][0][0] == settings.far_offset
+    wanted = [step for values in knobs.values() for _, step in values]
+    report = pipeline.run(wanted, layout, progress=False)
+    sums = {v: steps.load_sums(step.inputs[0].data(layout))[0]["sums"]["polar"] for v, step in knobs["r_max"]}
+    for v in (6.0,):
+        n_r = sums[v].shape[2]
+        assert n_r == round(v / settings.radial_bin) and sums[v].any()
+        np.testing.assert_allclose(sums[v], sums[8.0][:, :, :n_r], rtol=1e-12, atol=1e-12)
+    results = {f"{k}={v:g}": make.open_result(step, layout, report.records) for k, vs in knobs.items() for v, step in vs}
+    accs = {step.inputs[0].key for _, step in knobs["far_offset"]}
+    assert len(accs) == 1  # one pass over the frames for every far-field start
+    ref, shifted = results["far_offset=2"].data, results["far_offset=3"].data
+    assert shifted.attrs["far_offset"] == 3.0 and ref.attrs["far_offset"] == 2.0
+    np.testing.assert_array_equal(shifted["size_a2"], ref["size_a2"])  # the same sums: A₂(r) unchanged
+    assert np.nanmax(np.abs(shifted["a2_far"] - ref["a2_far"])) > 0  # a different average of it
+    # fewer bins per far field from a later start (never more)
+    assert (shifted["a2_far_bins"].values <= ref["a2_far_bins"].values).all()
+    row = trade._row("far_offset", "far_offset=3", results["far_offset=3"], results["far_offset=2"],
+                     trade.wall_seconds(results["far_offset=2"], trade.ANALYSIS_KINDS), reference=False,
+                     kinds=trade.ANALYSIS_KINDS)
+    assert row["wall_covers"] == "analysis" and row["a2_far_change"] > 0 and row["msd_change"] == 0
+    # the far_offset row's steps past the simulation: the shared accumulate and its own results
+    kinds = sorted(rec["kind"] for rec in results["far_offset=3"].records.values())
+    assert kinds == ["accumulate", "results", "synthetic"]
+
+
+@pytest.mark.parametrize("item, message", [("trade_r_max=2,8", "must exceed far_offset"),
+                                           ("trade_r_max=4.5,8", "reach field_extent"),
+                                           ("trade_r_max=8,40", "exceeds half the box"),
+                                           ("trade_far_offset=2,8", r"must be in \[0, r_max")])
+def test_bad_analysis_knob_values_are_refused(item, message):
+    from polyshear.errors import InputError
+
+    with pytest.raises(InputError, match=message):
+        presets.resolve("quick", [*TINY, item])
+
+
+def test_derived_reaches_keep_a_far_field():
+    s = presets.resolve("quick", [*TINY, "r_max=8", "far_offset=4.5", "field_extent=3"])
+    assert s.r_max_values() == (6.0, 8.0)  # 4 would leave no far field: left out
+    assert presets.resolve("quick", TINY).r_max_values() == (6.0, 8.0)  # 4 < field_extent 5: left out
+    assert presets.resolve("paper").r_max_values() == (20.0, 30.0, 40.0)
+    assert presets.resolve("paper").far_offset_values() == (4.0, 6.0, 8.0)

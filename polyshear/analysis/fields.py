@@ -154,6 +154,28 @@ def reference_classes(radius: np.ndarray, ranges=(), bin_edges=()) -> ReferenceC
     return ReferenceClasses(class_ptr, class_idx, len(ranges), n_classes)
 
 
+def distinct_classes(classes: ReferenceClasses) -> tuple[ReferenceClasses, list[tuple[int, int]]]:
+    """``classes`` without the members of any class that repeats an earlier one, and the
+    (earlier, repeat) pairs whose sums are the same. A bidisperse run's named ranges (each
+    size ±1 %) hold exactly the disks of its two radius bins: binned once, they are copied."""
+    n = classes.class_ptr.size - 1
+    member = np.zeros((classes.n_classes, n), dtype=bool)
+    member[classes.class_idx, np.repeat(np.arange(n), np.diff(classes.class_ptr))] = True
+    first = {}
+    copies = []
+    for c in range(classes.n_classes):
+        earlier = first.setdefault(member[c].tobytes(), c)
+        if earlier != c:
+            copies.append((earlier, c))
+    if not copies:
+        return classes, copies
+    member[[c for _, c in copies]] = False
+    kept = member.T  # (N, C): the disks' classes in increasing order, as reference_classes gives them
+    class_ptr = np.concatenate([[0], np.cumsum(kept.sum(axis=1))]).astype(np.int64)
+    class_idx = np.nonzero(kept)[1].astype(np.int64)
+    return ReferenceClasses(class_ptr, class_idx, classes.n_named, classes.n_classes), copies
+
+
 def empty_sums(n_classes: int, n_named: int, grid: FieldGrid) -> dict[str, np.ndarray]:
     """Zeroed accumulators: polar (C, n_r, n_theta, 3) = [count, Σ v·r̂, Σ sin 2θ],
     xy (C_xy, n_xy, n_xy, 3) = [count, Σ v_x, Σ v_y]."""
@@ -208,10 +230,16 @@ def bin_pairs(pos, disp, box_length: float, shifts, classes: ReferenceClasses, g
         raise InputError("positions must be wrapped into [0, L)^2")
     grid.check(box_length)
     part = empty_sums(classes.n_classes, classes.n_named, grid)  # C-contiguous, so flat views
-    binning.bin_pairs_frames(pos, disp, float(box_length), shifts, classes.class_ptr, classes.class_idx,
+    # a class with the members of an earlier one gets the same adds in the same order: copied
+    binned, copies = distinct_classes(classes)
+    binning.bin_pairs_frames(pos, disp, float(box_length), shifts, binned.class_ptr, binned.class_idx,
                              bool(relative), bool(grid.polar), float(grid.r_max), int(grid.n_r), int(grid.n_theta),
                              float(grid.xy_extent), int(grid.n_xy), int(classes.n_named),
                              cell_count(box_length, grid), part["polar"].reshape(-1), part["xy"].reshape(-1))
+    for earlier, repeat in copies:
+        part["polar"][repeat] = part["polar"][earlier]
+        if repeat < classes.n_named:  # then so is the earlier one: both have a Cartesian grid
+            part["xy"][repeat] = part["xy"][earlier]
     if sums is None:
         return part
     for key in part:

@@ -109,6 +109,11 @@ class Settings:
     trade_strain: tuple = (2.5, 5.0, 10.0)
     trade_tolerance: tuple = (1e-8, 1e-6, 1e-4, 1e-3)
     trade_seeds: int = 4            # independent runs pooled (seeds 0 .. trade_seeds-1)
+    # analysis knobs, on the preset's own α = 10 run (empty: r_max × (1/2, 3/4, 1) and
+    # far_offset × (2/3, 1, 4/3)); the paper says its results are "not sensitive to this
+    # choice of averaging region", and a shorter reach is the analysis's cheapest speed-up
+    trade_r_max: tuple = ()
+    trade_far_offset: tuple = ()
     # paired windows (polyshear.paired): the same recorded states re-run under each value
     paired_dt: tuple = (0.05, 0.1, 0.2, 0.4, 0.8)
     # the reference's 1e-6 is >= 27x closer to an exact solve than the smallest change the
@@ -132,6 +137,16 @@ class Settings:
         name = system if isinstance(system, str) else system.name
         k = self.seeds_broadest if name == BROADEST and self.seeds_broadest > 0 else self.seeds
         return list(range(self.seed, self.seed + k))
+
+    def r_max_values(self) -> tuple:
+        """The trade study's reaches of the binning (``trade_r_max``, or those of r_max × (1/2,
+        3/4, 1) that leave a far field and hold the Cartesian field: > far_offset, >= field_extent)."""
+        return self.trade_r_max or tuple(r for r in (0.5 * self.r_max, 0.75 * self.r_max, self.r_max)
+                                         if r > self.far_offset and r >= self.field_extent)
+
+    def far_offset_values(self) -> tuple:
+        """The trade study's far-field starts (``trade_far_offset``, or far_offset × (2/3, 1, 4/3))."""
+        return self.trade_far_offset or tuple(self.far_offset * f for f in (2 / 3, 1.0, 4 / 3))
 
     def to_dict(self) -> dict:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(self).items()}
@@ -244,6 +259,14 @@ def validate(s: Settings) -> None:
         _check_reach(s, s.spec(BROADEST, n=n))
     for strain in s.trade_strain:
         s.spec(BROADEST, strain=strain)
+    for r_max in s.r_max_values():
+        if r_max <= s.far_offset or r_max < s.field_extent:
+            raise InputError(f"trade_r_max {r_max:g} must exceed far_offset {s.far_offset:g} and reach "
+                             f"field_extent {s.field_extent:g}")
+        _check_reach(dataclasses.replace(s, r_max=r_max), s.spec(BROADEST))
+    for offset in s.far_offset_values():
+        if not 0 <= offset < s.r_max:
+            raise InputError(f"trade_far_offset {offset:g} must be in [0, r_max = {s.r_max:g})")
     for tol in (*s.trade_tolerance, *s.paired_tolerance):
         s.spec(BROADEST, solver_tolerance=tol)
     for dt in s.paired_dt:

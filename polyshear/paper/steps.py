@@ -13,7 +13,8 @@ parameters, call them, and store results the figures draw.
   one or more ``accumulate`` entries: several runs (independent seeds) are pooled, with
   between-run errors from 3 runs on, and ``blocks=k`` first keeps only each run's first
   k blocks (the first k/n_blocks of the strain), so the uncertainty-versus-strain study
-  needs no new pass over the frames. The figures' system results are ``settings.seeds``
+  needs no new pass over the frames; ``far_offset`` likewise averages the far field from
+  another start (the trade study's knob). The figures' system results are ``settings.seeds``
   runs (``seeds_broadest`` at α = 10), seeds ``seed`` … ``seed + K − 1``.
 - ``paired`` → `polyshear.paired` windows of one trajectory (the trade study).
 - ``snapshot`` → one window of one run for Fig. 1a: ``radius`` (particle), ``position``
@@ -35,6 +36,7 @@ of one system with other N or seeds share bins and can be compared or pooled.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -78,10 +80,11 @@ def analysis(settings: Settings, kind: str, system: str, options: dict | None = 
 
 
 def results(settings: Settings, system: str, sim_changes: dict | None = None, seeds=None,
-            blocks: int | None = None) -> Step:
+            blocks: int | None = None, far_offset: float | None = None) -> Step:
     """The results Dataset of ``system``: ``seeds`` pooled (default: the settings' ensemble of
     the system, `Settings.run_seeds`; one run when ``sim_changes`` make a variant), or the
-    first ``blocks`` of each."""
+    first ``blocks`` of each; ``far_offset`` starts the far field elsewhere than the settings'
+    (from the same per-block sums: no new pass over the frames)."""
     sim_changes = dict(sim_changes or {})
     if seeds is None:  # a variant of the run (trade study) stays one run; the system itself is an ensemble
         seeds = [sim_changes.pop("seed")] if "seed" in sim_changes else \
@@ -89,8 +92,11 @@ def results(settings: Settings, system: str, sim_changes: dict | None = None, se
     seeds = list(seeds)
     accs = [analysis(settings, "accumulate", system, sim_changes={**sim_changes, "seed": int(seed)}) for seed in seeds]
     options = {"blocks": blocks} if blocks is not None else {}
+    if far_offset is not None:
+        options["far_offset"] = float(far_offset)
     label_bits = [f"seeds={','.join(map(str, seeds))}" if len(seeds) > 1 else "",
-                  f"blocks={blocks}" if blocks is not None else ""]
+                  f"blocks={blocks}" if blocks is not None else "",
+                  f"far_offset={far_offset:g}" if far_offset is not None else ""]
     step = analysis(settings, "results", system, options, inputs=accs)
     return Step(step.kind, step.params_json, step.inputs,
                 f"{system} " + " ".join(filter(None, [accs[0].inputs[0].label.split(' ', 1)[1], *label_bits])))
@@ -312,6 +318,8 @@ def results_step(params, inputs, out):
     parts = first_blocks([load_sums(p) for p in inputs], params.get("blocks"))
     acc0, attrs0 = parts[0]
     options = analysis_options(acc0["params"], attrs0["distribution"], float(attrs0["alpha"]))
+    if "far_offset" in params:  # the far field is averaged here, from the per-block polar sums
+        options = dataclasses.replace(options, far_offset=float(params["far_offset"]))
     res = ensemble.pool(parts, options, source=",".join(p.name for p in inputs))
     schema.validate(res, "results", source="pooled analysis results")
     radius = np.concatenate([acc["radius"] for acc, _ in parts])

@@ -4,16 +4,21 @@ Around the preset's own setting, each knob takes the values of its ``trade_*`` k
 every other parameter stays put: ``dt`` (integration step), ``n`` (system size),
 ``strain`` (run length), ``dissipation`` (contact vs mean-field), ``solver_tolerance``
 (the contact model's velocity solve) and ``seeds`` (1 … ``trade_seeds`` independent runs
-pooled). Within each knob the most accurate value — smallest dt, largest N, longest
-run, the contact model, the tightest tolerance, most seeds — is the reference, and for
-every other value we report
+pooled). Two knobs of the analysis re-analyse the preset's own run: ``r_max`` (the
+binning's reach, which also ends the far field; the analysis's cost goes with its square)
+and ``far_offset`` (where the far field starts, from the same per-block sums, so no new
+pass over the frames); the paper calls its results "not sensitive to this choice of
+averaging region", and these rows measure that. Within each knob the most accurate value
+— smallest dt, largest N, longest run, the contact model, the tightest tolerance, most
+seeds, the longest reach — is the reference (for ``far_offset``, the preset's own), and
+for every other value we report
 
 - the change of the ⟨Δr²_NA⟩(R) curve: rms over the radius bins both have of
   (curve / reference − 1);
 - the change of ⟨A₂,far⟩(R): rms of the difference over the rms of the reference;
 - R* ± its jackknife error and its shift from the reference;
-- the wall time (simulation + analysis, from the cache records) relative to the
-  reference's. Records keep the time of the run that computed the entry; with two
+- the wall time (simulation + analysis, from the cache records; the analysis alone for
+  the analysis knobs, whose simulation is shared) relative to the reference's. Records keep the time of the run that computed the entry; with two
   workers sharing a busy machine, timings are indicative (±20 %).
 
 Statistics as a knob: R*'s error against the analysed strain, from the first k of the
@@ -38,6 +43,7 @@ study's scale follows the preset (its N, strain and rate).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -62,6 +68,31 @@ def knobs(settings: Settings) -> dict[str, list]:
         "solver_tolerance": [(v, {"solver_tolerance": v, "dissipation": "contact"})
                              for v in sorted(set(s.trade_tolerance))],
     }
+
+
+def analysis_knobs(settings: Settings) -> dict[str, list]:
+    """knob → [(value, results step of the preset's α = 10 run)], the reference first."""
+    s = settings
+    seed = [s.seed]
+    offsets = [s.far_offset] + sorted(set(s.far_offset_values()) - {s.far_offset})
+    return {
+        "r_max": [(v, _reach_step(s, v)) for v in sorted(set(s.r_max_values()), reverse=True)],
+        "far_offset": [(v, steps.results(s, BROADEST, seeds=seed, far_offset=None if v == s.far_offset else v))
+                       for v in offsets],
+    }
+
+
+def _reach_step(settings: Settings, r_max: float):
+    """The results of the preset's α = 10 run analysed with reach ``r_max`` (labelled so when it is not the preset's)."""
+    step = steps.results(dataclasses.replace(settings, r_max=r_max), BROADEST, seeds=[settings.seed])
+    if r_max == settings.r_max:
+        return step
+    tag = f" r_max={r_max:g}"
+    inputs = tuple(dataclasses.replace(s, label=s.label + tag) for s in step.inputs)
+    return dataclasses.replace(step, inputs=inputs, label=step.label + tag)
+
+
+ANALYSIS_KINDS = ("accumulate", "results")  # an analysis knob's wall time: its steps past the shared simulation
 
 
 def paired_variants(settings: Settings) -> list:
@@ -93,6 +124,9 @@ def needs(settings: Settings) -> dict:
     for knob, values in knobs(settings).items():
         for value, changes in values:
             named[f"{knob}={value}"] = steps.results(settings, BROADEST, sim_changes=changes)
+    for knob, values in analysis_knobs(settings).items():
+        for value, step in values:
+            named[f"{knob}={value:g}"] = step
     for k in range(1, settings.trade_seeds + 1):
         named[f"seeds={k}"] = steps.results(settings, BROADEST, seeds=range(k))
     longest = {"strain": max(settings.trade_strain)}
@@ -105,9 +139,9 @@ def needs(settings: Settings) -> dict:
     return named
 
 
-def wall_seconds(result, records=None) -> float:
-    """Simulation + analysis wall time behind one results entry (from the cache records)."""
-    return float(sum(rec["wall_seconds"] for rec in result.records.values()))
+def wall_seconds(result, kinds=None) -> float:
+    """Wall time behind one results entry (from the cache records): every step, or those of ``kinds``."""
+    return float(sum(rec["wall_seconds"] for rec in result.records.values() if kinds is None or rec["kind"] in kinds))
 
 
 def _rms_relative(x, ref):
@@ -136,11 +170,13 @@ def table(results, settings: Settings) -> dict:
     rows = []
     groups = {knob: [f"{knob}={v}" for v, _ in values] for knob, values in knobs(settings).items()}
     groups["seeds"] = [f"seeds={k}" for k in range(settings.trade_seeds, 0, -1)]
-    for knob, names in groups.items():
+    analysed = {knob: [f"{knob}={v:g}" for v, _ in values] for knob, values in analysis_knobs(settings).items()}
+    for knob, names in {**groups, **analysed}.items():
+        kinds = ANALYSIS_KINDS if knob in analysed else None
         ref = results[names[0]]
-        ref_wall = wall_seconds(ref, records)
+        ref_wall = wall_seconds(ref, kinds)
         for name in names:
-            rows.append(_row(knob, name, results[name], ref, ref_wall, reference=name == names[0]))
+            rows.append(_row(knob, name, results[name], ref, ref_wall, reference=name == names[0], kinds=kinds))
     series = {}
     for label, prefix in (("strain blocks of the longest run", "blocks="), ("pooled seeds", "seeds=")):
         pts = [(float(r.data.attrs["analysed_strain"]), _f(r.data["rstar_error"]), _f(r.data["rstar"]))
@@ -157,11 +193,13 @@ def _unstable(result) -> str:
     return str(result.data.attrs.get("unstable", ""))
 
 
-def _row(knob: str, name: str, result, ref, ref_wall: float, reference: bool) -> dict:
-    """One trade-table row: the change of ``result`` from ``ref`` (see the module doc)."""
-    wall = wall_seconds(result)
+def _row(knob: str, name: str, result, ref, ref_wall: float, reference: bool, kinds=None) -> dict:
+    """One trade-table row: the change of ``result`` from ``ref`` (see the module doc); its
+    wall time counts the steps of ``kinds`` (all for None)."""
+    wall = wall_seconds(result, kinds)
     row = dict(knob=knob, value=name.split("=", 1)[1], reference=reference, wall_seconds=wall,
-               wall_relative=wall / ref_wall if ref_wall > 0 else None, unstable=_unstable(result) or None)
+               wall_relative=wall / ref_wall if ref_wall > 0 else None, unstable=_unstable(result) or None,
+               wall_covers="analysis" if kinds else "simulation and analysis")
     keys = ("msd_change", "a2_far_change", "msd_noise", "a2_far_noise", "rstar", "rstar_error", "rstar_shift",
             "beta", "beta_error")
     if row["unstable"] or _unstable(ref):
@@ -235,7 +273,8 @@ def draw(results, settings, layout, provenance) -> list:
     tab = table(results, settings)
     with style.paper_style():
         fig, axes = style.figure(style.WIDE, 7.5, nrows=3, ncols=2)
-        markers = dict(dt="o", n="s", strain="^", dissipation="D", solver_tolerance="v", seeds="P")
+        markers = dict(dt="o", n="s", strain="^", dissipation="D", solver_tolerance="v", seeds="P", r_max="X",
+                       far_offset="*")
         for knob in markers:
             rows = [r for r in tab["rows"] if r["knob"] == knob]
             wall = [r["wall_relative"] or np.nan for r in rows]
@@ -319,6 +358,9 @@ def markdown(tab: dict, settings: Settings) -> str:
                      f"| {num(r['wall_relative'])} | {num(r['msd_change'], '.2g')} ({num(r['msd_noise'], '.2g')}) "
                      f"| {num(r['a2_far_change'], '.2g')} ({num(r['a2_far_noise'], '.2g')}) | {rstar} "
                      f"| {num(r['rstar_shift'])} | {beta} |")
+    lines += ["", f"The r_max and far_offset rows re-analyse one run (seed {settings.seed}): their wall time is the "
+              "analysis alone, and far_offset's needs no new pass over the frames (the far field is averaged from "
+              "the same per-block sums)."]
     lines += ["", f"R* to ±{TARGET} (fit σ = c γ^(−1/2) over the analysed strain γ; one run of this preset "
               f"analyses γ = {tab['per_run_strain']:g}):", ""]
     for label, ser in tab["statistics"].items():
