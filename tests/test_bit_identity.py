@@ -44,12 +44,14 @@ OPTIONS = AnalysisOptions(grid=FieldGrid(r_max=8.0, n_r=8, n_theta=12, xy_extent
 # bits) differed between a fresh compile and Numba's cache (docs/performance.md, "bit identity"),
 # and again when R* and beta became count-weighted fits (an intended change of the estimator,
 # docs/statistics.md), and when the results gained the CF bounds variables <dim>_bounds (the
-# hash without them is unchanged: contact a84e9b37364d39cc10ae97c9, mean-field ff44a2cbb883d44bdd567071)
+# hash without them is unchanged: contact a84e9b37364d39cc10ae97c9, mean-field ff44a2cbb883d44bdd567071),
+# and when the fits of beta and R* left LAPACK, whose kernels differ between machines (0.5.4,
+# docs/performance.md, "Bit identity"; the same checksums under every OpenBLAS kernel type)
 EXPECTED = {
     "contact/trajectory": "b1195f2f6c7df5d8f14b4319",
-    "contact/results": "1bf92d65ca46638628f3b65c",
+    "contact/results": "8caaab58232a6f59e700317b",
     "mean-field/trajectory": "752e0d272ac6c5f15871d99f",
-    "mean-field/results": "e126339652b5c767d963d04b",
+    "mean-field/results": "5de5f72b7e154a28b50c48fa",
     "jacobi/trajectory": "d215f95461c911a0065205a9",
     "two-level/trajectory": "b95fb9c6dfab7e8ab557c950",
 }

@@ -11,10 +11,13 @@ inputs give NaN (never an error), with the number of points used returned alongs
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import xarray as xr
 
 from polyshear import sizes
+from polyshear.analysis import lstsq
 from polyshear.errors import InputError
 
 
@@ -136,16 +139,20 @@ def power_law(radius, value, error=None, *, weights=None) -> tuple[float, float,
         ok &= np.isfinite(weights) & (weights > 0)
     if ok.sum() < 2:
         return np.nan, np.nan, np.nan
-    x, y = np.log(radius[ok]), np.log(value[ok])
+    # without LAPACK, so that β has the same bits on every machine (polyshear.analysis.lstsq)
+    x, y = lstsq.log(radius[ok]), lstsq.log(value[ok])
     w = weights[ok] if weights is not None else np.ones(x.size)
     a = np.column_stack([x, np.ones_like(x)]) * w[:, None]
-    coef, *_ = np.linalg.lstsq(a, y * w, rcond=None)
+    coef, r = lstsq.solve(a, y * w)
+    if not np.isfinite(coef).all():
+        return np.nan, np.nan, np.nan
+    var = lstsq.normal_inverse(r)[0, 0]
     if ok.sum() == 2:  # a line through two points: no scatter to scale by
-        sigma = np.sqrt(np.linalg.inv(a.T @ a)[0, 0]) if error is not None else np.nan
-        return float(coef[0]), float(sigma), float(np.exp(coef[1]))
+        sigma = math.sqrt(var) if error is not None else np.nan
+        return float(coef[0]), float(sigma), math.exp(coef[1])
     resid = (y - (coef[0] * x + coef[1])) * w
-    cov = np.linalg.inv(a.T @ a) * (resid @ resid) / (x.size - 2)
-    return float(coef[0]), float(np.sqrt(cov[0, 0])), float(np.exp(coef[1]))
+    var *= float(np.sum(resid * resid)) / (x.size - 2)
+    return float(coef[0]), math.sqrt(var), math.exp(coef[1])
 
 
 def power_law_count_weighted(radius, value, disk_count) -> tuple[float, float, float]:
@@ -203,11 +210,12 @@ def zero_crossing(radius, value, error=None, degree: int = 2, *, weights=None) -
         return np.nan, np.full(degree + 1, np.nan), f"only {n} radius bins with a far-field value"
     deg = min(degree, n - 1)
     w = weights[ok] if weights is not None else None
-    coef = np.polyfit(radius[ok], value[ok], deg, w=w)
+    coef = lstsq.polyfit(radius[ok], value[ok], deg, w=w)  # the same bits on every machine
     coef = np.concatenate([np.zeros(degree - deg), coef])
     lo, hi = radius[ok].min(), radius[ok].max()
-    roots = np.roots(np.trim_zeros(coef, "f")) if np.any(coef[:-1] != 0) else np.array([])
-    roots = np.real(roots[np.abs(np.imag(roots)) < 1e-12])
+    if not np.isfinite(coef).all():
+        return np.nan, coef, "the fit is degenerate (radius bins at too few distinct radii)"
+    roots = lstsq.real_roots(np.trim_zeros(coef, "f")) if np.any(coef[:-1] != 0) else np.array([])
     roots = roots[(roots >= lo) & (roots <= hi)]
     if roots.size == 0:
         sign = "positive" if np.polyval(coef, 0.5 * (lo + hi)) > 0 else "negative"
