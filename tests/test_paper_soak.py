@@ -28,7 +28,8 @@ class Killer(threading.Thread):
         self.client, self.rng, self.done, self.kills = client, random.Random(seed), threading.Event(), []
 
     def run(self):
-        while len(self.kills) < KILLS and not self.done.wait(self.rng.uniform(1.5, 5.0)):
+        # waits short against the run (~10 s on a fast machine), so that most kills land in it
+        while len(self.kills) < KILLS and not self.done.wait(self.rng.uniform(0.5, 2.5)):
             try:
                 pids = sorted(self.client.run(os.getpid, on_error="ignore").values())
             except Exception:  # noqa: BLE001  (workers restarting: try again later)
