@@ -18,8 +18,9 @@ for every other value we report
 - the change of ⟨A₂,far⟩(R): rms of the difference over the rms of the reference;
 - R* ± its jackknife error and its shift from the reference;
 - the wall time (simulation + analysis, from the cache records; the analysis alone for
-  the analysis knobs, whose simulation is shared) relative to the reference's. Records keep the time of the run that computed the entry; with two
-  workers sharing a busy machine, timings are indicative (±20 %).
+  the analysis knobs, whose simulation is shared) relative to the reference's. Records
+  keep the time of the run that computed the entry; with two workers sharing a busy
+  machine, timings are indicative (±20 %).
 
 Statistics as a knob: R*'s error against the analysed strain, from the first k of the
 longest run's strain blocks (no new pass over the frames) and from pooled seeds, with a
@@ -164,9 +165,6 @@ def _f(x):
 
 def table(results, settings: Settings) -> dict:
     """The trade table: rows per knob value, the statistics series, and the ±0.1 estimates."""
-    records = {}
-    for r in results.values():
-        records.update(r.records)
     rows = []
     groups = {knob: [f"{knob}={v}" for v, _ in values] for knob, values in knobs(settings).items()}
     groups["seeds"] = [f"seeds={k}" for k in range(settings.trade_seeds, 0, -1)]
