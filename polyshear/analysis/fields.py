@@ -144,14 +144,16 @@ def reference_classes(radius: np.ndarray, ranges=(), bin_edges=()) -> ReferenceC
         which[radius == edges[-1]] = edges.size - 2
         for b in range(edges.size - 1):
             member.append(which == b)
-    n_classes = len(member)
-    if n_classes == 0:
+    if not member:
         raise InputError("no reference classes: give reference ranges or radius bins")
-    m = np.stack(member, axis=1)  # (N, C)
-    counts = m.sum(axis=1)
-    class_ptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    return _from_membership(np.stack(member, axis=1), len(ranges))
+
+
+def _from_membership(m: np.ndarray, n_named: int) -> ReferenceClasses:
+    """The CSR classes of a membership matrix m (N, C): each disk's classes in increasing order."""
+    class_ptr = np.concatenate([[0], np.cumsum(m.sum(axis=1))]).astype(np.int64)
     class_idx = np.nonzero(m)[1].astype(np.int64)  # row-major: classes of disk 0, then disk 1, ...
-    return ReferenceClasses(class_ptr, class_idx, len(ranges), n_classes)
+    return ReferenceClasses(class_ptr, class_idx, n_named, m.shape[1])
 
 
 def distinct_classes(classes: ReferenceClasses) -> tuple[ReferenceClasses, list[tuple[int, int]]]:
@@ -170,10 +172,7 @@ def distinct_classes(classes: ReferenceClasses) -> tuple[ReferenceClasses, list[
     if not copies:
         return classes, copies
     member[[c for _, c in copies]] = False
-    kept = member.T  # (N, C): the disks' classes in increasing order, as reference_classes gives them
-    class_ptr = np.concatenate([[0], np.cumsum(kept.sum(axis=1))]).astype(np.int64)
-    class_idx = np.nonzero(kept)[1].astype(np.int64)
-    return ReferenceClasses(class_ptr, class_idx, classes.n_named, classes.n_classes), copies
+    return _from_membership(member.T, classes.n_named), copies
 
 
 def empty_sums(n_classes: int, n_named: int, grid: FieldGrid) -> dict[str, np.ndarray]:
