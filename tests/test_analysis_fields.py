@@ -150,6 +150,9 @@ def test_an_empty_radius_bin_is_allowed_and_stays_empty():
     (fields.FieldGrid(r_max=11.0), "half the box"),
     (fields.FieldGrid(r_max=5.0, xy_extent=6.0), "xy_extent"),
     (fields.FieldGrid(r_max=5.0, xy_extent=5.0, n_r=0), "n_r"),
+    # the kernel's offsets into one class's grid are int32
+    (fields.FieldGrid(r_max=5.0, xy_extent=5.0, n_r=2**31 // 3 // 360 + 1, n_theta=360), "n_r \\* n_theta"),
+    (fields.FieldGrid(r_max=5.0, xy_extent=5.0, n_xy=26755), r"n_xy\*\*2"),
 ])
 def test_bad_grids_are_refused(grid, match):
     pos, disp, radius = _frame(0, 5)

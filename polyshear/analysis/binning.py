@@ -12,11 +12,12 @@ the expensive one runs over long arrays rather than over one row of cells at a t
    (copies only, one short loop per run of cells);
 2. geometry, branch-free over all of a's candidates (SIMD): r bin (−1 outside
    0 < r < r_max), the θ bin of both directions from a polynomial arctangent (flagged
-   when within ``ANGLE_GUARD`` of an edge), both Cartesian bins, v·r̂ of both directions
-   and sin 2θ;
+   when within ``ANGLE_GUARD`` of an edge), v·r̂ of both directions, sin 2θ and whether
+   the pair is inside the Cartesian grid (its two cells too when there is no polar grid);
 3. adds, over the accepted candidates only, the polar grid's and the Cartesian grids' in
    loops of their own; a flagged pair's θ bin is first settled by the exact test against
-   the edge table (which side of the edge d lies on). One loop over both kept too many
+   the edge table (which side of the edge d lies on), and the Cartesian cells of the pairs
+   a grid takes are computed there. One loop over both kept too many
    arrays live for the registers; indices are unsigned (no negative-index wrap) and a disk
    of one class skips its class loop (docs/performance.md, "The adds in loops of their own").
 
@@ -76,14 +77,19 @@ def _geometry(cnt, g_dx, g_dy, g_vx, g_vy, vxi, vyi, relative, rmax2, inv_dr, n_
         ang = math.pi - ang if dx < 0.0 else ang
         ang = -ang if dy < 0.0 else ang
         x = (ang + math.pi) * inv_dth
-        it = min(max(int(x), 0), n_theta - 1)
-        frac = x - int(x)
+        # bins and offsets as floats (whole and exact here; x >= 0, so flooring is truncating),
+        # converted once through int32: AVX2 converts four doubles to int32 at once, not to
+        # int64, and has no int64 multiply (FieldGrid.check keeps the offsets below 2**31;
+        # docs/performance.md, "Conversions the vector unit can do")
+        xf = np.floor(x)
+        it = min(max(xf, 0.0), n_theta - 1.0)
+        frac = x - xf
         g_near[g] = np.int64((frac < guard) | (frac > 1.0 - guard))
         it_back = it + half_turn if it < half_turn else it - half_turn
-        ir = min(int(r * inv_dr), n_r - 1)
-        g_ir[g] = ir if ok else -1
-        g_pf[g] = (ir * n_theta + it) * 3
-        g_pb[g] = (ir * n_theta + it_back) * 3
+        ir = np.floor(min(r * inv_dr, n_r - 1.0))
+        g_ir[g] = np.int64(np.int32(ir)) if ok else -1
+        g_pf[g] = np.int64(np.int32((ir * n_theta + it) * 3.0))
+        g_pb[g] = np.int64(np.int32((ir * n_theta + it_back) * 3.0))
         ux = dx * inv_r
         uy = dy * inv_r
         g_s2[g] = 2.0 * ux * uy
@@ -95,12 +101,7 @@ def _geometry(cnt, g_dx, g_dy, g_vx, g_vy, vxi, vyi, relative, rmax2, inv_dr, n_
         vy = vyi - vyj if relative else vyi
         g_vb[g] = -(vx * ux + vy * uy)
         in_xy = (ax < xy_extent) & (ay < xy_extent)
-        ix = min(max(int((dx + xy_extent) * inv_dxy), 0), n_xy - 1)
-        iy = min(max(int((dy + xy_extent) * inv_dxy), 0), n_xy - 1)
-        jx = min(max(int((xy_extent - dx) * inv_dxy), 0), n_xy - 1)
-        jy = min(max(int((xy_extent - dy) * inv_dxy), 0), n_xy - 1)
-        g_cf[g] = (ix * n_xy + iy) * 3 if in_xy else -1
-        g_cb[g] = (jx * n_xy + jy) * 3
+        g_cf[g] = 0 if in_xy else -1  # the bins follow in the adds, for the pairs a grid takes
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -111,15 +112,23 @@ def _geometry_xy(cnt, g_dx, g_dy, rmax2, xy_extent, inv_dxy, n_xy, g_ir, g_cf, g
         dy = g_dy[g]
         r2 = dx * dx + dy * dy
         ok = (r2 < rmax2) & (r2 > 0.0)
-        ax, ay = abs(dx), abs(dy)
-        in_xy = (ax < xy_extent) & (ay < xy_extent)
-        ix = min(max(int((dx + xy_extent) * inv_dxy), 0), n_xy - 1)
-        iy = min(max(int((dy + xy_extent) * inv_dxy), 0), n_xy - 1)
-        jx = min(max(int((xy_extent - dx) * inv_dxy), 0), n_xy - 1)
-        jy = min(max(int((xy_extent - dy) * inv_dxy), 0), n_xy - 1)
+        in_xy = (abs(dx) < xy_extent) & (abs(dy) < xy_extent)
+        cell, back = _xy_bins(dx, dy, xy_extent, inv_dxy, n_xy)
         g_ir[g] = 0 if ok else -1
-        g_cf[g] = (ix * n_xy + iy) * 3 if in_xy else -1
-        g_cb[g] = (jx * n_xy + jy) * 3
+        g_cf[g] = cell if in_xy else -1
+        g_cb[g] = back
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _xy_bins(dx, dy, xy_extent, inv_dxy, n_xy):
+    """Offsets (+d, −d) of a separation's Cartesian cells, computed as floats (whole and
+    exact here) and converted through int32, as the polar offsets in `_geometry`."""
+    top = n_xy - 1.0
+    ix = np.floor(min(max((dx + xy_extent) * inv_dxy, 0.0), top))
+    iy = np.floor(min(max((dy + xy_extent) * inv_dxy, 0.0), top))
+    jx = np.floor(min(max((xy_extent - dx) * inv_dxy, 0.0), top))
+    jy = np.floor(min(max((xy_extent - dy) * inv_dxy, 0.0), top))
+    return np.int64(np.int32((ix * n_xy + iy) * 3.0)), np.int64(np.int32((jx * n_xy + jy) * 3.0))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -275,8 +284,8 @@ def _flush(a, cnt, g_dx, g_dy, g_k, g, gv, svx, svy, sc0, sc1, sxy, one_xy, firs
     if with_polar:
         _polar_adds(n_keep, keep, g_k, g_ir, g_pf, g_pb, g_near, g_dx, g_dy, g_vf, g_vb, g_s2, first_polar[a],
                     sc0[a], sc1[a], first_polar, sc0, sc1, q_polar, n_theta, inv_dth, edge_cos, edge_sin, polar)
-    _xy_adds(n_keep, keep, g_k, g_cf, g_cb, svx, svy, vxi, vyi, relative, sxy[a], one_xy[a], sc0[a], sc1[a], sxy,
-             one_xy, sc0, sc1, q_xy, xy)
+    _xy_adds(n_keep, keep, g_k, g_cf, g_cb, g_dx, g_dy, with_polar, xy_extent, inv_dxy, n_xy, svx, svy, vxi, vyi,
+             relative, sxy[a], one_xy[a], sc0[a], sc1[a], sxy, one_xy, sc0, sc1, q_xy, xy)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -312,15 +321,24 @@ def _polar_adds(n_keep, keep, g_k, g_ir, g_pf, g_pb, g_near, g_dx, g_dy, g_vf, g
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _xy_adds(n_keep, keep, g_k, g_cf, g_cb, svx, svy, vxi, vyi, relative, a_xy, a_one, a0, a1, sxy, one_xy, sc0,
-             sc1, q_xy, xy):
-    """The Cartesian grids' adds of the kept candidates: a → k then k → a, pair by pair."""
+def _xy_adds(n_keep, keep, g_k, g_cf, g_cb, g_dx, g_dy, bins_here, xy_extent, inv_dxy, n_xy, svx, svy, vxi, vyi,
+             relative, a_xy, a_one, a0, a1, sxy, one_xy, sc0, sc1, q_xy, xy):
+    """The Cartesian grids' adds of the kept candidates: a → k then k → a, pair by pair.
+
+    ``bins_here``: the geometry left only the in-grid flag, and the bins are computed
+    here for the pairs a grid takes (few of them, when only named classes have grids)."""
     for h in range(n_keep):
         c = np.uint64(keep[h])
         cell = g_cf[c]
         if cell < 0:
             continue
         k = np.uint64(g_k[c])
+        if not (a_xy or sxy[k]):
+            continue
+        if bins_here:
+            cell, back = _xy_bins(g_dx[c], g_dy[c], xy_extent, inv_dxy, n_xy)
+        else:
+            back = g_cb[c]
         if a_xy:  # a is the reference, k the neighbour at +d
             vx = svx[k] - vxi if relative else svx[k]
             vy = svy[k] - vyi if relative else svy[k]
@@ -334,7 +352,6 @@ def _xy_adds(n_keep, keep, g_k, g_cf, g_cb, svx, svy, vxi, vyi, relative, a_xy, 
         if sxy[k]:  # k is the reference, a the neighbour at −d
             vx = vxi - svx[k] if relative else vxi
             vy = vyi - svy[k] if relative else vyi
-            back = g_cb[c]
             b_one = one_xy[k]
             if b_one >= 0:
                 _add3(xy, b_one + back, vx, vy)
