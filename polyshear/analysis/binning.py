@@ -249,8 +249,10 @@ def bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, relative, 
                         g_dx[slot] = sx[k] + ox
                         g_dy[slot] = sy[k] + oy
                         g_k[slot] = k0 + c
-                        g_vx[slot] = svx[k]
-                        g_vy[slot] = svy[k]
+                    if with_polar:  # only the polar geometry reads the displacements from the buffer
+                        for c in range(take):
+                            g_vx[np.uint64(cnt + c)] = svx[np.uint64(k0 + c)]
+                            g_vy[np.uint64(cnt + c)] = svy[np.uint64(k0 + c)]
                     cnt += take
                     k0 += take
                     if cnt == cap:
