@@ -190,3 +190,49 @@ def test_distinct_classes_leaves_distinct_classes_alone():
     # two empty bins repeat each other: the later one is copied (zeros either way)
     empty = fields.reference_classes(radius, [], [0.1, 0.2, 0.3, 2.5])
     assert fields.distinct_classes(empty)[1] == [(0, 1)]
+
+
+@st.composite
+def overlapping_ranges(draw, radius):
+    """One to three named ranges [lo, hi] between drawn radii of the frame (so each holds a
+    disk), free to overlap one another and the radius bins."""
+    ends = st.sampled_from(np.sort(radius).tolist())
+    out = []
+    for _ in range(draw(st.integers(1, 3))):
+        lo, hi = sorted((draw(ends), draw(ends)))
+        out.append((lo, hi))
+    return out
+
+
+@given(frame=wrapped_frames(), data=st.data(), shift=st.floats(0, L, exclude_max=True), relative=st.booleans())
+def test_overlapping_classes_have_the_bits_of_each_class_binned_alone(frame, data, shift, relative):
+    """A disk in several classes gets its polar adds layer by layer (`fields.polar_layers`):
+    every class keeps the adds, and the order, it has when binned alone."""
+    pos, disp, radius = frame
+    ranges = data.draw(overlapping_ranges(radius))
+    edges = [0.0, 1.0, 1.7, 3.0]
+    joint = fields.bin_pairs(pos, disp, L, [shift], fields.reference_classes(radius, ranges, edges), GRID, relative)
+    for i, named in enumerate(ranges):
+        alone = fields.bin_pairs(pos, disp, L, [shift], fields.reference_classes(radius, [named]), GRID, relative)
+        np.testing.assert_array_equal(joint["polar"][i], alone["polar"][0])
+        np.testing.assert_array_equal(joint["xy"][i], alone["xy"][0])
+    bins = fields.bin_pairs(pos, disp, L, [shift], fields.reference_classes(radius, (), edges), GRID, relative)
+    np.testing.assert_array_equal(joint["polar"][len(ranges):], bins["polar"])
+
+
+@given(frame=wrapped_frames(), data=st.data())
+def test_polar_layers_give_a_disk_one_class_per_layer_and_a_class_one_layer(frame, data):
+    _, _, radius = frame
+    classes = fields.reference_classes(radius, data.draw(overlapping_ranges(radius)), [0.0, 1.0, 1.7, 3.0])
+    stride = 7
+    layers = fields.polar_layers(classes, stride)
+    assert layers.shape[1] == radius.size
+    for c in range(classes.n_classes):
+        members = np.flatnonzero([c in classes.class_idx[classes.class_ptr[i]:classes.class_ptr[i + 1]]
+                                  for i in range(radius.size)])
+        holding = np.flatnonzero((layers == c * stride).any(axis=1))
+        if members.size:
+            assert holding.size == 1  # one layer holds the class ...
+            assert (np.flatnonzero(layers[holding[0]] == c * stride) == members).all()  # ... and all of it
+        else:
+            assert holding.size == 0

@@ -180,6 +180,28 @@ def distinct_classes(classes: ReferenceClasses) -> tuple[ReferenceClasses, list[
     return _from_membership(member.T, classes.n_named), copies
 
 
+def polar_layers(classes: ReferenceClasses, stride: int) -> np.ndarray:
+    """Each disk's class in every layer as an offset into the flat polar sums (class ×
+    ``stride``; −1: none), (layers, N) int64.
+
+    Classes go, in order, to the first layer holding none of their disks, so a layer gives
+    a disk at most one class and a class lives in one layer: the binning's adds then run
+    layer by layer with no loop over a disk's classes, and every accumulator entry still
+    gets its terms in pair order (the bits are those of binning each class alone). Radius
+    bins share one layer; a named range overlapping them takes a second."""
+    n = classes.class_ptr.size - 1
+    member = np.zeros((classes.n_classes, n), dtype=bool)
+    member[classes.class_idx, np.repeat(np.arange(n), np.diff(classes.class_ptr))] = True
+    layers = [np.full(n, -1, dtype=np.int64)]
+    for c in range(classes.n_classes):
+        free = [layer for layer in layers if not (layer[member[c]] >= 0).any()]
+        if not free:
+            layers.append(np.full(n, -1, dtype=np.int64))
+            free = layers[-1:]
+        free[0][member[c]] = c * stride
+    return np.stack(layers)
+
+
 def empty_sums(n_classes: int, n_named: int, grid: FieldGrid) -> dict[str, np.ndarray]:
     """Zeroed accumulators: polar (C, n_r, n_theta, 3) = [count, Σ v·r̂, Σ sin 2θ],
     xy (C_xy, n_xy, n_xy, 3) = [count, Σ v_x, Σ v_y]."""
@@ -236,7 +258,8 @@ def bin_pairs(pos, disp, box_length: float, shifts, classes: ReferenceClasses, g
     part = empty_sums(classes.n_classes, classes.n_named, grid)  # C-contiguous, so flat views
     # a class with the members of an earlier one gets the same adds in the same order: copied
     binned, copies = distinct_classes(classes)
-    binning.bin_pairs_frames(pos, disp, float(box_length), shifts, binned.class_ptr, binned.class_idx,
+    layers = polar_layers(binned, grid.n_r * grid.n_theta * 3)
+    binning.bin_pairs_frames(pos, disp, float(box_length), shifts, binned.class_ptr, binned.class_idx, layers,
                              bool(relative), bool(grid.polar), float(grid.r_max), int(grid.n_r), int(grid.n_theta),
                              float(grid.xy_extent), int(grid.n_xy), int(classes.n_named),
                              cell_count(box_length, grid), part["polar"].reshape(-1), part["xy"].reshape(-1))
