@@ -12,7 +12,10 @@ so a changing machine load hits both alike) and times, in CPU seconds of that pr
   80 × 80 grid over ±40, no polar grid) on the same windows, and freud's AABBQuery with
   three weighted histogram2d doing that job (once per round, in the new tree's process);
 - D²_min (`d2min.d2min_frame`, the default neighbour factor) on the same windows;
-- the whole `accumulate` (every analysis, one dask thread) over the trajectory, per window.
+- the whole `accumulate` (every analysis, one dask thread) over the trajectory, per window;
+- the same at the paper preset's analysis settings (``preset accumulate``: the options of
+  its α = 10 ``accumulate`` step, `polyshear.paper.steps.analysis_options`; 80 radial bins,
+  12 size bins, a ±10 Cartesian field), the bins from the distribution whatever the run.
 
 Prints the medians of the per-round ratios old / new as a Markdown table. The trajectory
 defaults to a short N = 2500 mean-field run made with ``python -m polyshear simulate``.
@@ -68,6 +71,13 @@ pipeline.accumulate(ds.isel(frame=slice(0, 3)), opts, num_workers=1)
 t = time.process_time()
 acc = pipeline.accumulate(ds, opts, num_workers=1)
 out["accumulate"] = (time.process_time() - t) / acc["n_windows"]
+from polyshear.paper import presets, steps
+step = steps.analysis(presets.resolve("paper"), "accumulate", "alpha10")
+opts = steps.analysis_options(step.params, "exponential", 10.0)
+pipeline.accumulate(ds.isel(frame=slice(0, 3)), opts, num_workers=1)
+t = time.process_time()
+acc = pipeline.accumulate(ds, opts, num_workers=1)
+out["preset accumulate"] = (time.process_time() - t) / acc["n_windows"]
 if with_freud:
     sys.path.insert(0, sys.argv[5])
     from bench_analysis import freud_baseline
@@ -114,7 +124,7 @@ def main():
           f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores, trajectory {args.traj.name}\n")
     print("| job | before ms | after ms | before / after (median of rounds) | range |")
     print("|---|---|---|---|---|")
-    for job in ("binning", "cartesian", "d2min", "accumulate"):
+    for job in ("binning", "cartesian", "d2min", "accumulate", "preset accumulate"):
         old = [r["old"][job] for r in rounds]
         new = [r["new"][job] for r in rounds]
         ratio = [o / n for o, n in zip(old, new)]
