@@ -38,7 +38,7 @@ import numba
 import numpy as np
 
 from polyshear.analysis.kernels import SLACK, build_cells, floor_div, reach_columns, reach_rows
-from polyshear.analysis.pair_geometry import _angle_bin_exact, _geometry, _geometry_xy, _near_edge_bin, _xy_bins
+from polyshear.analysis.pair_geometry import angle_bin_exact, geometry, geometry_xy, near_edge_bin, xy_bins
 from polyshear.errors import InputError
 
 BUFFER = 512  # candidates binned per flush: the buffers (~60 KB) stay in cache
@@ -163,10 +163,10 @@ def _flush(a, cnt, g_dx, g_dy, g_k, g, gv, svx, svy, sc0, sc1, sxy, one_xy, s_la
     n_r, n_xy = int(par[5]), int(par[6])
     vxi, vyi = svx[a], svy[a]
     if with_polar:
-        _geometry(cnt, g_dx, g_dy, gv[3], gv[4], vxi, vyi, relative, rmax2, inv_dr, n_r, inv_dth, n_theta,
+        geometry(cnt, g_dx, g_dy, gv[3], gv[4], vxi, vyi, relative, rmax2, inv_dr, n_r, inv_dth, n_theta,
                   xy_extent, inv_dxy, n_xy, g_ir, g_pf, g_pb, g_vf, g_vb, g_s2, g_cf, g_cb, g_near)
     else:
-        _geometry_xy(cnt, g_dx, g_dy, rmax2, xy_extent, inv_dxy, n_xy, g_ir, g_cf, g_cb)
+        geometry_xy(cnt, g_dx, g_dy, rmax2, xy_extent, inv_dxy, n_xy, g_ir, g_cf, g_cb)
     n_keep = 0
     for c in range(cnt):
         keep[n_keep] = c
@@ -195,11 +195,11 @@ def _polar_adds(n_keep, keep, g_k, g_ir, g_pf, g_pb, g_near, g_dx, g_dy, g_vf, g
     for h in range(n_keep):
         c = np.uint64(keep[h])
         if g_near[c]:  # within the guard of an edge: the exact test
-            it = _near_edge_bin(g_dx[c], g_dy[c], inv_dth, n_theta, edge_cos, edge_sin)
+            it = near_edge_bin(g_dx[c], g_dy[c], inv_dth, n_theta, edge_cos, edge_sin)
             g_pf[c] = (g_ir[c] * n_theta + it) * 3
             g_pb[c] = (g_ir[c] * n_theta + (it + half if it < half else it - half)) * 3
         if not even:
-            g_pb[c] = (g_ir[c] * n_theta + _angle_bin_exact(-g_dx[c], -g_dy[c], n_theta, edge_cos, edge_sin)) * 3
+            g_pb[c] = (g_ir[c] * n_theta + angle_bin_exact(-g_dx[c], -g_dy[c], n_theta, edge_cos, edge_sin)) * 3
     for layer in range(s_layers.shape[0]):
         offset = s_layers[layer]
         a_offset = offset[a]
@@ -235,7 +235,7 @@ def _xy_adds(n_keep, keep, g_k, g_cf, g_cb, g_dx, g_dy, bins_here, xy_extent, in
         if not (a_xy or sxy[k]):
             continue
         if bins_here:
-            cell, back = _xy_bins(g_dx[c], g_dy[c], xy_extent, inv_dxy, n_xy)
+            cell, back = xy_bins(g_dx[c], g_dy[c], xy_extent, inv_dxy, n_xy)
         else:
             back = g_cb[c]
         if a_xy:  # a is the reference, k the neighbour at +d

@@ -75,7 +75,7 @@ class FieldGrid:
                 raise InputError(f"{name} must be a whole number >= 1 (got {v!r})")
         if self.n_theta > 360:
             raise InputError(f"n_theta must be <= 360 (got {self.n_theta})")
-        # the binning's offsets into one class's grid are int32 (`binning._geometry`)
+        # the binning's offsets into one class's grid are int32 (`pair_geometry.geometry`)
         if 3 * self.n_r * self.n_theta >= 2**31:
             raise InputError(f"n_r * n_theta must be below {2**31 // 3} (got {self.n_r * self.n_theta})")
         if 3 * self.n_xy**2 >= 2**31:

@@ -17,9 +17,9 @@ ANGLE_GUARD = 4e-5  # rad: 4x the polynomial arctangent's error bound
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _geometry(cnt, g_dx, g_dy, g_vx, g_vy, vxi, vyi, relative, rmax2, inv_dr, n_r, inv_dth, n_theta,
-              xy_extent, inv_dxy, n_xy, g_ir, g_pf, g_pb, g_vf, g_vb, g_s2, g_cf, g_cb, g_near):
-    """Loop 2 of the module docstring over the first ``cnt`` candidates (no branches, no gathers).
+def geometry(cnt, g_dx, g_dy, g_vx, g_vy, vxi, vyi, relative, rmax2, inv_dr, n_r, inv_dth, n_theta,
+             xy_extent, inv_dxy, n_xy, g_ir, g_pf, g_pb, g_vf, g_vb, g_s2, g_cf, g_cb, g_near):
+    """Loop 2 of `polyshear.analysis.binning` over the first ``cnt`` candidates (no branches, no gathers).
 
     The θ bin is floor of the polynomial angle's bin coordinate; within ``ANGLE_GUARD`` of
     an edge (``g_near``) the adds settle it exactly against the edge table instead.
@@ -71,7 +71,7 @@ def _geometry(cnt, g_dx, g_dy, g_vx, g_vy, vxi, vyi, relative, rmax2, inv_dr, n_
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _geometry_xy(cnt, g_dx, g_dy, rmax2, xy_extent, inv_dxy, n_xy, g_ir, g_cf, g_cb):
+def geometry_xy(cnt, g_dx, g_dy, rmax2, xy_extent, inv_dxy, n_xy, g_ir, g_cf, g_cb):
     """Loop 2 for the Cartesian grid alone: no r, no angle (g_ir is 0 for a pair, −1 if none)."""
     for g in range(cnt):
         dx = g_dx[g]
@@ -79,16 +79,16 @@ def _geometry_xy(cnt, g_dx, g_dy, rmax2, xy_extent, inv_dxy, n_xy, g_ir, g_cf, g
         r2 = dx * dx + dy * dy
         ok = (r2 < rmax2) & (r2 > 0.0)
         in_xy = (abs(dx) < xy_extent) & (abs(dy) < xy_extent)
-        cell, back = _xy_bins(dx, dy, xy_extent, inv_dxy, n_xy)
+        cell, back = xy_bins(dx, dy, xy_extent, inv_dxy, n_xy)
         g_ir[g] = 0 if ok else -1
         g_cf[g] = cell if in_xy else -1
         g_cb[g] = back
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _xy_bins(dx, dy, xy_extent, inv_dxy, n_xy):
+def xy_bins(dx, dy, xy_extent, inv_dxy, n_xy):
     """Offsets (+d, −d) of a separation's Cartesian cells, computed as floats (whole and
-    exact here) and converted through int32, as the polar offsets in `_geometry`."""
+    exact here) and converted through int32, as the polar offsets in `geometry`."""
     top = n_xy - 1.0
     ix = np.floor(min(max((dx + xy_extent) * inv_dxy, 0.0), top))
     iy = np.floor(min(max((dy + xy_extent) * inv_dxy, 0.0), top))
@@ -98,7 +98,7 @@ def _xy_bins(dx, dy, xy_extent, inv_dxy, n_xy):
 
 
 @numba.njit(cache=True, nogil=True)
-def _near_edge_bin(dx, dy, inv_dth, n_theta, edge_cos, edge_sin):
+def near_edge_bin(dx, dy, inv_dth, n_theta, edge_cos, edge_sin):
     """θ bin of (dx, dy): the edge e nearest the polynomial angle, then the side of e that d is on."""
     ax, ay = abs(dx), abs(dy)
     t = min(ax, ay) / max(max(ax, ay), 1e-300)
@@ -113,7 +113,7 @@ def _near_edge_bin(dx, dy, inv_dth, n_theta, edge_cos, edge_sin):
 
 
 @numba.njit(cache=True, nogil=True)
-def _angle_bin_exact(dx, dy, n_theta, edge_cos, edge_sin):
+def angle_bin_exact(dx, dy, n_theta, edge_cos, edge_sin):
     """θ bin of (dx, dy) by the polynomial guess and both neighbouring edges (odd n_theta)."""
     ax, ay = abs(dx), abs(dy)
     t = min(ax, ay) / max(ax, ay)
