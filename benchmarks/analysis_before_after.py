@@ -66,18 +66,16 @@ for name, fn in jobs.items():
     t = time.process_time()
     fn()
     out[name] = (time.process_time() - t) / n_win
-opts = pipeline.AnalysisOptions()
-pipeline.accumulate(ds.isel(frame=slice(0, 3)), opts, num_workers=1)
-t = time.process_time()
-acc = pipeline.accumulate(ds, opts, num_workers=1)
-out["accumulate"] = (time.process_time() - t) / acc["n_windows"]
+def per_window(opts):
+    """CPU seconds per window of `accumulate` over the trajectory (after a warm-up on 3 frames)."""
+    pipeline.accumulate(ds.isel(frame=slice(0, 3)), opts, num_workers=1)
+    t = time.process_time()
+    acc = pipeline.accumulate(ds, opts, num_workers=1)
+    return (time.process_time() - t) / acc["n_windows"]
 from polyshear.paper import presets, steps
 step = steps.analysis(presets.resolve("paper"), "accumulate", "alpha10")
-opts = steps.analysis_options(step.params, "exponential", 10.0)
-pipeline.accumulate(ds.isel(frame=slice(0, 3)), opts, num_workers=1)
-t = time.process_time()
-acc = pipeline.accumulate(ds, opts, num_workers=1)
-out["preset accumulate"] = (time.process_time() - t) / acc["n_windows"]
+out["accumulate"] = per_window(pipeline.AnalysisOptions())
+out["preset accumulate"] = per_window(steps.analysis_options(step.params, "exponential", 10.0))
 if with_freud:
     sys.path.insert(0, sys.argv[5])
     from bench_analysis import freud_baseline

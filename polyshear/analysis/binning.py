@@ -203,7 +203,7 @@ def _polar_adds(n_keep, keep, g_k, g_ir, g_pf, g_pb, g_near, g_dx, g_dy, g_vf, g
     for layer in range(s_layers.shape[0]):
         offset = s_layers[layer]
         a_offset = offset[a]
-        if a_offset >= 0:
+        if a_offset >= 0:  # two loops, not a test inside one: LLVM left that test in the loop
             for h in range(n_keep):
                 c = np.uint64(keep[h])
                 s2 = g_s2[c]

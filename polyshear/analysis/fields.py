@@ -161,13 +161,19 @@ def _from_membership(m: np.ndarray, n_named: int) -> ReferenceClasses:
     return ReferenceClasses(class_ptr, class_idx, n_named, m.shape[1])
 
 
+def _membership(classes: ReferenceClasses) -> np.ndarray:
+    """The membership matrix (C, N) of CSR classes: the inverse of `_from_membership`."""
+    n = classes.class_ptr.size - 1
+    member = np.zeros((classes.n_classes, n), dtype=bool)
+    member[classes.class_idx, np.repeat(np.arange(n), np.diff(classes.class_ptr))] = True
+    return member
+
+
 def distinct_classes(classes: ReferenceClasses) -> tuple[ReferenceClasses, list[tuple[int, int]]]:
     """``classes`` without the members of any class that repeats an earlier one, and the
     (earlier, repeat) pairs whose sums are the same. A bidisperse run's named ranges (each
     size ±1 %) hold exactly the disks of its two radius bins: binned once, they are copied."""
-    n = classes.class_ptr.size - 1
-    member = np.zeros((classes.n_classes, n), dtype=bool)
-    member[classes.class_idx, np.repeat(np.arange(n), np.diff(classes.class_ptr))] = True
+    member = _membership(classes)
     first = {}
     copies = []
     for c in range(classes.n_classes):
@@ -189,16 +195,14 @@ def polar_layers(classes: ReferenceClasses, stride: int) -> np.ndarray:
     layer by layer with no loop over a disk's classes, and every accumulator entry still
     gets its terms in pair order (the bits are those of binning each class alone). Radius
     bins share one layer; a named range overlapping them takes a second."""
-    n = classes.class_ptr.size - 1
-    member = np.zeros((classes.n_classes, n), dtype=bool)
-    member[classes.class_idx, np.repeat(np.arange(n), np.diff(classes.class_ptr))] = True
-    layers = [np.full(n, -1, dtype=np.int64)]
-    for c in range(classes.n_classes):
-        free = [layer for layer in layers if not (layer[member[c]] >= 0).any()]
-        if not free:
-            layers.append(np.full(n, -1, dtype=np.int64))
-            free = layers[-1:]
-        free[0][member[c]] = c * stride
+    member = _membership(classes)
+    layers = [np.full(member.shape[1], -1, dtype=np.int64)]
+    for c, disks in enumerate(member):
+        layer = next((layer for layer in layers if (layer[disks] < 0).all()), None)
+        if layer is None:
+            layer = np.full(member.shape[1], -1, dtype=np.int64)
+            layers.append(layer)
+        layer[disks] = c * stride
     return np.stack(layers)
 
 
