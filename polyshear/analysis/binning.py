@@ -118,6 +118,8 @@ def bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, layers, re
         for ry_u in range(row_lo, row_hi + 1):
             cross = floor_div(ry_u, inv_nc)  # image count in y of this row
             ry = ry_u - cross * nc
+            if start[(ry + 1) * nc] <= a + 1:  # the whole row comes before a in cell order: no k > a
+                continue
             # a span wider than the box visits some disks twice, as two images: with
             # r_max <= L/2 at most one of them lies within r_max (cutting the span to one
             # box width dropped pairs near |dx| = r_max when r_max was close to L/2)
