@@ -9,9 +9,12 @@ folder, compiled without Numba's cache) and timed on `bench_analysis.py`'s frame
 - **+ kept list**: returns before the adds;
 - **adds into L1**: every add lands in the first 32 KB of its accumulator (the same
   instructions, accumulators that stay in L1: how much the adds' cache misses cost);
-- **one store per add**: each add is a single store (no read-modify-write chain).
+- **one store per add**: each add is a single store (no read-modify-write chain);
+- **without the near-edge pass**, **first layer only** (the polar adds of the radius bins,
+  none of the named ranges' layer) and **without the Cartesian adds**: one part of the
+  adds left out, so the share it leaves is what that part costs.
 
-The last two give wrong sums, on purpose; the others bin nothing. Two jobs:
+These give wrong sums, on purpose; the first three bin nothing. Two jobs:
 ``cartesian`` (every disk a reference, one 80 × 80 grid over ±40, no polar grid: freud's
 job) and ``classes`` (`analyze`'s 10 radius bins + 2 ranges, the default grids).
 
@@ -46,6 +49,10 @@ CUTS = {  # variant: (text to find, text to put in its place)
     "+ kept list": ("    if with_polar:\n        _polar_adds(", "    if cnt >= 0:\n        return\n    if with_polar:\n        _polar_adds("),
     "adds into L1": (ADD, ADD.replace("u = np.uint64(base)", "u = np.uint64(base) & np.uint64(4095)")),
     "one store per add": (ADD, "    acc[np.uint64(base) + np.uint64(1)] = a"),
+    "without the near-edge pass": ("    for h in range(n_keep):\n        c = np.uint64(keep[h])\n        if g_near[c]:",
+                                   "    for h in range(0):\n        c = np.uint64(keep[h])\n        if g_near[c]:"),
+    "first layer only": ("    for layer in range(s_layers.shape[0]):", "    for layer in range(min(1, s_layers.shape[0])):"),
+    "without the Cartesian adds": ("    _xy_adds(n_keep, keep,", "    if n_keep < 0:\n        _xy_adds(n_keep, keep,"),
 }
 
 

@@ -236,3 +236,9 @@ def test_polar_layers_give_a_disk_one_class_per_layer_and_a_class_one_layer(fram
             assert (np.flatnonzero(layers[holding[0]] == c * stride) == members).all()  # ... and all of it
         else:
             assert holding.size == 0
+    # the radius bins share the first layer and give every binned disk its class there; the
+    # named ranges come after them (docs/performance.md, "Layers: the radius bins first")
+    binned = classes.class_ptr[1:] > classes.class_ptr[:-1]
+    last = np.array([classes.class_idx[classes.class_ptr[i + 1] - 1] if binned[i] else -1 for i in range(radius.size)])
+    in_bins = last >= classes.n_named
+    np.testing.assert_array_equal(layers[0][in_bins], last[in_bins] * stride)

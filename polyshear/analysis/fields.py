@@ -190,14 +190,19 @@ def polar_layers(classes: ReferenceClasses, stride: int) -> np.ndarray:
     """Each disk's class in every layer as an offset into the flat polar sums (class ×
     ``stride``; −1: none), (layers, N) int64.
 
-    Classes go, in order, to the first layer holding none of their disks, so a layer gives
-    a disk at most one class and a class lives in one layer: the binning's adds then run
-    layer by layer with no loop over a disk's classes, and every accumulator entry still
-    gets its terms in pair order (the bits are those of binning each class alone). Radius
-    bins share one layer; a named range overlapping them takes a second."""
+    Classes go to the first layer holding none of their disks, so a layer gives a disk at
+    most one class and a class lives in one layer: the binning's adds then run layer by
+    layer with no loop over a disk's classes, and every accumulator entry still gets its
+    terms in pair order (the bits are those of binning each class alone, whatever the
+    layers). The radius bins go first: they split the disks, so they share the first layer
+    and give every disk a class there, and the named ranges that overlap them take a
+    sparse second one. Named ranges first would split the radius bins over both layers,
+    and the binning is slower so (docs/performance.md, "Layers: the radius bins first")."""
     member = _membership(classes)
     layers = [np.full(member.shape[1], -1, dtype=np.int64)]
-    for c, disks in enumerate(member):
+    order = [*range(classes.n_named, classes.n_classes), *range(classes.n_named)]
+    for c in order:
+        disks = member[c]
         layer = next((layer for layer in layers if (layer[disks] < 0).all()), None)
         if layer is None:
             layer = np.full(member.shape[1], -1, dtype=np.int64)
