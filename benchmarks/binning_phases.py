@@ -12,9 +12,11 @@ folder, compiled without Numba's cache) and timed on `bench_analysis.py`'s frame
 - **one store per add**: each add is a single store (no read-modify-write chain);
 - **without the near-edge pass**, **first layer only** (the polar adds of the radius bins,
   none of the named ranges' layer) and **without the Cartesian adds**: one part of the
-  adds left out, so the share it leaves is what that part costs.
+  adds left out, so the share it leaves is what that part costs;
+- **near-edge test in the adds**: 0.5.6's way, the same sums: the near-edge flag tested in
+  a loop over every kept pair rather than the flagged pairs listed with the kept ones.
 
-These give wrong sums, on purpose; the first three bin nothing. Two jobs:
+The other variants give wrong sums, on purpose; the first three bin nothing. Two jobs:
 ``cartesian`` (every disk a reference, one 80 × 80 grid over ±40, no polar grid: freud's
 job) and ``classes`` (`analyze`'s 10 radius bins + 2 ranges, the default grids).
 
@@ -43,27 +45,35 @@ ADD = '''    u = np.uint64(base)
     acc[u + np.uint64(1)] += a
     acc[u + np.uint64(2)] += b'''
 CUTS = {  # variant: (text to find, text to put in its place)
-    "gather only": ("    g_ir, g_pf, g_pb, g_cf, g_cb, keep, g_near = g[0]",
-                    "    if cnt >= 0:\n        return\n    g_ir, g_pf, g_pb, g_cf, g_cb, keep, g_near = g[0]"),
+    "gather only": ("    g_ir, g_pf, g_pb, g_cf, g_cb, keep, g_near, near_list = g[0]",
+                    "    if cnt >= 0:\n        return\n    g_ir, g_pf, g_pb, g_cf, g_cb, keep, g_near, near_list = g[0]"),
     "+ geometry": ("    n_keep = 0\n", "    if cnt >= 0:\n        return\n    n_keep = 0\n"),
     "+ kept list": ("    if with_polar:\n        _polar_adds(", "    if cnt >= 0:\n        return\n    if with_polar:\n        _polar_adds("),
     "adds into L1": (ADD, ADD.replace("u = np.uint64(base)", "u = np.uint64(base) & np.uint64(4095)")),
     "one store per add": (ADD, "    acc[np.uint64(base) + np.uint64(1)] = a"),
-    "without the near-edge pass": ("    for h in range(n_keep):\n        c = np.uint64(keep[h])\n        if g_near[c]:",
-                                   "    for h in range(0):\n        c = np.uint64(keep[h])\n        if g_near[c]:"),
+    "without the near-edge pass": ("    for h in range(n_near):", "    for h in range(0):"),
+    # 0.5.6: no list, the flag tested in a loop over every kept pair (the same bits)
+    "near-edge test in the adds": [
+        ("            near_list[n_near] = c\n            n_near += np.int64(kept & (g_near[c] != 0))\n", ""),
+        ("        _polar_adds(n_keep, keep, n_near, near_list, g_k,", "        _polar_adds(n_keep, keep, n_keep, g_near, g_k,"),
+        ("    for h in range(n_near):\n        c = np.uint64(near_list[h])\n",
+         "    for h in range(n_near):\n        c = np.uint64(keep[h])\n        if not near_list[c]:\n            continue\n"),
+    ],
     "first layer only": ("    for layer in range(s_layers.shape[0]):", "    for layer in range(min(1, s_layers.shape[0])):"),
     "without the Cartesian adds": ("    _xy_adds(n_keep, keep,", "    if n_keep < 0:\n        _xy_adds(n_keep, keep,"),
 }
 
 
 def variant(name: str, folder: Path):
-    """The binning module with one cut or change, imported from ``folder``."""
-    old, new = CUTS[name]
+    """The binning module with one cut or change (one or more replacements), imported from ``folder``."""
+    cut = CUTS[name]
     source = Path(binning.__file__).read_text()
-    if source.count(old) != 1:
-        raise SystemExit(f"binning.py changed: the cut for {name!r} no longer matches once")
+    for old, new in [cut] if isinstance(cut, tuple) else cut:
+        if source.count(old) != 1:
+            raise SystemExit(f"binning.py changed: the cut for {name!r} no longer matches once")
+        source = source.replace(old, new)
     path = folder / f"binning_{len(list(folder.iterdir()))}.py"
-    path.write_text(source.replace(old, new).replace("cache=True", "cache=False"))
+    path.write_text(source.replace("cache=True", "cache=False"))
     spec = importlib.util.spec_from_file_location(path.stem, path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -90,11 +100,11 @@ def main() -> None:
             def run(kernel):
                 binning.bin_pairs_frames = kernel  # fields.bin_pairs looks it up at call time
                 try:
-                    fields.bin_pairs(pos, disp, L, [shift], classes, grid)
+                    return fields.bin_pairs(pos, disp, L, [shift], classes, grid)
                 finally:
                     binning.bin_pairs_frames = package
-            for kernel in kernels.values():
-                run(kernel)  # compile
+            sums = {name: run(kernel) for name, kernel in kernels.items()}  # also compiles
+            same = {name: all(np.array_equal(s[key], sums["the package"][key]) for key in s) for name, s in sums.items()}
             times = {name: [] for name in kernels}
             for k in range(args.rounds):
                 for name in (list(kernels) if k % 2 == 0 else reversed(list(kernels))):
@@ -103,12 +113,12 @@ def main() -> None:
                     times[name].append(time.thread_time() - start)
             base = np.array(times["the package"])
             print(f"\n{job}: one frame, N = {len(radius)}, {args.rounds} interleaved rounds, CPU time, medians\n")
-            print("| kernel | ms | share of the package's time (range) |")
-            print("|---|---|---|")
+            print("| kernel | ms | share of the package's time (range) | same sums |")
+            print("|---|---|---|---|")
             for name, t in times.items():
                 share = np.array(t) / base
                 print(f"| {name} | {statistics.median(t) * 1e3:.1f} | {np.median(share):.2f} "
-                      f"({share.min():.2f}-{share.max():.2f}) |")
+                      f"({share.min():.2f}-{share.max():.2f}) | {'yes' if same[name] else 'no'} |")
 
 
 if __name__ == "__main__":
