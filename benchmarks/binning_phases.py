@@ -1,8 +1,9 @@
 """Where the pair binning's time goes: its loops cut off one after another, and its adds moved.
 
 Variants of `polyshear.analysis.binning` are made from its source (written to a temporary
-folder, compiled without Numba's cache) and timed on `bench_analysis.py`'s frame (N = 2500,
-α = 10, r_max 40) against the package's kernel, rounds interleaved, CPU time, medians:
+folder, compiled without Numba's cache, the package's own source too) and timed on
+`bench_analysis.py`'s frame (N = 2500, α = 10, r_max 40) against the package's kernel,
+rounds interleaved, CPU time, medians:
 
 - **gather only**: each buffer of candidates returns before the geometry;
 - **+ geometry**: returns before the list of kept candidates;
@@ -13,8 +14,10 @@ folder, compiled without Numba's cache) and timed on `bench_analysis.py`'s frame
 - **without the near-edge pass**, **first layer only** (the polar adds of the radius bins,
   none of the named ranges' layer) and **without the Cartesian adds**: one part of the
   adds left out, so the share it leaves is what that part costs;
-- **near-edge test in the adds**: 0.5.6's way, the same sums: the near-edge flag tested in
-  a loop over every kept pair rather than the flagged pairs listed with the kept ones.
+- **near-edge pairs listed**: the same sums another way, tried in 0.5.7's work and not
+  kept (docs/performance.md, "The near-edge pairs listed");
+- **the package, from the cache**: the package's kernel as `analyze` runs it, loaded from
+  Numba's cache rather than compiled here (the same source).
 
 The other variants give wrong sums, on purpose; the first three bin nothing. Two jobs:
 ``cartesian`` (every disk a reference, one 80 × 80 grid over ±40, no polar grid: freud's
@@ -45,28 +48,44 @@ ADD = '''    u = np.uint64(base)
     acc[u + np.uint64(1)] += a
     acc[u + np.uint64(2)] += b'''
 CUTS = {  # variant: (text to find, text to put in its place)
-    "gather only": ("    g_ir, g_pf, g_pb, g_cf, g_cb, keep, g_near, near_list = g[0]",
-                    "    if cnt >= 0:\n        return\n    g_ir, g_pf, g_pb, g_cf, g_cb, keep, g_near, near_list = g[0]"),
+    "gather only": ("    g_ir, g_pf, g_pb, g_cf, g_cb, keep, g_near = g[0]",
+                    "    if cnt >= 0:\n        return\n    g_ir, g_pf, g_pb, g_cf, g_cb, keep, g_near = g[0]"),
     "+ geometry": ("    n_keep = 0\n", "    if cnt >= 0:\n        return\n    n_keep = 0\n"),
     "+ kept list": ("    if with_polar:\n        _polar_adds(", "    if cnt >= 0:\n        return\n    if with_polar:\n        _polar_adds("),
     "adds into L1": (ADD, ADD.replace("u = np.uint64(base)", "u = np.uint64(base) & np.uint64(4095)")),
     "one store per add": (ADD, "    acc[np.uint64(base) + np.uint64(1)] = a"),
-    "without the near-edge pass": ("    for h in range(n_near):", "    for h in range(0):"),
-    # 0.5.6: no list, the flag tested in a loop over every kept pair (the same bits)
-    "near-edge test in the adds": [
-        ("            near_list[n_near] = c\n            n_near += np.int64(kept & (g_near[c] != 0))\n", ""),
-        ("        _polar_adds(n_keep, keep, n_near, near_list, g_k,", "        _polar_adds(n_keep, keep, n_keep, g_near, g_k,"),
-        ("    for h in range(n_near):\n        c = np.uint64(near_list[h])\n",
-         "    for h in range(n_near):\n        c = np.uint64(keep[h])\n        if not near_list[c]:\n            continue\n"),
-    ],
+    "without the near-edge pass": ("    for h in range(n_keep):\n        c = np.uint64(keep[h])\n        if g_near[c]:",
+                                   "    for h in range(0):\n        c = np.uint64(keep[h])\n        if g_near[c]:"),
     "first layer only": ("    for layer in range(s_layers.shape[0]):", "    for layer in range(min(1, s_layers.shape[0])):"),
     "without the Cartesian adds": ("    _xy_adds(n_keep, keep,", "    if n_keep < 0:\n        _xy_adds(n_keep, keep,"),
+    # the same sums: the flagged pairs listed with the kept ones, the exact test looping over those only
+    "near-edge pairs listed": [
+        ("g = np.empty((7, cap), dtype=np.int64)", "g = np.empty((8, cap), dtype=np.int64)"),
+        ("keep, g_near = g[0], g[1], g[2], g[3], g[4], g[5], g[6]",
+         "keep, g_near, near_list = g[0], g[1], g[2], g[3], g[4], g[5], g[6], g[7]"),
+        ("    for c in range(cnt):\n        keep[n_keep] = c\n        n_keep += np.int64(g_ir[c] >= 0)\n",
+         "    n_near = 0\n    for c in range(cnt):\n        kept = g_ir[c] >= 0\n        keep[n_keep] = c\n"
+         "        n_keep += np.int64(kept)\n        near_list[n_near] = c\n"
+         "        n_near += np.int64(kept & with_polar & (g_near[c] != 0))\n"),
+        ("        _polar_adds(n_keep, keep, g_k,", "        _polar_adds(n_keep, keep, n_near, near_list, g_k,"),
+        ("def _polar_adds(n_keep, keep, g_k,", "def _polar_adds(n_keep, keep, n_near, near_list, g_k,"),
+        ("    for h in range(n_keep):\n        c = np.uint64(keep[h])\n        if g_near[c]:  # within the guard of an edge: the exact test\n"
+         "            it = near_edge_bin(g_dx[c], g_dy[c], inv_dth, n_theta, edge_cos, edge_sin)\n"
+         "            g_pf[c] = (g_ir[c] * n_theta + it) * 3\n"
+         "            g_pb[c] = (g_ir[c] * n_theta + (it + half if it < half else it - half)) * 3\n"
+         "        if not even:\n",
+         "    for h in range(n_near):\n        c = np.uint64(near_list[h])\n"
+         "        it = near_edge_bin(g_dx[c], g_dy[c], inv_dth, n_theta, edge_cos, edge_sin)\n"
+         "        g_pf[c] = (g_ir[c] * n_theta + it) * 3\n"
+         "        g_pb[c] = (g_ir[c] * n_theta + (it + half if it < half else it - half)) * 3\n"
+         "    for h in range(n_keep if not even else 0):\n        c = np.uint64(keep[h])\n        if True:\n"),
+    ],
 }
 
 
 def variant(name: str, folder: Path):
     """The binning module with one cut or change (one or more replacements), imported from ``folder``."""
-    cut = CUTS[name]
+    cut = CUTS.get(name, [])  # "the package": its own source, compiled the same way
     source = Path(binning.__file__).read_text()
     for old, new in [cut] if isinstance(cut, tuple) else cut:
         if source.count(old) != 1:
@@ -95,7 +114,10 @@ def main() -> None:
     }
     package = binning.bin_pairs_frames
     with tempfile.TemporaryDirectory() as tmp:
-        kernels = {"the package": package} | {name: variant(name, Path(tmp)).bin_pairs_frames for name in CUTS}
+        # the package's own kernel is compiled here too, as the variants are, so that a difference
+        # between cached and freshly compiled code cannot bias the shares; the last row measures it
+        kernels = {name: variant(name, Path(tmp)).bin_pairs_frames for name in ["the package", *CUTS]}
+        kernels["the package, from the cache"] = package
         for job, (classes, grid) in jobs.items():
             def run(kernel):
                 binning.bin_pairs_frames = kernel  # fields.bin_pairs looks it up at call time

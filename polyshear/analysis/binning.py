@@ -98,7 +98,7 @@ def bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, layers, re
     g_dx = np.empty(cap)
     g_dy = np.empty(cap)
     g_k = np.empty(cap, dtype=np.int64)
-    g = np.empty((8, cap), dtype=np.int64)  # bins, offsets, kept candidates, near-edge flags and list
+    g = np.empty((7, cap), dtype=np.int64)  # bins, offsets, kept candidates, near-edge flags
     gv = np.empty((5, cap))  # v·r̂ both ways, sin 2θ, the candidate's displacement
     g_vx, g_vy = gv[3], gv[4]
     cs = box_length / nc
@@ -159,7 +159,7 @@ def bin_one_frame(pos, disp, box_length, shift, class_ptr, class_idx, layers, re
 def _flush(a, cnt, g_dx, g_dy, g_k, g, gv, svx, svy, sc0, sc1, sxy, one_xy, s_layers, q_xy,
            relative, with_polar, n_theta, edge_cos, edge_sin, polar, xy, par):
     """Loops 2 and 3 of the module docstring over the ``cnt`` buffered candidates of disk a."""
-    g_ir, g_pf, g_pb, g_cf, g_cb, keep, g_near, near_list = g[0], g[1], g[2], g[3], g[4], g[5], g[6], g[7]
+    g_ir, g_pf, g_pb, g_cf, g_cb, keep, g_near = g[0], g[1], g[2], g[3], g[4], g[5], g[6]
     g_vf, g_vb, g_s2 = gv[0], gv[1], gv[2]
     rmax2, inv_dr, inv_dth, xy_extent, inv_dxy = par[0], par[1], par[2], par[3], par[4]
     n_r, n_xy = int(par[5]), int(par[6])
@@ -170,48 +170,37 @@ def _flush(a, cnt, g_dx, g_dy, g_k, g, gv, svx, svy, sc0, sc1, sxy, one_xy, s_la
     else:
         geometry_xy(cnt, g_dx, g_dy, rmax2, xy_extent, inv_dxy, n_xy, g_ir, g_cf, g_cb)
     n_keep = 0
-    n_near = 0
-    if with_polar:  # also list the kept pairs whose θ bin the polynomial arctangent left open
-        for c in range(cnt):
-            kept = g_ir[c] >= 0
-            keep[n_keep] = c
-            n_keep += np.int64(kept)
-            near_list[n_near] = c
-            n_near += np.int64(kept & (g_near[c] != 0))
-    else:
-        for c in range(cnt):
-            keep[n_keep] = c
-            n_keep += np.int64(g_ir[c] >= 0)
+    for c in range(cnt):
+        keep[n_keep] = c
+        n_keep += np.int64(g_ir[c] >= 0)
     # the polar and the Cartesian adds in loops of their own (each accumulator still gets its
     # terms in pair order): one loop over both kept too many arrays live for the registers
     if with_polar:
-        _polar_adds(n_keep, keep, n_near, near_list, g_k, g_ir, g_pf, g_pb, g_dx, g_dy, g_vf, g_vb, g_s2, a,
-                    s_layers, n_theta, inv_dth, edge_cos, edge_sin, polar)
+        _polar_adds(n_keep, keep, g_k, g_ir, g_pf, g_pb, g_near, g_dx, g_dy, g_vf, g_vb, g_s2, a, s_layers,
+                    n_theta, inv_dth, edge_cos, edge_sin, polar)
     _xy_adds(n_keep, keep, g_k, g_cf, g_cb, g_dx, g_dy, with_polar, xy_extent, inv_dxy, n_xy, svx, svy, vxi, vyi,
              relative, sxy[a], one_xy[a], sc0[a], sc1[a], sxy, one_xy, sc0, sc1, q_xy, xy)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _polar_adds(n_keep, keep, n_near, near_list, g_k, g_ir, g_pf, g_pb, g_dx, g_dy, g_vf, g_vb, g_s2, a,
-                s_layers, n_theta, inv_dth, edge_cos, edge_sin, polar):
+def _polar_adds(n_keep, keep, g_k, g_ir, g_pf, g_pb, g_near, g_dx, g_dy, g_vf, g_vb, g_s2, a, s_layers,
+                n_theta, inv_dth, edge_cos, edge_sin, polar):
     """The polar grid's adds of the kept candidates, layer by layer: a → k then k → a, pair
     by pair (unsigned indices: no negative-index wrap to compute).
 
     A class lives in one layer and a disk has at most one class per layer
     (`fields.polar_layers`), so every accumulator entry still gets its terms in pair order,
     and the loop over the pairs holds no loop over classes. The θ bins the polynomial
-    angle left open (``near_list``, listed with the kept ones: a test in this loop cost more
-    than the list, docs/performance.md "The near-edge pairs listed") are settled first, in place."""
+    angle left open are settled first, in place."""
     half = n_theta // 2
     even = n_theta % 2 == 0
-    for h in range(n_near):
-        c = np.uint64(near_list[h])
-        it = near_edge_bin(g_dx[c], g_dy[c], inv_dth, n_theta, edge_cos, edge_sin)
-        g_pf[c] = (g_ir[c] * n_theta + it) * 3
-        g_pb[c] = (g_ir[c] * n_theta + (it + half if it < half else it - half)) * 3
-    if not even:
-        for h in range(n_keep):
-            c = np.uint64(keep[h])
+    for h in range(n_keep):
+        c = np.uint64(keep[h])
+        if g_near[c]:  # within the guard of an edge: the exact test
+            it = near_edge_bin(g_dx[c], g_dy[c], inv_dth, n_theta, edge_cos, edge_sin)
+            g_pf[c] = (g_ir[c] * n_theta + it) * 3
+            g_pb[c] = (g_ir[c] * n_theta + (it + half if it < half else it - half)) * 3
+        if not even:
             g_pb[c] = (g_ir[c] * n_theta + angle_bin_exact(-g_dx[c], -g_dy[c], n_theta, edge_cos, edge_sin)) * 3
     for layer in range(s_layers.shape[0]):
         offset = s_layers[layer]
