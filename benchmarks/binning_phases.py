@@ -14,8 +14,8 @@ rounds interleaved, CPU time, medians:
 - **without the near-edge pass**, **first layer only** (the polar adds of the radius bins,
   none of the named ranges' layer) and **without the Cartesian adds**: one part of the
   adds left out, so the share it leaves is what that part costs;
-- **near-edge pairs listed**: the same sums another way, tried in 0.5.7's work and not
-  kept (docs/performance.md, "The near-edge pairs listed");
+- **near-edge pass every buffer**: 0.5.6's way, the same sums: the pass over the kept pairs
+  runs for every buffer, not only for those with a flagged pair;
 - **the package, from the cache**: the package's kernel as `analyze` runs it, loaded from
   Numba's cache rather than compiled here (the same source).
 
@@ -51,35 +51,15 @@ CUTS = {  # variant: (text to find, text to put in its place)
     "gather only": ("    g_ir, g_pf, g_pb, g_cf, g_cb, keep, g_near = g[0]",
                     "    if cnt >= 0:\n        return\n    g_ir, g_pf, g_pb, g_cf, g_cb, keep, g_near = g[0]"),
     "+ geometry": ("    n_keep = 0\n", "    if cnt >= 0:\n        return\n    n_keep = 0\n"),
-    "+ kept list": ("    if with_polar:\n        _polar_adds(", "    if cnt >= 0:\n        return\n    if with_polar:\n        _polar_adds("),
+    "+ kept list": ("    if with_polar:\n        # ~1 pair", "    if cnt >= 0:\n        return\n    if with_polar:\n        # ~1 pair"),
     "adds into L1": (ADD, ADD.replace("u = np.uint64(base)", "u = np.uint64(base) & np.uint64(4095)")),
     "one store per add": (ADD, "    acc[np.uint64(base) + np.uint64(1)] = a"),
-    "without the near-edge pass": ("    for h in range(n_keep):\n        c = np.uint64(keep[h])\n        if g_near[c]:",
-                                   "    for h in range(0):\n        c = np.uint64(keep[h])\n        if g_near[c]:"),
+    "without the near-edge pass": ("    for h in range(n_keep if flagged or not even else 0):",
+                                   "    for h in range(0):"),
+    # 0.5.6: the pass tested every kept pair of every buffer, flagged ones or not (the same sums)
+    "near-edge pass every buffer": ("flagged > 0, g_k,", "True, g_k,"),
     "first layer only": ("    for layer in range(s_layers.shape[0]):", "    for layer in range(min(1, s_layers.shape[0])):"),
     "without the Cartesian adds": ("    _xy_adds(n_keep, keep,", "    if n_keep < 0:\n        _xy_adds(n_keep, keep,"),
-    # the same sums: the flagged pairs listed with the kept ones, the exact test looping over those only
-    "near-edge pairs listed": [
-        ("g = np.empty((7, cap), dtype=np.int64)", "g = np.empty((8, cap), dtype=np.int64)"),
-        ("keep, g_near = g[0], g[1], g[2], g[3], g[4], g[5], g[6]",
-         "keep, g_near, near_list = g[0], g[1], g[2], g[3], g[4], g[5], g[6], g[7]"),
-        ("    for c in range(cnt):\n        keep[n_keep] = c\n        n_keep += np.int64(g_ir[c] >= 0)\n",
-         "    n_near = 0\n    for c in range(cnt):\n        kept = g_ir[c] >= 0\n        keep[n_keep] = c\n"
-         "        n_keep += np.int64(kept)\n        near_list[n_near] = c\n"
-         "        n_near += np.int64(kept & with_polar & (g_near[c] != 0))\n"),
-        ("        _polar_adds(n_keep, keep, g_k,", "        _polar_adds(n_keep, keep, n_near, near_list, g_k,"),
-        ("def _polar_adds(n_keep, keep, g_k,", "def _polar_adds(n_keep, keep, n_near, near_list, g_k,"),
-        ("    for h in range(n_keep):\n        c = np.uint64(keep[h])\n        if g_near[c]:  # within the guard of an edge: the exact test\n"
-         "            it = near_edge_bin(g_dx[c], g_dy[c], inv_dth, n_theta, edge_cos, edge_sin)\n"
-         "            g_pf[c] = (g_ir[c] * n_theta + it) * 3\n"
-         "            g_pb[c] = (g_ir[c] * n_theta + (it + half if it < half else it - half)) * 3\n"
-         "        if not even:\n",
-         "    for h in range(n_near):\n        c = np.uint64(near_list[h])\n"
-         "        it = near_edge_bin(g_dx[c], g_dy[c], inv_dth, n_theta, edge_cos, edge_sin)\n"
-         "        g_pf[c] = (g_ir[c] * n_theta + it) * 3\n"
-         "        g_pb[c] = (g_ir[c] * n_theta + (it + half if it < half else it - half)) * 3\n"
-         "    for h in range(n_keep if not even else 0):\n        c = np.uint64(keep[h])\n        if True:\n"),
-    ],
 }
 
 

@@ -176,25 +176,30 @@ def _flush(a, cnt, g_dx, g_dy, g_k, g, gv, svx, svy, sc0, sc1, sxy, one_xy, s_la
     # the polar and the Cartesian adds in loops of their own (each accumulator still gets its
     # terms in pair order): one loop over both kept too many arrays live for the registers
     if with_polar:
-        _polar_adds(n_keep, keep, g_k, g_ir, g_pf, g_pb, g_near, g_dx, g_dy, g_vf, g_vb, g_s2, a, s_layers,
-                    n_theta, inv_dth, edge_cos, edge_sin, polar)
+        # ~1 pair in 7000 is flagged, so most buffers have none: a vector sum is cheaper than
+        # the pass's test of every kept pair (docs/performance.md, "The near-edge pass skipped")
+        flagged = 0
+        for c in range(cnt):
+            flagged += g_near[c]
+        _polar_adds(n_keep, keep, flagged > 0, g_k, g_ir, g_pf, g_pb, g_near, g_dx, g_dy, g_vf, g_vb, g_s2, a,
+                    s_layers, n_theta, inv_dth, edge_cos, edge_sin, polar)
     _xy_adds(n_keep, keep, g_k, g_cf, g_cb, g_dx, g_dy, with_polar, xy_extent, inv_dxy, n_xy, svx, svy, vxi, vyi,
              relative, sxy[a], one_xy[a], sc0[a], sc1[a], sxy, one_xy, sc0, sc1, q_xy, xy)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _polar_adds(n_keep, keep, g_k, g_ir, g_pf, g_pb, g_near, g_dx, g_dy, g_vf, g_vb, g_s2, a, s_layers,
-                n_theta, inv_dth, edge_cos, edge_sin, polar):
+def _polar_adds(n_keep, keep, flagged, g_k, g_ir, g_pf, g_pb, g_near, g_dx, g_dy, g_vf, g_vb, g_s2, a,
+                s_layers, n_theta, inv_dth, edge_cos, edge_sin, polar):
     """The polar grid's adds of the kept candidates, layer by layer: a → k then k → a, pair
     by pair (unsigned indices: no negative-index wrap to compute).
 
     A class lives in one layer and a disk has at most one class per layer
     (`fields.polar_layers`), so every accumulator entry still gets its terms in pair order,
     and the loop over the pairs holds no loop over classes. The θ bins the polynomial
-    angle left open are settled first, in place."""
+    angle left open are settled first, in place, when the buffer has any (``flagged``)."""
     half = n_theta // 2
     even = n_theta % 2 == 0
-    for h in range(n_keep):
+    for h in range(n_keep if flagged or not even else 0):
         c = np.uint64(keep[h])
         if g_near[c]:  # within the guard of an edge: the exact test
             it = near_edge_bin(g_dx[c], g_dy[c], inv_dth, n_theta, edge_cos, edge_sin)
