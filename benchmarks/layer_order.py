@@ -40,15 +40,7 @@ BINS_FIRST = fields.polar_layers
 
 def named_first(classes, stride):
     """`fields.polar_layers` as 0.5.5 had it: the classes in index order, named ranges first."""
-    member = fields._membership(classes)
-    layers = [np.full(member.shape[1], -1, dtype=np.int64)]
-    for c, disks in enumerate(member):
-        layer = next((layer for layer in layers if (layer[disks] < 0).all()), None)
-        if layer is None:
-            layer = np.full(member.shape[1], -1, dtype=np.int64)
-            layers.append(layer)
-        layer[disks] = c * stride
-    return np.stack(layers)
+    return BINS_FIRST(classes, stride, order=range(classes.n_classes))
 
 
 ORDERS = {"named ranges first": named_first, "radius bins first": BINS_FIRST}

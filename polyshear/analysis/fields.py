@@ -186,7 +186,7 @@ def distinct_classes(classes: ReferenceClasses) -> tuple[ReferenceClasses, list[
     return _from_membership(member.T, classes.n_named), copies
 
 
-def polar_layers(classes: ReferenceClasses, stride: int) -> np.ndarray:
+def polar_layers(classes: ReferenceClasses, stride: int, order=None) -> np.ndarray:
     """Each disk's class in every layer as an offset into the flat polar sums (class ×
     ``stride``; −1: none), (layers, N) int64.
 
@@ -197,10 +197,12 @@ def polar_layers(classes: ReferenceClasses, stride: int) -> np.ndarray:
     layers). The radius bins go first: they split the disks, so they share the first layer
     and give every disk a class there, and the named ranges that overlap them take a
     sparse second one. Named ranges first would split the radius bins over both layers,
-    and the binning is slower so (docs/performance.md, "Layers: the radius bins first")."""
+    and the binning is slower so (docs/performance.md, "Layers: the radius bins first").
+    ``order``: the order in which the classes take their layers, if not that one."""
     member = _membership(classes)
     layers = [np.full(member.shape[1], -1, dtype=np.int64)]
-    order = [*range(classes.n_named, classes.n_classes), *range(classes.n_named)]
+    if order is None:
+        order = [*range(classes.n_named, classes.n_classes), *range(classes.n_named)]
     for c in order:
         disks = member[c]
         layer = next((layer for layer in layers if (layer[disks] < 0).all()), None)
