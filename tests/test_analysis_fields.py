@@ -3,7 +3,7 @@ import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
-from polyshear.analysis import fields
+from polyshear.analysis import binning, fields
 from polyshear.errors import InputError
 from polyshear.box import minimum_image_array
 
@@ -32,11 +32,14 @@ def test_numba_binning_equals_the_numpy_reference(seed, n, shift, relative, n_th
 
 @pytest.mark.parametrize("relative, n_theta", [(False, 12), (True, 7)])
 def test_a_dense_frame_that_overflows_the_kernels_buffer_equals_the_reference(relative, n_theta):
-    # ~950 neighbours per disk within r_max: the first disks in cell order have more
-    # candidates than the kernel's buffer holds (binning.BUFFER), so they are binned in
-    # several flushes; and of ~7e5 pairs about a hundred take the exact angle test
-    pos, disp, radius = _frame(7, 1500)
-    grid = fields.FieldGrid(r_max=9.0, n_r=6, n_theta=n_theta, xy_extent=6.0, n_xy=8)
+    # ~2700 neighbours per disk within r_max: the first disks in cell order have more
+    # candidates than the kernel's buffer holds, so they are binned in several flushes;
+    # and of ~5e6 pairs some hundreds take the exact angle test
+    pos, disp, radius = _frame(7, 3500)
+    grid = fields.FieldGrid(r_max=L / 2, n_r=6, n_theta=n_theta, xy_extent=6.0, n_xy=8)
+    # the first disk in cell order has every neighbour after it: all are its candidates
+    fewest = min(np.sum(np.hypot(*minimum_image_array(pos - p, L, 3.7).T) < grid.r_max) - 1 for p in pos)
+    assert fewest > binning.BUFFER
     classes = fields.reference_classes(radius, [(0.5, 1.0), (0.8, 2.0)], [0.5, 1.2, 2.5])
     fast = fields.bin_pairs(pos, disp, L, [3.7], classes, grid, relative)
     slow = fields.bin_pairs_reference(pos, disp, L, 3.7, classes, grid, relative)

@@ -41,7 +41,9 @@ from polyshear.analysis.kernels import SLACK, build_cells, floor_div, reach_colu
 from polyshear.analysis.pair_geometry import angle_bin_exact, geometry, geometry_xy, near_edge_bin, xy_bins
 from polyshear.errors import InputError
 
-BUFFER = 512  # candidates binned per flush: the buffers (~60 KB) stay in cache
+# candidates binned per flush: the buffers (~240 KB) stay in L2, and most disks need a
+# single flush (docs/performance.md, "A larger buffer")
+BUFFER = 2048
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
