@@ -49,24 +49,26 @@ def compiled(source: str, path: Path):
     return module.bin_pairs_frames
 
 
-def side_by_side(job, kernels, rounds):
-    """Per-call CPU seconds of each kernel over interleaved rounds, and whether their sums agree."""
+def side_by_side(job, kernels, rounds, clock=time.process_time):
+    """Per-call CPU seconds of each kernel over interleaved rounds, and whether each one's sums
+    are bit for bit those of the first kernel (``job()`` returns the sums)."""
     package = binning.bin_pairs_frames
 
     def run(kernel):
-        binning.bin_pairs_frames = kernel
+        binning.bin_pairs_frames = kernel  # fields.bin_pairs looks it up at call time
         try:
             return job()
         finally:
             binning.bin_pairs_frames = package
-    sums = [run(kernel) for kernel in kernels.values()]  # also compiles
-    same = all(np.array_equal(sums[0][key], sums[1][key]) for key in sums[0])
+    sums = {name: run(kernel) for name, kernel in kernels.items()}  # also compiles
+    first = next(iter(sums.values()))
+    same = {name: all(np.array_equal(s[key], first[key]) for key in s) for name, s in sums.items()}
     times = {name: [] for name in kernels}
     for k in range(rounds):
         for name in (list(kernels) if k % 2 == 0 else reversed(list(kernels))):
-            start = time.process_time()
+            start = clock()
             run(kernels[name])
-            times[name].append(time.process_time() - start)
+            times[name].append(clock() - start)
     return times, same
 
 
@@ -108,7 +110,7 @@ def main() -> None:
         for name, (per, job) in jobs.items():
             print(f"{name} ...", file=sys.stderr, flush=True)
             times, same = side_by_side(job, kernels, args.rounds)
-            rows.append((name, per, times, same))
+            rows.append((name, per, times, same["working tree"]))
     print(f"`binning.py` of {args.baseline} against the working tree's: {args.rounds} interleaved rounds in one "
           "process, CPU ms per frame or window, medians\n")
     print("| job | baseline ms | working tree ms | baseline / tree (range) | same sums |")

@@ -29,7 +29,6 @@ job) and ``classes`` (`analyze`'s 10 radius bins + 2 ranges, the default grids).
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import statistics
 import sys
 import tempfile
@@ -40,6 +39,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_analysis  # noqa: E402
+from binning_ab import compiled, side_by_side  # noqa: E402
 
 from polyshear.analysis import binning, fields  # noqa: E402
 
@@ -51,7 +51,7 @@ CUTS = {  # variant: (text to find, text to put in its place)
     "gather only": ("    g_ir, g_pf, g_pb, g_cf, g_cb, keep, g_near = g[0]",
                     "    if cnt >= 0:\n        return\n    g_ir, g_pf, g_pb, g_cf, g_cb, keep, g_near = g[0]"),
     "+ geometry": ("    n_keep = 0\n", "    if cnt >= 0:\n        return\n    n_keep = 0\n"),
-    "+ kept list": ("    if with_polar:\n        # ~1 pair", "    if cnt >= 0:\n        return\n    if with_polar:\n        # ~1 pair"),
+    "+ kept list": ("    # the polar and the Cartesian adds", "    if cnt >= 0:\n        return\n    # the polar and the Cartesian adds"),
     "adds into L1": (ADD, ADD.replace("u = np.uint64(base)", "u = np.uint64(base) & np.uint64(4095)")),
     "one store per add": (ADD, "    acc[np.uint64(base) + np.uint64(1)] = a"),
     "without the near-edge pass": ("    for h in range(n_keep if flagged or not even else 0):",
@@ -64,19 +64,14 @@ CUTS = {  # variant: (text to find, text to put in its place)
 
 
 def variant(name: str, folder: Path):
-    """The binning module with one cut or change (one or more replacements), imported from ``folder``."""
+    """The kernel of the binning module with one cut or change (one or more replacements), compiled in ``folder``."""
     cut = CUTS.get(name, [])  # "the package": its own source, compiled the same way
     source = Path(binning.__file__).read_text()
     for old, new in [cut] if isinstance(cut, tuple) else cut:
         if source.count(old) != 1:
             raise SystemExit(f"binning.py changed: the cut for {name!r} no longer matches once")
         source = source.replace(old, new)
-    path = folder / f"binning_{len(list(folder.iterdir()))}.py"
-    path.write_text(source.replace("cache=True", "cache=False"))
-    spec = importlib.util.spec_from_file_location(path.stem, path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return compiled(source, folder / f"binning_{len(list(folder.iterdir()))}.py")
 
 
 def main() -> None:
@@ -92,27 +87,14 @@ def main() -> None:
                                        polar=False)),
         "classes": (fields.reference_classes(radius, [(0.80, 0.84), (2.0, 2.8)], edges), fields.FieldGrid()),
     }
-    package = binning.bin_pairs_frames
     with tempfile.TemporaryDirectory() as tmp:
         # the package's own kernel is compiled here too, as the variants are, so that a difference
         # between cached and freshly compiled code cannot bias the shares; the last row measures it
-        kernels = {name: variant(name, Path(tmp)).bin_pairs_frames for name in ["the package", *CUTS]}
-        kernels["the package, from the cache"] = package
+        kernels = {name: variant(name, Path(tmp)) for name in ["the package", *CUTS]}
+        kernels["the package, from the cache"] = binning.bin_pairs_frames
         for job, (classes, grid) in jobs.items():
-            def run(kernel):
-                binning.bin_pairs_frames = kernel  # fields.bin_pairs looks it up at call time
-                try:
-                    return fields.bin_pairs(pos, disp, L, [shift], classes, grid)
-                finally:
-                    binning.bin_pairs_frames = package
-            sums = {name: run(kernel) for name, kernel in kernels.items()}  # also compiles
-            same = {name: all(np.array_equal(s[key], sums["the package"][key]) for key in s) for name, s in sums.items()}
-            times = {name: [] for name in kernels}
-            for k in range(args.rounds):
-                for name in (list(kernels) if k % 2 == 0 else reversed(list(kernels))):
-                    start = time.thread_time()
-                    run(kernels[name])
-                    times[name].append(time.thread_time() - start)
+            times, same = side_by_side(lambda c=classes, g=grid: fields.bin_pairs(pos, disp, L, [shift], c, g),
+                                       kernels, args.rounds, clock=time.thread_time)
             base = np.array(times["the package"])
             print(f"\n{job}: one frame, N = {len(radius)}, {args.rounds} interleaved rounds, CPU time, medians\n")
             print("| kernel | ms | share of the package's time (range) | same sums |")

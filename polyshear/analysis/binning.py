@@ -178,8 +178,9 @@ def _flush(a, cnt, g_dx, g_dy, g_k, g, gv, svx, svy, sc0, sc1, sxy, one_xy, s_la
     # the polar and the Cartesian adds in loops of their own (each accumulator still gets its
     # terms in pair order): one loop over both kept too many arrays live for the registers
     if with_polar:
-        # ~1 pair in 7000 is flagged, so most buffers have none: a vector sum is cheaper than
-        # the pass's test of every kept pair (docs/performance.md, "The near-edge pass skipped")
+        # few pairs are flagged, so most buffers have none: a vector sum of the flags is cheaper
+        # than the pass's test of every kept pair (docs/performance.md, "The near-edge pass skipped
+        # where nothing is flagged")
         flagged = 0
         for c in range(cnt):
             flagged += g_near[c]
