@@ -45,6 +45,9 @@ from polyshear.analysis.pipeline import AnalysisOptions, accumulate
 from polyshear.synthetic import synthetic_trajectory
 from polyshear.trajectory import open_trajectory
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_simulate import cpu_name  # noqa: E402
+
 N, ALPHA, PHI, R_MAX = 2500, 10.0, 0.93, 40.0
 
 # Recorded on this machine before the flat-accumulator kernel (commit af77e5e, loaded,
@@ -158,7 +161,7 @@ def bench_frame(repeat, rounds, reaches=()):
     table(EARLIER, header)
     print(f"This run: one frame, N = {N}, alpha = {ALPHA:g}, L = {L:.2f}, r_max = {R_MAX:g}, LE offset {shift:.1f}, "
           f"one core; {rounds} rounds of freud x1 + each polyshear variant x{repeat}, medians; "
-          f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+          f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores of {cpu_name()}")
     table(rows, header + ["range over rounds"])
     if reaches:
         full = "polyshear, analyze's classes (10 bins + 2 ranges)"

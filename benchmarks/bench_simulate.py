@@ -149,6 +149,19 @@ def scaling_table(sizes, models=("mean-field", "contact GS", TIGHT_ROW, "contact
     return rows, records
 
 
+def cpu_name() -> str:
+    """The processor's model name: ratios between kernels differ between processors."""
+    try:
+        fields = dict(line.split(":", 1) for line in Path("/proc/cpuinfo").read_text().split("\n\n")[0].splitlines()
+                      if ":" in line)
+        fields = {k.strip(): v.strip() for k, v in fields.items()}
+        return f"{fields['model name']} (family {fields['cpu family']}, model {fields['model']})"
+    except (OSError, KeyError, ValueError):
+        import platform
+
+        return platform.processor() or "an unknown processor"
+
+
 def table1_markdown(records, rounds: int = 7) -> str:
     """Table 1 as the Markdown that docs/performance.md holds between its markers."""
     from polyshear.version import __version__
@@ -156,13 +169,14 @@ def table1_markdown(records, rounds: int = 7) -> str:
     root = Path(__file__).resolve().parent.parent
     rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True).stdout
     lines = [f"Measured {time.strftime('%Y-%m-%d')} by `bench_simulate.py` (polyshear {__version__}, git"
-             f" {rev.strip() or '?'}), alpha = 10, phi = 0.93, durian law, {DEFAULTS}; medians of {rounds}"
+             f" {rev.strip() or '?'}) on {cpu_name()}, alpha = 10, phi = 0.93, durian law, {DEFAULTS}; medians of {rounds}"
              " interleaved rounds.", "",
              "| N | model | µs/step | (wall) | ns/particle-step | vs N=2500 | contact/mf | CG it/step |",
              "|---|---|---|---|---|---|---|---|"]
     for r in records:
+        ratio = f"{r['ratio']:.2f}" if np.isfinite(r["ratio"]) else "—"  # mean-field against itself
         lines.append(f"| {r['n']} | {r['model']} | {r['us']:.1f} | {r['wall']:.1f} | {r['ns']:.2f} | {r['ref']:.2f} |"
-                     f" {r['ratio']:.2f} | {r['its']:.1f} |")
+                     f" {ratio} | {r['its']:.1f} |")
     return "\n".join(lines)
 
 
@@ -189,7 +203,7 @@ def check_table1(path: Path, records) -> int:
     for line in text[a:b].splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
         if len(cells) == 8 and cells[0].isdigit():
-            documented[int(cells[0]), cells[1]] = (float(cells[6]), float(cells[7]))
+            documented[int(cells[0]), cells[1]] = (float(cells[6].replace("—", "nan")), float(cells[7]))
     if not documented:
         print(f"{path}: table 1's block is not in the benchmark's format; run --write-docs")
         return 1
@@ -586,7 +600,7 @@ def main() -> None:
         return
     only = set(["scaling", "lammps", "solver", "dt", "skin"] if args.only is None else args.only)
     sizes = args.sizes or ([1000, 2500] if args.quick else [1000, 2500, 10_000, 40_000])
-    print(f"polyshear simulator benchmark, {time.strftime('%Y-%m-%d %H:%M')} UTC, {os.cpu_count()} cores (1 used)")
+    print(f"polyshear simulator benchmark, {time.strftime('%Y-%m-%d %H:%M')} UTC, {os.cpu_count()} cores of {cpu_name()} (1 used)")
     baseline = None
     if args.baseline:
         baseline = (args.baseline, before_after_table(args.baseline, args.baseline_rounds, args.baseline_sizes,
