@@ -46,7 +46,7 @@ from polyshear.synthetic import synthetic_trajectory
 from polyshear.trajectory import open_trajectory
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_simulate import cpu_name  # noqa: E402
+from host import cpu_name  # noqa: E402
 
 N, ALPHA, PHI, R_MAX = 2500, 10.0, 0.93, 40.0
 

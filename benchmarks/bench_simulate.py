@@ -48,6 +48,9 @@ from polyshear import box, neighbors, packing
 from polyshear.dynamics import Integrator, State, UnstableError, strain
 from polyshear.spec import SimulationSpec
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from host import cpu_name  # noqa: E402
+
 CACHE = Path("/tmp/polyshear_bench_packings")
 DOCS = Path(__file__).resolve().parent.parent / "docs" / "performance.md"
 DRIFT = 0.2  # --check-docs: largest relative change of a dimensionless column
@@ -147,19 +150,6 @@ def scaling_table(sizes, models=("mean-field", "contact GS", TIGHT_ROW, "contact
             records.append(dict(n=n, model=model, us=sec * 1e6, wall=wall * 1e6, ns=sec / n * 1e9, ref=ref,
                                 ratio=ratio, its=its))
     return rows, records
-
-
-def cpu_name() -> str:
-    """The processor's model name: ratios between kernels differ between processors."""
-    try:
-        fields = dict(line.split(":", 1) for line in Path("/proc/cpuinfo").read_text().split("\n\n")[0].splitlines()
-                      if ":" in line)
-        fields = {k.strip(): v.strip() for k, v in fields.items()}
-        return f"{fields['model name']} (family {fields['cpu family']}, model {fields['model']})"
-    except (OSError, KeyError, ValueError):
-        import platform
-
-        return platform.processor() or "an unknown processor"
 
 
 def table1_markdown(records, rounds: int = 7) -> str:
@@ -290,7 +280,6 @@ def before_after_table(rev: str, rounds: int = 3, sizes=(2500, 10_000), all_prec
 
 def lammps_table(steps: int, baseline: tuple[str, Path] | None = None):
     print("\n## 2. mean-field + harmonic vs LAMMPS, N = 2500, alpha = 10, phi = 0.93, dt = 0.1, rate 1e-4")
-    sys.path.insert(0, str(Path(__file__).parent))
     import lammps_peer
 
     spec = SimulationSpec(n=2500, dissipation="mean-field", contact_law="harmonic", dt=0.1)  # LAMMPS's dt

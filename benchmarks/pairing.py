@@ -9,8 +9,8 @@ simulation. Each job here is a fresh process (as a worker's task is on its own c
 - simulate: `polyshear.simulate.run_simulation` of the same system to a short strain.
 
 Per round (the conditions in a rotating order) every job runs alone and beside each job,
-the timed parts started together after each process's warm-up; printed: the medians over rounds of each job's wall and CPU seconds and
-of its per-round ratio to running alone.
+the timed parts started together after each process's warm-up; printed: the medians over
+rounds of each job's wall and CPU seconds and of its per-round ratio to running alone.
 
     python benchmarks/pairing.py [--rounds 5] [--windows 200] [--strain 0.7] [--trajectory PATH]
 """
@@ -28,7 +28,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_simulate import cpu_name  # noqa: E402
+from host import cpu_name  # noqa: E402
 
 SYSTEM = dict(n=2500, alpha=10.0, dissipation="contact", dt=0.4)
 WARM_UP = 12.0  # seconds from the jobs' launch to their common start: imports, cached kernels, a first call
@@ -55,11 +55,11 @@ def job_accumulate(trajectory: str, windows: int, at: float) -> None:
         print(json.dumps(dict(wall=time.perf_counter() - wall, cpu=time.process_time() - cpu)))
 
 
-def job_simulate(strain: float, seed: int, at: float) -> None:
+def job_simulate(strain: float, at: float) -> None:
     from polyshear.simulate import run_simulation
     from polyshear.spec import SimulationSpec
 
-    spec = SimulationSpec(**SYSTEM, strain=strain, transient=0.0, seed=seed)
+    spec = SimulationSpec(**SYSTEM, strain=strain, transient=0.0, seed=0)
     with tempfile.TemporaryDirectory(prefix="pairing.") as tmp:
         run_simulation(spec.replace(strain=0.02), Path(tmp, "warm.nc"), progress=False)  # compile / load
         wait_until(at)
@@ -69,7 +69,7 @@ def job_simulate(strain: float, seed: int, at: float) -> None:
 
 
 def start(job: str, args, at: float) -> subprocess.Popen:
-    extra = ([args.trajectory, str(args.windows)] if job == "accumulate" else [str(args.strain), "0"]) + [str(at)]
+    extra = ([args.trajectory, str(args.windows)] if job == "accumulate" else [str(args.strain)]) + [str(at)]
     return subprocess.Popen([sys.executable, __file__, "--job", job, *extra], stdout=subprocess.PIPE, text=True,
                             cwd=tempfile.gettempdir())
 
@@ -104,11 +104,10 @@ def main() -> None:
     args = parser.parse_args()
     if args.job:
         kind, *rest = args.job
-        at = float(rest[2])
         if kind == "accumulate":
-            job_accumulate(rest[0], int(rest[1]), at)
+            job_accumulate(rest[0], int(rest[1]), float(rest[2]))
         else:
-            job_simulate(float(rest[0]), int(rest[1]), at)
+            job_simulate(float(rest[0]), float(rest[1]))
         return
     tmp = tempfile.TemporaryDirectory(prefix="pairing.")
     if args.trajectory is None:
