@@ -38,9 +38,15 @@ try:  # importing the package (numpy, xarray, numba) takes seconds: a Ctrl-C the
     from polyshear import interrupts
     from polyshear.cli import main
 except KeyboardInterrupt:
-    print("python -m polyshear: interrupted", file=sys.stderr)
-    raise SystemExit(130) from None
+    import os
 
+    print("python -m polyshear: interrupted", file=sys.stderr)
+    sys.stderr.flush()
+    os._exit(130)  # as interrupts.exit_interrupted, which may not be importable yet
+
+interrupts.install()
 status = main()
 interrupts.ignored_from_now()  # the work is done: no death by SIGINT during the interpreter's teardown
+if status == 130:
+    interrupts.exit_interrupted()
 raise SystemExit(status)
