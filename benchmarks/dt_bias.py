@@ -5,7 +5,7 @@ settings: the change of ⟨Δr²_NA⟩(R) (relative) and ⟨A₂,far⟩(R) (rms 
 against the reference, with the paired error. The second does the same for what a run
 records at every frame (potential energy, contact shear stress, input power, contact and
 drag dissipation), which the dissipation numbers of the paper preset average. From ``--windows`` frames spread over a
-trajectory (each state's warm start from a tight solve, as `polyshear.paired` does),
+trajectory (the states as `polyshear.paired` builds them),
 every setting runs one frame interval and observes the state it reaches; the table gives
 each setting's mean change against the reference, relative to the reference's mean, with
 the paired error (the standard error of the per-window differences).
@@ -26,9 +26,8 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from polyshear import box
-from polyshear.dynamics import Integrator, State, strain as state_strain
-from polyshear.paired import WARM_START_TOLERANCE, paired_windows
+from polyshear.dynamics import Integrator, strain as state_strain
+from polyshear.paired import WARM_START_TOLERANCE, paired_windows, recorded_state, variant_start
 from polyshear.paper import presets
 from polyshear.paper.steps import analysis_options
 from polyshear.trajectory import spec_of
@@ -36,38 +35,30 @@ from polyshear.trajectory import spec_of
 REFERENCE = {"dt": 0.05, "solver_tolerance": 1e-6}  # the paired windows' reference (polyshear.paper.trade)
 
 
-def observe_windows(path: Path, settings: dict, n_windows: int) -> tuple[dict, tuple]:
+def observe_windows(ds: xr.Dataset, settings: dict, n_windows: int) -> tuple[dict, tuple]:
     """Per setting, the observables (n_windows, K) one frame interval after each start frame."""
-    with xr.open_dataset(path) as ds:
-        spec = spec_of(ds)
-        length = float(ds.attrs["box_length"])
-        radii = ds["radius"].values.astype(np.float64)
-        specs = {name: spec.replace(**changes) for name, changes in settings.items()}
-        integrators = {name: Integrator(v, radii, length) for name, v in specs.items()}
-        tight = Integrator(spec.replace(solver_tolerance=WARM_START_TOLERANCE), radii, length)
-        frames = np.linspace(0, ds.sizes["frame"] - 2, n_windows).astype(int)
-        out = {name: [] for name in specs}
-        for f in frames:
-            start = State(np.ascontiguousarray(ds["position"][f].values, dtype=np.float64),
-                          np.ascontiguousarray(ds["image"][f].values, dtype=np.int64),
-                          np.zeros((spec.n, 2)), int(ds["step"][f].values))
-            start.nonaffine_velocity[:] = tight.nonaffine_velocity(start)[0]
-            strain = state_strain(spec, start)
-            for name, v in specs.items():
-                state = start.copy()
-                state.step = int(round(strain / v.strain_per_step))
-                box.advance_strain(state.images, strain, state_strain(v, state))
-                seen = integrators[name].advance(state, int(round(spec.record_every / v.strain_per_step)), observe=True)
-                out[name].append(np.array(seen, dtype=np.float64))
-        return {name: np.array(rows) for name, rows in out.items()}, seen._fields
+    spec = spec_of(ds)
+    length = float(ds.attrs["box_length"])
+    radii = ds["radius"].values.astype(np.float64)
+    specs = {name: spec.replace(**changes) for name, changes in settings.items()}
+    integrators = {name: Integrator(v, radii, length) for name, v in specs.items()}
+    tight = Integrator(spec.replace(solver_tolerance=WARM_START_TOLERANCE), radii, length)
+    out = {name: [] for name in specs}
+    for f in np.linspace(0, ds.sizes["frame"] - 2, n_windows).astype(int):
+        start = recorded_state(ds, f, spec, tight)
+        strain = state_strain(spec, start)
+        for name, v in specs.items():
+            state = variant_start(start, strain, v)
+            seen = integrators[name].advance(state, int(round(spec.record_every / v.strain_per_step)), observe=True)
+            out[name].append(np.array(seen, dtype=np.float64))
+    return {name: np.array(rows) for name, rows in out.items()}, seen._fields
 
 
-def flow_field_changes(path: Path, settings: dict, n_windows: int) -> xr.Dataset:
+def flow_field_changes(ds: xr.Dataset, settings: dict, n_windows: int) -> xr.Dataset:
     """`polyshear.paired` of ``settings`` (contact model) at the paper preset's analysis options."""
-    with xr.open_dataset(path) as ds:
-        options = analysis_options(presets.resolve("paper").to_dict(), ds.attrs["distribution"], float(ds.attrs["alpha"]))
-        variants = {name: {**changes, "dissipation": "contact"} for name, changes in settings.items()}
-        return paired_windows(ds, variants, n_windows=n_windows, options=options).load()
+    options = analysis_options(presets.resolve("paper").to_dict(), ds.attrs["distribution"], float(ds.attrs["alpha"]))
+    variants = {name: {**changes, "dissipation": "contact"} for name, changes in settings.items()}
+    return paired_windows(ds, variants, n_windows=n_windows, options=options).load()
 
 
 def _rms(x) -> float:
@@ -86,12 +77,12 @@ def main() -> None:
           f"{REFERENCE['solver_tolerance']:g}; the flow fields' changes (rms over the radius bins), then the energy "
           "balance's, relative to the reference's mean; paired errors in brackets\n")
     for path in args.runs:
-        values, names = observe_windows(path, settings, args.windows)
-        ref = values["reference"]
         with xr.open_dataset(path) as ds:
             label = f"{ds.attrs['distribution']} α = {float(ds.attrs['alpha']):g}, N = {ds.sizes['particle']}"
+            values, names = observe_windows(ds, settings, args.windows)
+            fields = flow_field_changes(ds, settings, args.windows)
+        ref = values["reference"]
         print(f"{path.name} ({label})\n")
-        fields = flow_field_changes(path, settings, args.windows)
         print("| setting | CG it / step | ms per window | Δ⟨Δr²_NA⟩(R) rel | Δ⟨A₂,far⟩(R) |")
         print("|---|---|---|---|---|")
         for setting in settings:

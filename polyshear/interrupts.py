@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
+import sys
 import threading
 
 # LLVM calls these back through ctypes while Numba loads or compiles a kernel; an exception
@@ -36,8 +37,6 @@ def exit_interrupted() -> None:
     """Leave with status 130 after a handled Ctrl-C. A KeyboardInterrupt that crossed an
     import can leave CPython set to end the process by SIGINT (status -2) whatever status is
     asked; the command's own clean-up has run by now, so the teardown is skipped."""
-    import sys
-
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(130)

@@ -79,6 +79,27 @@ def _start_frames(ds, spec, specs: dict, n_windows: int, window_frames: int) -> 
     return np.asarray(usable)[np.unique(pick)]
 
 
+def recorded_state(ds, frame: int, spec, tight: Integrator) -> State:
+    """The state of ``frame``, its nonaffine velocity (the contact solve's warm start, not
+    stored) from ``tight``, an integrator of ``spec`` at `WARM_START_TOLERANCE`."""
+    state = State(np.ascontiguousarray(ds["position"][frame].values, dtype=np.float64),
+                  np.ascontiguousarray(ds["image"][frame].values, dtype=np.int64),
+                  np.zeros((spec.n, 2)), int(ds["step"][frame].values))
+    if spec.dissipation == "contact":
+        state.nonaffine_velocity[:] = tight.nonaffine_velocity(state)[0]
+    return state
+
+
+def variant_start(start: State, strain: float, variant) -> State:
+    """A copy of ``start`` (at ``strain``) counted in the steps of ``variant``'s dt."""
+    state = start.copy()
+    state.step = int(round(strain / variant.strain_per_step))
+    # at another dt the variant's strain can round to the other side of an integer from the
+    # recorded one: its images must follow its own offset (u unchanged)
+    box.advance_strain(state.images, strain, state_strain(variant, state))
+    return state
+
+
 def paired_windows(ds: xr.Dataset, variants: dict, n_windows: int = 30,
                    options: pipeline.AnalysisOptions | None = None, progress: bool = False) -> xr.Dataset:
     """Paired comparison of ``variants`` (name → SimulationSpec changes, e.g. dt,
@@ -105,22 +126,14 @@ def paired_windows(ds: xr.Dataset, variants: dict, n_windows: int = 30,
     iterations = dict.fromkeys(specs, 0)
     bar = _progress(len(frames), progress)
     for f in frames:
-        start = State(np.ascontiguousarray(ds["position"][f].values, dtype=np.float64),
-                      np.ascontiguousarray(ds["image"][f].values, dtype=np.int64),
-                      np.zeros((spec.n, 2)), int(ds["step"][f].values))
-        if spec.dissipation == "contact":
-            start.nonaffine_velocity[:] = tight.nonaffine_velocity(start)[0]
+        start = recorded_state(ds, f, spec, tight)
         strain = state_strain(spec, start)
         for lst, a in zip(starts, (start.positions, start.images, strain)):
             lst.append(a)
         for name, v in specs.items():
             if name in unstable:
                 continue
-            state = start.copy()
-            state.step = int(round(strain / v.strain_per_step))
-            # at another dt the variant's strain can round to the other side of an integer
-            # from the recorded one: its images must follow its own offset (u unchanged)
-            box.advance_strain(state.images, strain, state_strain(v, state))
+            state = variant_start(start, strain, v)
             t = time.perf_counter()
             try:
                 integrators[name].advance(state, steps[name])

@@ -154,15 +154,14 @@ class Settings:
 
 PRESETS = {
     # full-run knobs limited to what fits in under an hour on 2 cores; dt and the tolerance
-    # are measured over their whole range by the paired windows. dt 0.8: one run per system,
-    # whose errors leave room for a time-step bias of a third of them, at 1.5x less
-    # simulation (docs/paper.md, "The paper preset's time step")
+    # are measured over their whole range by the paired windows. dt 0.8: the largest whose
+    # bias stays well under one run's errors (docs/paper.md, "The paper preset's time step")
     "paper": Settings(preset="paper", dt=0.8, trade_dt=(0.4, 0.8), trade_n=(1700, 2500, 5000),
                       trade_tolerance=(1e-6, 1e-4, 1e-3)),
     # the paper's runs as ensembles (docs/paper.md, "The ensemble preset"): paper-scale α = 10
     # runs scatter by 0.19 in R*, so 6 seeds give ±0.1 between runs with room to spare, and
-    # every system a between-run error; dt stays 0.4, where the time step's bias is under
-    # half of the pooled errors (0.8 would be about 0.8 of them)
+    # every system a between-run error; dt stays 0.4, as pooled errors are smaller (the
+    # same section)
     "ensemble": Settings(preset="ensemble", seeds=6, trade_dt=(0.2, 0.4),
                          trade_n=(1700, 2500, 5000), trade_tolerance=(1e-6, 1e-4, 1e-3)),
     # all figures in a few minutes on 2 cores: small boxes, a faster (still slow) rate,
