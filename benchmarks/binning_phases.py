@@ -23,12 +23,18 @@ The other variants give wrong sums, on purpose; the first three bin nothing. Two
 ``cartesian`` (every disk a reference, one 80 × 80 grid over ±40, no polar grid: freud's
 job) and ``classes`` (`analyze`'s 10 radius bins + 2 ranges, the default grids).
 
-    python benchmarks/binning_phases.py [--rounds 7]
+``--geometry``: the geometry loop alone (`polyshear.analysis.pair_geometry.geometry`) on
+one full buffer of a disk's separations (its 13 arrays, 213 KB, stay in L2), in ns per
+candidate, and with one part of its work left out at a time (wrong results, on purpose):
+what each part costs when the loop runs from cache, as in the kernel.
+
+    python benchmarks/binning_phases.py [--rounds 7] [--geometry]
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import statistics
 import sys
 import tempfile
@@ -41,7 +47,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_analysis  # noqa: E402
 from binning_ab import compiled, side_by_side  # noqa: E402
 
-from polyshear.analysis import binning, fields  # noqa: E402
+import numba  # noqa: E402
+from host import cpu_name  # noqa: E402
+
+from polyshear.analysis import binning, fields, pair_geometry  # noqa: E402
 
 ADD = '''    u = np.uint64(base)
     acc[u] += 1.0
@@ -74,10 +83,84 @@ def variant(name: str, folder: Path):
     return compiled(source, folder / f"binning_{len(list(folder.iterdir()))}.py")
 
 
+GEOMETRY_CUTS = {  # part left out: (text to find, text to put in its place), each once in pair_geometry.py
+    "the square root and 1/r": [("        r = math.sqrt(r2)\n        inv_r = 1.0 / r\n", "        r = r2\n        inv_r = r2\n")],
+    "the float32 quotient": [("np.float64(np.float32(min(ax, ay)) / np.float32(max(max(ax, ay), 1e-30)))",
+                              "min(ax, ay) * max(ax, ay)")],
+    "the arctangent's polynomial": [("        ang = t * (0.9998660 + t2 * (-0.3302995 + t2 * (0.1801410 + t2 * "
+                                     "(-0.0851330 + t2 * 0.0208351))))\n", "        ang = t2\n")],
+    "v·r̂ both ways and sin 2θ": [("        g_vf[g] = vx * ux + vy * uy\n", ""), ("        g_vb[g] = -(vx * ux + vy * uy)\n", ""),
+                                  ("        g_s2[g] = 2.0 * ux * uy\n", "")],
+    "the two polar offsets": [("        g_pf[g] = np.int64(np.int32((ir * n_theta + it) * 3.0))\n"
+                               "        g_pb[g] = np.int64(np.int32((ir * n_theta + it_back) * 3.0))\n", "")],
+}
+
+
+def geometry_variant(cuts, path: Path):
+    """A jitted loop calling the geometry of pair_geometry.py with ``cuts`` applied, compiled from ``path``."""
+    source = Path(pair_geometry.__file__).read_text()
+    for old, new in cuts:
+        if source.count(old) != 1:
+            raise SystemExit("pair_geometry.py changed: a cut no longer matches once")
+        source = source.replace(old, new)
+    path.write_text(source.replace("cache=True", "cache=False"))
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    geometry = module.geometry
+
+    @numba.njit
+    def repeat(times, cnt, dx, dy, vx, vy, par, ints, floats):
+        for _ in range(times):
+            geometry(cnt, dx, dy, vx, vy, 0.01, -0.02, False, par[0], par[1], int(par[2]), par[3], int(par[4]),
+                     par[5], par[6], int(par[7]), ints[0], ints[1], ints[2], floats[0], floats[1], floats[2],
+                     ints[3], ints[4], ints[5])
+    return repeat
+
+
+def geometry_alone(rounds: int) -> None:
+    """The ``--geometry`` table: ns per candidate of the geometry loop, whole and with parts left out."""
+    pos, disp, radius, L = bench_analysis.paper_frame()
+    grid = fields.FieldGrid()
+    d = pos[1:] - pos[0]
+    d -= L * np.round(d / L)  # disk 0's separations (minimum image), as a buffer holds them
+    cnt = min(binning.BUFFER, len(d))
+    dx, dy = d[:cnt, 0].copy(), d[:cnt, 1].copy()
+    vx, vy = disp[1:cnt + 1, 0].copy(), disp[1:cnt + 1, 1].copy()
+    par = np.array([grid.r_max ** 2, grid.n_r / grid.r_max, grid.n_r, grid.n_theta / (2 * np.pi), grid.n_theta,
+                    grid.xy_extent, grid.n_xy / (2 * grid.xy_extent), grid.n_xy])
+    ints, floats = np.zeros((6, binning.BUFFER), dtype=np.int64), np.zeros((3, binning.BUFFER))
+    with tempfile.TemporaryDirectory() as tmp:
+        loops = {"the package's geometry": geometry_variant([], Path(tmp) / "geometry_0.py")}
+        for k, (name, cuts) in enumerate(GEOMETRY_CUTS.items(), 1):
+            loops[f"without {name}"] = geometry_variant(cuts, Path(tmp) / f"geometry_{k}.py")
+        times = {name: [] for name in loops}
+        repeats = 2000
+        for loop in loops.values():
+            loop(1, cnt, dx, dy, vx, vy, par, ints, floats)  # compiles
+        for k in range(rounds):
+            for name in (list(loops) if k % 2 == 0 else reversed(list(loops))):
+                start = time.thread_time()
+                loops[name](repeats, cnt, dx, dy, vx, vy, par, ints, floats)
+                times[name].append((time.thread_time() - start) / repeats / cnt)
+    print(f"\ngeometry alone: one buffer of {cnt} candidates, {rounds} interleaved rounds of {repeats} calls, CPU time, "
+          f"medians; {cpu_name()}\n")
+    print("| loop | ns per candidate | against the package's (range) |")
+    print("|---|---|---|")
+    base = np.array(times["the package's geometry"])
+    for name, t in times.items():
+        share = np.array(t) / base
+        print(f"| {name} | {statistics.median(t) * 1e9:.2f} | {np.median(share):.2f} ({share.min():.2f}-{share.max():.2f}) |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=7)
+    parser.add_argument("--geometry", action="store_true", help="the geometry loop alone, in ns per candidate")
     args = parser.parse_args()
+    if args.geometry:
+        geometry_alone(args.rounds)
+        return
     pos, disp, radius, L = bench_analysis.paper_frame()
     shift = 0.37 * L
     edges = np.geomspace(radius.min(), radius.max(), 11)

@@ -104,8 +104,13 @@ def _make(settings: Settings, scenes: list[Scene], layout: Layout, client, progr
     targets = [s for named in plans.values() for s in named.values()]
     report = pipeline.run(targets, layout, client=client, progress=progress, warm_up=steps.warm_up)
     summary = Summary(report)
+    opened = {}  # key → Result: scenes share most of their steps, and drawing only reads them
     for scene in scenes:
-        results = {name: open_result(step, layout, report.records) for name, step in plans[scene.name].items()}
+        results = {}
+        for name, step in plans[scene.name].items():
+            if step.key not in opened:
+                opened[step.key] = open_result(step, layout, report.records)
+            results[name] = opened[step.key]
         if not scene.reports_unstable:
             for r in results.values():
                 if getattr(r.data, "attrs", {}).get("unstable"):
