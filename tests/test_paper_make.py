@@ -61,11 +61,16 @@ def test_numbers_json_structure(built):
     assert all("unresolved" in table for _ in unresolved)
 
 
-def test_second_run_hits_the_cache(built):
+def test_second_run_hits_the_cache_and_opens_each_result_once(built, monkeypatch):
     layout, settings, summary = built
+    opened = []
+    open_result = make.open_result
+    monkeypatch.setattr(make, "open_result", lambda step, *args: opened.append(step.key) or open_result(step, *args))
     again = make.make(settings, catalog.select(None), layout, progress=False)
     assert again.report.count("computed") == 0
     assert again.report.count("hits") == summary.report.count("computed")
+    wanted = [s.key for named in make.plan(catalog.select(None), settings).values() for s in named.values()]
+    assert sorted(opened) == sorted(set(wanted)) and len(wanted) > len(opened)  # scenes share results
 
 
 def test_changed_analysis_parameter_recomputes_only_analyses(built):
