@@ -40,13 +40,18 @@ from polyshear.trajectory import open_trajectory  # noqa: E402
 SOURCE = Path(binning.__file__)
 
 
-def compiled(source: str, path: Path):
-    """The kernel of ``source``, written to ``path`` and compiled without the cache."""
+def compiled_module(source: str, path: Path):
+    """The module of ``source``, written to ``path`` and imported, its kernels compiled without the cache."""
     path.write_text(source.replace("cache=True", "cache=False"))
     spec = importlib.util.spec_from_file_location(path.stem, path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    return module.bin_pairs_frames
+    return module
+
+
+def compiled(source: str, path: Path):
+    """The kernel of ``source``, written to ``path`` and compiled without the cache."""
+    return compiled_module(source, path).bin_pairs_frames
 
 
 def side_by_side(job, kernels, rounds, clock=time.process_time):

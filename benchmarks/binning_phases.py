@@ -34,7 +34,6 @@ what each part costs when the loop runs from cache, as in the kernel.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import statistics
 import sys
 import tempfile
@@ -45,7 +44,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_analysis  # noqa: E402
-from binning_ab import compiled, side_by_side  # noqa: E402
+from binning_ab import compiled, compiled_module, side_by_side  # noqa: E402
 
 import numba  # noqa: E402
 from host import cpu_name  # noqa: E402
@@ -103,11 +102,7 @@ def geometry_variant(cuts, path: Path):
         if source.count(old) != 1:
             raise SystemExit("pair_geometry.py changed: a cut no longer matches once")
         source = source.replace(old, new)
-    path.write_text(source.replace("cache=True", "cache=False"))
-    spec = importlib.util.spec_from_file_location(path.stem, path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    geometry = module.geometry
+    geometry = compiled_module(source, path).geometry
 
     @numba.njit
     def repeat(times, cnt, dx, dy, vx, vy, par, ints, floats):
