@@ -71,14 +71,20 @@ CUTS = {  # variant: (text to find, text to put in its place)
 }
 
 
+def cut_source(module, cuts, name: str) -> str:
+    """``module``'s source with each (old, new) of ``cuts`` replaced; each old must match once."""
+    source = Path(module.__file__).read_text()
+    for old, new in cuts:
+        if source.count(old) != 1:
+            raise SystemExit(f"{Path(module.__file__).name} changed: the cut for {name!r} no longer matches once")
+        source = source.replace(old, new)
+    return source
+
+
 def variant(name: str, folder: Path):
     """The kernel of the binning module with one cut or change (one or more replacements), compiled in ``folder``."""
     cut = CUTS.get(name, [])  # "the package": its own source, compiled the same way
-    source = Path(binning.__file__).read_text()
-    for old, new in [cut] if isinstance(cut, tuple) else cut:
-        if source.count(old) != 1:
-            raise SystemExit(f"binning.py changed: the cut for {name!r} no longer matches once")
-        source = source.replace(old, new)
+    source = cut_source(binning, [cut] if isinstance(cut, tuple) else cut, name)
     return compiled(source, folder / f"binning_{len(list(folder.iterdir()))}.py")
 
 
@@ -95,14 +101,9 @@ GEOMETRY_CUTS = {  # part left out: (text to find, text to put in its place), ea
 }
 
 
-def geometry_variant(cuts, path: Path):
+def geometry_variant(name: str, cuts, path: Path):
     """A jitted loop calling the geometry of pair_geometry.py with ``cuts`` applied, compiled from ``path``."""
-    source = Path(pair_geometry.__file__).read_text()
-    for old, new in cuts:
-        if source.count(old) != 1:
-            raise SystemExit("pair_geometry.py changed: a cut no longer matches once")
-        source = source.replace(old, new)
-    geometry = compiled_module(source, path).geometry
+    geometry = compiled_module(cut_source(pair_geometry, cuts, name), path).geometry
 
     @numba.njit
     def repeat(times, cnt, dx, dy, vx, vy, par, ints, floats):
@@ -126,9 +127,9 @@ def geometry_alone(rounds: int) -> None:
                     grid.xy_extent, grid.n_xy / (2 * grid.xy_extent), grid.n_xy])
     ints, floats = np.zeros((6, binning.BUFFER), dtype=np.int64), np.zeros((3, binning.BUFFER))
     with tempfile.TemporaryDirectory() as tmp:
-        loops = {"the package's geometry": geometry_variant([], Path(tmp) / "geometry_0.py")}
+        loops = {"the package's geometry": geometry_variant("the package", [], Path(tmp) / "geometry_0.py")}
         for k, (name, cuts) in enumerate(GEOMETRY_CUTS.items(), 1):
-            loops[f"without {name}"] = geometry_variant(cuts, Path(tmp) / f"geometry_{k}.py")
+            loops[f"without {name}"] = geometry_variant(name, cuts, Path(tmp) / f"geometry_{k}.py")
         times = {name: [] for name in loops}
         repeats = 2000
         for loop in loops.values():

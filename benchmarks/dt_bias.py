@@ -12,10 +12,9 @@ the paired error (the standard error of the per-window differences).
 
     python benchmarks/dt_bias.py RUN.nc [RUN.nc ...] [--windows 30] [--dt 0.4,0.8]
 
-For scale, one paper-preset run's statistical errors (0.5.7's `trade.md` and `numbers.md`,
-block jackknife over the run): ⟨Δr²_NA⟩(R) 7.4e-3 (α = 10) and 5.6e-3 (bidisperse),
-⟨A₂,far⟩(R) 7e-5 and 6.6e-6, the dissipation per area 0.5 % and 0.9 %. Results:
-docs/paper.md, "The paper preset's time step".
+For scale, set the changes against one paper-preset run's statistical errors (its
+`trade.md` and `numbers.md`). The results, with those errors beside them: docs/paper.md,
+"The paper preset's time step".
 """
 
 from __future__ import annotations
